@@ -3,6 +3,7 @@ quadvio_module(frontend
     src/detector.cpp
     src/rigid_alignment.cpp
     src/stereo_frontend.cpp
+    src/stereo_refinement.cpp
     src/stereo_tracker.cpp
     src/stereo_vo.cpp
   PUBLIC_DEPS quadvio::core quadvio::calib opencv_core opencv_imgproc

@@ -10,7 +10,7 @@ namespace quadvio::frontend {
 
 DetectorOptions DetectorOptions::fromConfig(const ConfigNode& n) {
   n.requireOnlyKeys({"max_corners_per_quadrant", "quality_level", "min_distance_px", "block_size",
-                     "border_px", "min_eigen_value"});
+                     "border_px", "min_eigen_value", "max_features_per_quadrant"});
   const DetectorOptions d;
   DetectorOptions o;
   o.max_corners_per_quadrant = static_cast<int>(
@@ -20,6 +20,8 @@ DetectorOptions DetectorOptions::fromConfig(const ConfigNode& n) {
   o.block_size = static_cast<int>(n.getIntOr("block_size", d.block_size, 3, 31));
   o.border_px = static_cast<int>(n.getIntOr("border_px", d.border_px, 0, 1000));
   o.min_eigen_value = n.getDoubleOr("min_eigen_value", d.min_eigen_value, 0.0, 1e6);
+  o.max_features_per_quadrant = static_cast<int>(
+      n.getIntOr("max_features_per_quadrant", d.max_features_per_quadrant, 0, 100000));
   return o;
 }
 
@@ -27,7 +29,8 @@ std::ostream& operator<<(std::ostream& os, const DetectorOptions& o) {
   return os << "detector: {max_corners_per_quadrant: " << o.max_corners_per_quadrant
             << ", quality_level: " << o.quality_level << ", min_distance_px: " << o.min_distance_px
             << ", block_size: " << o.block_size << ", border_px: " << o.border_px
-            << ", min_eigen_value: " << o.min_eigen_value << "}";
+            << ", min_eigen_value: " << o.min_eigen_value
+            << ", max_features_per_quadrant: " << o.max_features_per_quadrant << "}";
 }
 
 double structureMinEigenvalue(const cv::Mat& gray, const cv::Point2f& p, int r) {
@@ -61,27 +64,46 @@ std::vector<cv::Point2f> detectQuadrantCorners(const cv::Mat& gray, const Detect
   if (gray.empty() || gray.type() != CV_8UC1) {
     throw Error("detectQuadrantCorners: expected a non-empty 8-bit single-channel image");
   }
-  // Mask out the border and a disc around every existing feature.
-  cv::Mat mask(gray.size(), CV_8UC1, cv::Scalar(0));
   const int b = o.border_px;
   if (gray.cols <= 2 * b || gray.rows <= 2 * b) return {};
+  const int hw = gray.cols / 2, hh = gray.rows / 2;
+  auto quadrantOf = [&](const cv::Point2f& p) { return (p.x >= hw ? 1 : 0) + (p.y >= hh ? 2 : 0); };
+  const cv::Rect quadrants[4] = {{0, 0, hw, hh},
+                                 {hw, 0, gray.cols - hw, hh},
+                                 {0, hh, hw, gray.rows - hh},
+                                 {hw, hh, gray.cols - hw, gray.rows - hh}};
+  // How many new features each quadrant may take (§7.1.4.1 detects per quadrant; a quadrant that
+  // is already full is not searched).
+  int room[4];
+  int existing_in[4] = {0, 0, 0, 0};
+  for (const auto& p : existing) ++existing_in[quadrantOf(p)];
+  bool any_room = false;
+  for (int q = 0; q < 4; ++q) {
+    room[q] = o.max_features_per_quadrant > 0 ? o.max_features_per_quadrant - existing_in[q]
+                                              : o.max_corners_per_quadrant;
+    any_room = any_room || room[q] > 0;
+  }
+  if (!any_room) return {};
+  // Mask out the border and a disc around every existing feature.
+  cv::Mat mask(gray.size(), CV_8UC1, cv::Scalar(0));
   mask(cv::Rect(b, b, gray.cols - 2 * b, gray.rows - 2 * b)).setTo(255);
   for (const auto& p : existing) {
     cv::circle(mask, cv::Point(cvRound(p.x), cvRound(p.y)), static_cast<int>(o.min_distance_px),
                cv::Scalar(0), cv::FILLED);
   }
+  // Up to max_corners_per_quadrant candidates per quadrant that has room, best first.
   std::vector<cv::Point2f> all;
-  const int hw = gray.cols / 2, hh = gray.rows / 2;
-  const cv::Rect quadrants[4] = {{0, 0, hw, hh},
-                                 {hw, 0, gray.cols - hw, hh},
-                                 {0, hh, hw, gray.rows - hh},
-                                 {hw, hh, gray.cols - hw, gray.rows - hh}};
-  for (const cv::Rect& q : quadrants) {
+  std::vector<int> quadrant_of_candidate;
+  for (int q = 0; q < 4; ++q) {
+    if (room[q] <= 0) continue;
     std::vector<cv::Point2f> corners;
-    cv::goodFeaturesToTrack(gray(q), corners, o.max_corners_per_quadrant, o.quality_level,
-                            o.min_distance_px, mask(q), o.block_size);
-    for (auto& c : corners)
-      all.emplace_back(c.x + static_cast<float>(q.x), c.y + static_cast<float>(q.y));
+    cv::goodFeaturesToTrack(gray(quadrants[q]), corners, o.max_corners_per_quadrant,
+                            o.quality_level, o.min_distance_px, mask(quadrants[q]), o.block_size);
+    for (auto& c : corners) {
+      all.emplace_back(c.x + static_cast<float>(quadrants[q].x),
+                       c.y + static_cast<float>(quadrants[q].y));
+      quadrant_of_candidate.push_back(q);
+    }
   }
   // Sub-pixel refinement first; a corner that the refinement drags further than 1.5 px is not a
   // clean corner, so it keeps its integer position rather than wander onto a neighbour.
@@ -94,7 +116,8 @@ std::vector<cv::Point2f> detectQuadrantCorners(const cv::Mat& gray, const Detect
     }
   }
   // Then enforce the promises: inside the border, and min_distance from every kept feature and
-  // every existing one, also across quadrant seams (first come, first kept: deterministic).
+  // every existing one, also across quadrant seams, and no more than each quadrant's room (the
+  // candidates come best first: the best are kept; deterministic).
   std::vector<cv::Point2f> kept;
   const double d2 = o.min_distance_px * o.min_distance_px;
   auto tooClose = [&](const cv::Point2f& p, const std::vector<cv::Point2f>& others) {
@@ -104,11 +127,15 @@ std::vector<cv::Point2f> detectQuadrantCorners(const cv::Mat& gray, const Detect
     }
     return false;
   };
-  for (const auto& p : all) {
+  for (size_t i = 0; i < all.size(); ++i) {
+    const cv::Point2f& p = all[i];
+    int& left = room[quadrant_of_candidate[i]];
+    if (left <= 0) continue;
     if (o.min_eigen_value > 0.0 && structureMinEigenvalue(gray, p, 3) < o.min_eigen_value) continue;
     if (p.x < b || p.y < b || p.x > gray.cols - 1 - b || p.y > gray.rows - 1 - b) continue;
     if (tooClose(p, kept) || tooClose(p, existing)) continue;
     kept.push_back(p);
+    --left;
   }
   return kept;
 }

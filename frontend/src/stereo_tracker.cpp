@@ -1,5 +1,6 @@
 #include "quadvio/frontend/stereo_tracker.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
@@ -11,11 +12,11 @@
 namespace quadvio::frontend {
 
 TrackerOptions TrackerOptions::fromConfig(const ConfigNode& n) {
-  n.requireOnlyKeys({"detector", "min_tracked", "lk_window_px", "lk_pyramid_levels",
-                     "lk_backward_pyramid_levels", "lk_max_iterations", "lk_epsilon_px",
-                     "lk_min_eigen_threshold", "forward_backward_px", "epipolar_threshold_px",
-                     "stereo_photometric_normalisation", "min_features_usable",
-                     "max_bridged_frames"});
+  n.requireOnlyKeys(
+      {"detector", "min_tracked", "lk_window_px", "lk_pyramid_levels", "lk_backward_pyramid_levels",
+       "lk_stereo_prior_levels", "temporal_retry_below", "stereo_retry_every", "lk_max_iterations",
+       "lk_epsilon_px", "lk_min_eigen_threshold", "forward_backward_px", "epipolar_threshold_px",
+       "stereo_photometric_normalisation", "min_features_usable", "max_bridged_frames"});
   const TrackerOptions d;
   TrackerOptions o;
   if (n.has("detector")) o.detector = DetectorOptions::fromConfig(n.child("detector"));
@@ -25,6 +26,11 @@ TrackerOptions TrackerOptions::fromConfig(const ConfigNode& n) {
       static_cast<int>(n.getIntOr("lk_pyramid_levels", d.lk_pyramid_levels, 0, 8));
   o.lk_backward_pyramid_levels = static_cast<int>(n.getIntOr(
       "lk_backward_pyramid_levels", d.lk_backward_pyramid_levels, 0, o.lk_pyramid_levels));
+  o.lk_stereo_prior_levels = static_cast<int>(
+      n.getIntOr("lk_stereo_prior_levels", d.lk_stereo_prior_levels, 0, o.lk_pyramid_levels));
+  o.temporal_retry_below = n.getDoubleOr("temporal_retry_below", d.temporal_retry_below, 0.0, 1.0);
+  o.stereo_retry_every =
+      static_cast<int>(n.getIntOr("stereo_retry_every", d.stereo_retry_every, 1, 1000));
   o.lk_max_iterations =
       static_cast<int>(n.getIntOr("lk_max_iterations", d.lk_max_iterations, 1, 1000));
   o.lk_epsilon_px = n.getDoubleOr("lk_epsilon_px", d.lk_epsilon_px, 1e-6, 10.0);
@@ -47,6 +53,9 @@ std::ostream& operator<<(std::ostream& os, const TrackerOptions& o) {
             << "\n  lk_window_px: " << o.lk_window_px
             << "\n  lk_pyramid_levels: " << o.lk_pyramid_levels
             << "\n  lk_backward_pyramid_levels: " << o.lk_backward_pyramid_levels
+            << "\n  lk_stereo_prior_levels: " << o.lk_stereo_prior_levels
+            << "\n  temporal_retry_below: " << o.temporal_retry_below
+            << "\n  stereo_retry_every: " << o.stereo_retry_every
             << "\n  lk_max_iterations: " << o.lk_max_iterations
             << "\n  lk_epsilon_px: " << o.lk_epsilon_px
             << "\n  lk_min_eigen_threshold: " << o.lk_min_eigen_threshold
@@ -146,35 +155,82 @@ cv::Point2f StereoTracker::stereoGuess(const cv::Point2f& left) const {
   return cv::Point2f(static_cast<float>(px.x()), static_cast<float>(px.y()));
 }
 
-void StereoTracker::trackTemporal(const std::vector<cv::Mat>& pyramid, std::vector<Track>* out) {
+void StereoTracker::trackTemporal(std::vector<Track>* out) {
   out->clear();
   if (!have_prev_ || prev_tracks_.empty()) return;
-  std::vector<cv::Point2f> p0, p1, back;
-  p0.reserve(prev_tracks_.size());
-  for (const Track& t : prev_tracks_) p0.push_back(t.left);
+  p0_.clear();
+  for (const Track& t : prev_tracks_) p0_.push_back(t.left);
   const cv::Size win(options_.lk_window_px, options_.lk_window_px);
   const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
                               options_.lk_max_iterations, options_.lk_epsilon_px);
-  std::vector<uchar> st_fwd, st_bwd;
-  std::vector<float> err;
-  cv::calcOpticalFlowPyrLK(prev_pyramid_, pyramid, p0, p1, st_fwd, err, win,
-                           options_.lk_pyramid_levels, crit, 0, options_.lk_min_eigen_threshold);
-  back = p0;  // start the backward search at the origin: it converges faster
-  cv::calcOpticalFlowPyrLK(pyramid, prev_pyramid_, p1, back, st_bwd, err, win,
-                           options_.lk_backward_pyramid_levels, crit, cv::OPTFLOW_USE_INITIAL_FLOW,
-                           options_.lk_min_eigen_threshold);
   const cv::Size size(rig_.cam0.width, rig_.cam0.height);
   const double fb2 = options_.forward_backward_px * options_.forward_backward_px;
-  for (size_t i = 0; i < p0.size(); ++i) {
-    if (!st_fwd[i] || !inside(p1[i], size, 1.0f)) continue;
-    const cv::Point2f d = back[i] - p0[i];
-    if (!st_bwd[i] || !(d.dot(d) <= fb2)) {
+  // (5.47)-(5.48) on the pyramid, previous left -> current left, then back from where it landed
+  // (starting at the origin: a right answer converges at once, so no coarse levels are needed).
+  // good[i]: 0 LK failed or left the image, 1 failed the round trip, 2 kept.
+  std::vector<uchar> good;
+  auto track = [&](const std::vector<size_t>& idx, bool use_initial) {
+    std::vector<cv::Point2f> from(idx.size()), to(idx.size()), back(idx.size());
+    for (size_t j = 0; j < idx.size(); ++j) {
+      from[j] = p0_[idx[j]];
+      to[j] = p1_[idx[j]];
+    }
+    cv::calcOpticalFlowPyrLK(
+        prev_pyramid_, pyramid_, from, to, st_fwd_, err_, win, options_.lk_pyramid_levels, crit,
+        use_initial ? cv::OPTFLOW_USE_INITIAL_FLOW : 0, options_.lk_min_eigen_threshold);
+    back = from;
+    cv::calcOpticalFlowPyrLK(pyramid_, prev_pyramid_, to, back, st_bwd_, err_, win,
+                             options_.lk_backward_pyramid_levels, crit,
+                             cv::OPTFLOW_USE_INITIAL_FLOW, options_.lk_min_eigen_threshold);
+    size_t kept = 0;
+    for (size_t j = 0; j < idx.size(); ++j) {
+      p1_[idx[j]] = to[j];
+      const cv::Point2f d = back[j] - from[j];
+      good[idx[j]] = !st_fwd_[j] || !inside(to[j], size, 1.0f) ? 0
+                     : st_bwd_[j] && d.dot(d) <= fb2           ? 2
+                                                               : 1;
+      kept += good[idx[j]] == 2 ? 1 : 0;
+    }
+    return kept;
+  };
+  std::vector<size_t> all(p0_.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = i;
+  good.assign(p0_.size(), 0);
+  p1_ = p0_;
+  const size_t kept = track(all, false);
+  if (static_cast<double>(kept) < options_.temporal_retry_below * static_cast<double>(all.size())) {
+    // Most tracks lost at once: the image moved further than the pyramid reaches, or LK settled
+    // on the wrong minimum (a quad-rotor tilting hard). Second chance for the lost ones: start
+    // from the global shift between the two images, by phase correlation on a coarse level.
+    const int level = std::min(options_.lk_pyramid_levels, 2);
+    const size_t k = 2 * static_cast<size_t>(level);  // images and derivatives interleave
+    if (k < prev_pyramid_.size() && k < pyramid_.size()) {
+      cv::Mat a, b, hann;
+      prev_pyramid_[k].convertTo(a, CV_32F);
+      pyramid_[k].convertTo(b, CV_32F);
+      cv::createHanningWindow(hann, a.size(), CV_32F);
+      const cv::Point2d shift = cv::phaseCorrelate(a, b, hann) * static_cast<double>(1 << level);
+      const cv::Point2f s(static_cast<float>(shift.x), static_cast<float>(shift.y));
+      std::vector<size_t> lost;
+      for (size_t i = 0; i < all.size(); ++i) {
+        if (good[i] == 2) continue;
+        lost.push_back(i);
+        p1_[i] = p0_[i] + s;
+      }
+      track(lost, true);
+      stats_.temporal_retried = static_cast<int>(lost.size());
+    }
+  }
+  out->reserve(p0_.size());
+  for (size_t i = 0; i < p0_.size(); ++i) {
+    if (good[i] == 0) continue;
+    if (good[i] == 1) {
       ++stats_.rejected_forward_backward;
       continue;
     }
     Track t = prev_tracks_[i];
-    if (t.has_right) t.right += p1[i] - p0[i];  // the stereo search starts from the old disparity
-    t.left = p1[i];
+    if (t.has_right) t.right += p1_[i] - p0_[i];  // the stereo search starts from the old disparity
+    t.left = p1_[i];
     t.age += 1 + bridged_;  // frames since detection, bridged unusable frames included
     out->push_back(t);
   }
@@ -185,66 +241,112 @@ void StereoTracker::detectNew(const cv::Mat& left, std::vector<Track>* tracks) {
   existing.reserve(tracks->size());
   for (const Track& t : *tracks) existing.push_back(t.left);
   for (const cv::Point2f& p : detectQuadrantCorners(left, options_.detector, existing)) {
-    tracks->push_back(Track{next_id_++, p, false, p, 0});
+    tracks->push_back(Track{next_id_++, p, false, p, 0, 0});
     ++stats_.detected;
   }
 }
 
-void StereoTracker::matchStereo(const std::vector<cv::Mat>& left_pyramid, const cv::Mat& right,
-                                std::vector<Track>* tracks) {
+void StereoTracker::matchStereo(const cv::Mat& right, std::vector<Track>* tracks) {
   if (tracks->empty()) return;
-  std::vector<cv::Mat> right_pyramid;
   const cv::Size win(options_.lk_window_px, options_.lk_window_px);
-  // A fresh buffer: convertTo into a header of `right` would write into the caller's image.
-  cv::Mat right_eq;
+  // Into a buffer of our own: convertTo into a header of `right` would write the caller's image.
+  const cv::Mat* right_for_lk = &right;
   if (options_.stereo_photometric_normalisation) {
     cv::Scalar mean_l, std_l, mean_r, std_r;
-    cv::meanStdDev(left_pyramid[0], mean_l, std_l);  // level 0 is the image (its border is outside)
+    cv::meanStdDev(pyramid_[0], mean_l, std_l);  // level 0 is the image (its border is outside)
     cv::meanStdDev(right, mean_r, std_r);
     if (std_r[0] > 1.0 && std_l[0] > 1.0) {  // a flat image has nothing to normalise
       const double gain = std_l[0] / std_r[0];
-      right.convertTo(right_eq, CV_8U, gain, mean_l[0] - gain * mean_r[0]);
+      right.convertTo(right_normalised_, CV_8U, gain, mean_l[0] - gain * mean_r[0]);
+      right_for_lk = &right_normalised_;
     }
   }
-  if (right_eq.empty()) right_eq = right;
-  cv::buildOpticalFlowPyramid(right_eq, right_pyramid, win, options_.lk_pyramid_levels, true);
-  std::vector<cv::Point2f> p0, p1;
-  p0.reserve(tracks->size());
-  p1.reserve(tracks->size());
+  cv::buildOpticalFlowPyramid(*right_for_lk, right_pyramid_, win, options_.lk_pyramid_levels, true);
   const cv::Size size(rig_.cam1.width, rig_.cam1.height);
-  for (const Track& t : *tracks) {
-    p0.push_back(t.left);
-    p1.push_back(t.has_right && inside(t.right, size, 1.0f) ? t.right : stereoGuess(t.left));
-  }
   const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
                               options_.lk_max_iterations, options_.lk_epsilon_px);
-  std::vector<uchar> st_fwd, st_bwd;
-  std::vector<float> err;
-  cv::calcOpticalFlowPyrLK(left_pyramid, right_pyramid, p0, p1, st_fwd, err, win,
-                           options_.lk_pyramid_levels, crit, cv::OPTFLOW_USE_INITIAL_FLOW,
-                           options_.lk_min_eigen_threshold);
-  std::vector<cv::Point2f> back = p0;
-  cv::calcOpticalFlowPyrLK(right_pyramid, left_pyramid, p1, back, st_bwd, err, win,
+  // Two forward passes: features matched before start at their old disparity and need few
+  // levels; new ones start where a point at infinity would be and use the whole pyramid.
+  const int n = static_cast<int>(tracks->size());
+  std::vector<int> order;  // indices into tracks: first those with a prior, then the others
+  order.reserve(tracks->size());
+  for (int i = 0; i < n; ++i)
+    if ((*tracks)[i].has_right && inside((*tracks)[i].right, size, 1.0f)) order.push_back(i);
+  const size_t n_prior = order.size();
+  for (int i = 0; i < n; ++i) {
+    Track& t = (*tracks)[i];
+    if (t.has_right && inside(t.right, size, 1.0f)) continue;
+    if (t.stereo_misses % options_.stereo_retry_every != 0) {  // not this frame
+      t.has_right = false;
+      ++t.stereo_misses;
+      continue;
+    }
+    order.push_back(i);
+  }
+  p0_.resize(order.size());
+  p1_.resize(order.size());
+  for (size_t k = 0; k < order.size(); ++k) {
+    const Track& t = (*tracks)[order[k]];
+    p0_[k] = t.left;
+    p1_[k] = k < n_prior ? t.right : stereoGuess(t.left);
+  }
+  st_fwd_.assign(order.size(), 0);
+  auto forward = [&](size_t begin, size_t end, int levels) {
+    if (begin == end) return;
+    std::vector<cv::Point2f> from(p0_.begin() + static_cast<long>(begin),
+                                  p0_.begin() + static_cast<long>(end));
+    std::vector<cv::Point2f> to(p1_.begin() + static_cast<long>(begin),
+                                p1_.begin() + static_cast<long>(end));
+    std::vector<uchar> st;
+    cv::calcOpticalFlowPyrLK(pyramid_, right_pyramid_, from, to, st, err_, win, levels, crit,
+                             cv::OPTFLOW_USE_INITIAL_FLOW, options_.lk_min_eigen_threshold);
+    std::copy(to.begin(), to.end(), p1_.begin() + static_cast<long>(begin));
+    std::copy(st.begin(), st.end(), st_fwd_.begin() + static_cast<long>(begin));
+  };
+  forward(0, n_prior, std::min(options_.lk_stereo_prior_levels, options_.lk_pyramid_levels));
+  // New features start at the point-at-infinity guess moved by the median disparity of this
+  // frame's re-matched features: near a wall the disparity (up to ~130 px at 1 m on the book's
+  // 376-px rig) is beyond the pyramid's reach from infinity.
+  std::vector<float> dx, dy;
+  for (size_t k = 0; k < n_prior; ++k) {
+    if (!st_fwd_[k] || !inside(p1_[k], size, 1.0f)) continue;
+    const cv::Point2f g = stereoGuess(p0_[k]);
+    dx.push_back(p1_[k].x - g.x);
+    dy.push_back(p1_[k].y - g.y);
+  }
+  cv::Point2f offset(0.0f, 0.0f);
+  if (dx.size() >= 5) {
+    std::nth_element(dx.begin(), dx.begin() + static_cast<long>(dx.size() / 2), dx.end());
+    std::nth_element(dy.begin(), dy.begin() + static_cast<long>(dy.size() / 2), dy.end());
+    offset = cv::Point2f(dx[dx.size() / 2], dy[dy.size() / 2]);
+  }
+  for (size_t k = n_prior; k < order.size(); ++k) p1_[k] += offset;
+  forward(n_prior, order.size(), options_.lk_pyramid_levels);
+  back_ = p0_;
+  cv::calcOpticalFlowPyrLK(right_pyramid_, pyramid_, p1_, back_, st_bwd_, err_, win,
                            options_.lk_backward_pyramid_levels, crit, cv::OPTFLOW_USE_INITIAL_FLOW,
                            options_.lk_min_eigen_threshold);
   const double fb2 = options_.forward_backward_px * options_.forward_backward_px;
-  for (size_t i = 0; i < tracks->size(); ++i) {
-    Track& t = (*tracks)[i];
+  for (size_t k = 0; k < order.size(); ++k) {
+    Track& t = (*tracks)[order[k]];
     t.has_right = false;
-    if (!st_fwd[i] || !inside(p1[i], size, 1.0f)) continue;
-    const cv::Point2f d = back[i] - p0[i];
-    if (!st_bwd[i] || !(d.dot(d) <= fb2)) {
+    ++t.stereo_misses;  // reset below when matched
+    if (!st_fwd_[k] || !inside(p1_[k], size, 1.0f)) continue;
+    const cv::Point2f d = back_[k] - p0_[k];
+    if (!st_bwd_[k] || !(d.dot(d) <= fb2)) {
       ++stats_.rejected_forward_backward;
       continue;
     }
-    const auto e = epipolarDistancePx(rig_, E_C1_C0_, Eigen::Vector2d(p0[i].x, p0[i].y),
-                                      Eigen::Vector2d(p1[i].x, p1[i].y));
+    // (7.1): the right feature must lie within S pixels of the left one's epipolar line.
+    const auto e = epipolarDistancePx(rig_, E_C1_C0_, Eigen::Vector2d(p0_[k].x, p0_[k].y),
+                                      Eigen::Vector2d(p1_[k].x, p1_[k].y));
     if (!e || *e > options_.epipolar_threshold_px) {
       ++stats_.rejected_epipolar;
       continue;
     }
     t.has_right = true;
-    t.right = p1[i];
+    t.stereo_misses = 0;
+    t.right = p1_[k];
     ++stats_.stereo_matched;
   }
 }
@@ -276,12 +378,11 @@ FrameTracks StereoTracker::process(const StereoFrame& frame) {
   out.t_ns = frame.t_ns;
 
   std::vector<Track> tracks;
-  std::vector<cv::Mat> pyramid;
   if (!left.empty()) {
     auto t0 = std::chrono::steady_clock::now();
     const cv::Size win(options_.lk_window_px, options_.lk_window_px);
-    cv::buildOpticalFlowPyramid(left, pyramid, win, options_.lk_pyramid_levels, true);
-    trackTemporal(pyramid, &tracks);
+    cv::buildOpticalFlowPyramid(left, pyramid_, win, options_.lk_pyramid_levels, true);
+    trackTemporal(&tracks);
     stats_.tracked = static_cast<int>(tracks.size());
     timing_.temporal_track_ms = elapsedMs(t0);
     if (static_cast<int>(tracks.size()) < options_.min_tracked) {
@@ -303,7 +404,7 @@ FrameTracks StereoTracker::process(const StereoFrame& frame) {
   }
   if (!right.empty()) {
     const auto t0 = std::chrono::steady_clock::now();
-    matchStereo(pyramid, right, &tracks);
+    matchStereo(right, &tracks);
     timing_.stereo_match_ms = elapsedMs(t0);
   } else {
     for (Track& t : tracks) t.has_right = false;
@@ -321,7 +422,7 @@ FrameTracks StereoTracker::process(const StereoFrame& frame) {
     out.features.push_back(f);
   }
   prev_tracks_ = std::move(tracks);
-  prev_pyramid_ = std::move(pyramid);
+  std::swap(prev_pyramid_, pyramid_);  // this frame's pyramid is the next one's previous
   have_prev_ = true;
   bridged_ = 0;
   return out;

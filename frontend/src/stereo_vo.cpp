@@ -13,7 +13,8 @@ namespace quadvio::frontend {
 StereoVoOptions StereoVoOptions::fromConfig(const ConfigNode& n) {
   n.requireOnlyKeys({"min_depth_m", "max_depth_m", "ransac_threshold_px", "ransac_max_iterations",
                      "ransac_confidence", "ransac_seed", "min_inliers", "min_inliers_ok",
-                     "min_inlier_ratio_ok", "reference_mode", "keyframe_min_overlap", "weighting"});
+                     "min_inlier_ratio_ok", "reference_mode", "keyframe_min_overlap", "weighting",
+                     "refinement", "refine_max_iterations", "refine_huber_px"});
   const StereoVoOptions d;
   StereoVoOptions o;
   o.min_depth_m = n.getDoubleOr("min_depth_m", d.min_depth_m, 0.0, 1e6);
@@ -35,6 +36,13 @@ StereoVoOptions StereoVoOptions::fromConfig(const ConfigNode& n) {
                          ? n.getChoice("reference_mode", {"keyframe", "previous_frame"})
                          : d.reference_mode;
   o.keyframe_min_overlap = n.getDoubleOr("keyframe_min_overlap", d.keyframe_min_overlap, 0.0, 1.0);
+  o.weighting =
+      n.has("weighting") ? n.getChoice("weighting", {"depth_variance", "none"}) : d.weighting;
+  o.refinement =
+      n.has("refinement") ? n.getChoice("refinement", {"stereo_ba", "none"}) : d.refinement;
+  o.refine_max_iterations =
+      static_cast<int>(n.getIntOr("refine_max_iterations", d.refine_max_iterations, 1, 1000));
+  o.refine_huber_px = n.getDoubleOr("refine_huber_px", d.refine_huber_px, 1e-3, 1e3);
   return o;
 }
 
@@ -48,7 +56,9 @@ std::ostream& operator<<(std::ostream& os, const StereoVoOptions& o) {
             << "\n  min_inlier_ratio_ok: " << o.min_inlier_ratio_ok
             << "\n  reference_mode: " << o.reference_mode
             << "\n  keyframe_min_overlap: " << o.keyframe_min_overlap
-            << "\n  weighting: " << o.weighting << "\n";
+            << "\n  weighting: " << o.weighting << "\n  refinement: " << o.refinement
+            << "\n  refine_max_iterations: " << o.refine_max_iterations
+            << "\n  refine_huber_px: " << o.refine_huber_px << "\n";
 }
 
 const char* toString(VoMeasurement::Status s) {
@@ -97,6 +107,9 @@ StereoVo::StereoVo(const calib::StereoRig& rig, const StereoVoOptions& options, 
     throw Error("StereoVo: reference_mode must be keyframe or previous_frame, got '" +
                 options.reference_mode + "'");
   }
+  if (options.refinement != "none" && options.refinement != "stereo_ba") {
+    throw Error("StereoVo: refinement must be none or stereo_ba, got '" + options.refinement + "'");
+  }
   if (options.weighting != "none" && options.weighting != "depth_variance") {
     throw Error("StereoVo: weighting must be none or depth_variance, got '" + options.weighting +
                 "'");
@@ -107,6 +120,7 @@ void StereoVo::reset(const SE3& T_W_B0) {
   T_W_B_ = T_W_B0;
   T_W_Bref_ = T_W_B0;
   initialised_ = false;
+  failed_fits_ = 0;
   reference_.clear();
 }
 
@@ -159,13 +173,14 @@ StereoVoResult StereoVo::process(const FrameTracks& tracks) {
   // Pair previous and current points by id.
   std::vector<Vec3> X_p, X_c;
   std::vector<double> weights;
-  std::vector<const Point*> obs;
+  std::vector<const Point*> obs, ref_obs;
   for (size_t i = 0; i < ids.size(); ++i) {
     const auto it = reference_.find(ids[i]);
     if (it == reference_.end()) continue;
     X_p.push_back(it->second.X_B);
     X_c.push_back(current[i].X_B);
     obs.push_back(&current[i]);
+    ref_obs.push_back(&it->second);
     const double zp = (T_C0_B_ * X_p.back()).z(), zc = (T_C0_B_ * X_c.back()).z();
     weights.push_back(1.0 / (zp * zp * zp * zp + zc * zc * zc * zc));
   }
@@ -195,14 +210,54 @@ StereoVoResult StereoVo::process(const FrameTracks& tracks) {
                                options_.weighting == "none" ? nullptr : &weights);
   }
   if (!fit) {
-    // Lost. Keep the old reference while it still shares enough ids with the tracks; otherwise
-    // restart from this frame (the motion in between is unknown, the pose is held).
-    if (r.matched < options_.min_inliers) makeReference();
+    // Lost. Keep the old reference for one more try if it still shares min_inliers_ok ids with
+    // the tracks (a single bad fit); otherwise restart from this frame (the motion in between is
+    // unknown, the pose is held). A handful of shared ids that give no consensus frame after
+    // frame would keep the VO lost for good.
+    if (r.matched < options_.min_inliers_ok || ++failed_fits_ > 1) {
+      makeReference();
+      failed_fits_ = 0;
+    }
     return finish();
+  }
+  failed_fits_ = 0;
+  SE3 T_c_p = fit->fit.T_c_p;
+  {
+    // Not in the book: refine (R, T) and the inliers' points on their reprojection errors in the
+    // four views (the SVD weighs a far point's noisy depth like a near one's).
+    std::vector<Vec3> X_in;
+    std::vector<StereoPairObservation> o_in;
+    X_in.reserve(fit->inliers.size());
+    o_in.reserve(fit->inliers.size());
+    for (int i : fit->inliers) {
+      X_in.push_back(X_p[static_cast<size_t>(i)]);
+      const Point& rp = *ref_obs[static_cast<size_t>(i)];
+      const Point& cp = *obs[static_cast<size_t>(i)];
+      o_in.push_back(StereoPairObservation{rp.x0, rp.x1, cp.x0, cp.x1});
+    }
+    std::optional<StereoRefinementResult> ref;
+    if (options_.refinement == "stereo_ba") {
+      StereoRefinementOptions so;
+      so.max_iterations = options_.refine_max_iterations;
+      so.huber_px = options_.refine_huber_px;
+      ref = refineStereoMotion(T_c_p, X_in, o_in, T_C0_B_, T_C1_B_, f0, f1, so);
+    }
+    if (ref) {
+      T_c_p = ref->T_c_p;
+      r.refined = true;
+      r.reprojection_rms_px = ref->rms_px_after;
+    } else {
+      double sq = 0.0;
+      for (size_t k = 0; k < X_in.size(); ++k) {
+        const double e = residual(T_c_p, static_cast<size_t>(fit->inliers[k]));
+        sq += e * e;
+      }
+      r.reprojection_rms_px = X_in.empty() ? 0.0 : std::sqrt(sq / X_in.size());
+    }
   }
   // (7.10): X_c = R X_p + T maps points of the reference body frame into the current one, so
   // (R, T) = T_Bc_Bref and the body's motion is its inverse, dT = (R^T, -R^T T) (7.18)-(7.19).
-  const SE3 dT = fit->fit.T_c_p.inverse();
+  const SE3 dT = T_c_p.inverse();
   const SE3 T_W_B = T_W_Bref_ * dT;  // (7.20)-(7.21): right-multiply the reference's pose
   if (!T_W_B.translation().allFinite() || !T_W_B.quaternion().coeffs().allFinite()) {
     return finish();

@@ -1,6 +1,8 @@
 // Frontend speed on the real EuRoC frames (752x480) and on the same frames resized to 376x240:
 // detection + temporal tracking + stereo matching per stereo frame, and the same plus the VO.
-// Run on one core: taskset -c 1 build-frontend/bench/bench_frontend
+// Run on one core: taskset -c 1 build/bench/bench_frontend
+// `--config FILE` (a YAML file with a `frontend:` mapping) also runs that configuration at both
+// sizes (BM_Config/width:...), for trying settings without rebuilding.
 #include <benchmark/benchmark.h>
 
 #include <filesystem>
@@ -42,10 +44,11 @@ const Frames& framesAt(int width) {
   return cache.emplace(width, std::move(f)).first->second;
 }
 
-// Args: image width, corners per quadrant, LK window, LK pyramid levels, re-detect threshold.
+// Args: image width, features kept per quadrant (0: every one of the book's 150 candidates), LK
+// window, LK pyramid levels, re-detect threshold.
 FrontendOptions optionsFor(const benchmark::State& state) {
   FrontendOptions o;
-  o.tracker.detector.max_corners_per_quadrant = static_cast<int>(state.range(1));
+  o.tracker.detector.max_features_per_quadrant = static_cast<int>(state.range(1));
   o.tracker.lk_window_px = static_cast<int>(state.range(2));
   o.tracker.lk_pyramid_levels = static_cast<int>(state.range(3));
   o.tracker.min_tracked = static_cast<int>(state.range(4));
@@ -53,13 +56,13 @@ FrontendOptions optionsFor(const benchmark::State& state) {
 }
 
 template <bool kWithVo>
-void runFrontend(benchmark::State& state) {
+void runFrontendWith(benchmark::State& state, const FrontendOptions& o) {
   const Frames& data = framesAt(static_cast<int>(state.range(0)));
-  const FrontendOptions o = optionsFor(state);
   StereoTracker tracker(data.rig, o.tracker);
   StereoVo vo(data.rig, o.vo);
   size_t i = 0;
-  double features = 0, matched = 0, detect = 0, temporal = 0, stereo = 0, vo_ms = 0;
+  double features = 0, matched = 0, rejected_fb = 0, rejected_epi = 0, detect = 0, temporal = 0,
+         stereo = 0, vo_ms = 0;
   for (auto _ : state) {
     // The snippet loops; times keep increasing as the tracker demands.
     StereoFrame f = data.frames[i % data.frames.size()];
@@ -74,6 +77,8 @@ void runFrontend(benchmark::State& state) {
     }
     features += static_cast<double>(tracks.features.size());
     matched += tracker.lastStats().stereo_matched;
+    rejected_fb += tracker.lastStats().rejected_forward_backward;
+    rejected_epi += tracker.lastStats().rejected_epipolar;
     detect += tracker.lastTiming().detect_ms;
     temporal += tracker.lastTiming().temporal_track_ms;
     stereo += tracker.lastTiming().stereo_match_ms;
@@ -82,10 +87,17 @@ void runFrontend(benchmark::State& state) {
   state.counters["frames_per_s"] = benchmark::Counter(n, benchmark::Counter::kIsRate);
   state.counters["features"] = features / n;
   state.counters["stereo_matched"] = matched / n;
+  state.counters["rejected_fb"] = rejected_fb / n;
+  state.counters["rejected_epipolar"] = rejected_epi / n;
   state.counters["detect_ms"] = detect / n;
   state.counters["temporal_ms"] = temporal / n;
   state.counters["stereo_ms"] = stereo / n;
   if (kWithVo) state.counters["vo_ms"] = vo_ms / n;
+}
+
+template <bool kWithVo>
+void runFrontend(benchmark::State& state) {
+  runFrontendWith<kWithVo>(state, optionsFor(state));
 }
 
 void BM_TrackStereo(benchmark::State& state) {
@@ -95,27 +107,28 @@ void BM_TrackStereoVo(benchmark::State& state) {
   runFrontend<true>(state);
 }
 
-// 150-300 features: 40 or 75 corners per quadrant; the book's 150 (about 370 kept) for
-// reference. At 376x240 the LK window and pyramid shrink with the image (11 px, 2 levels: the
-// same field of view as 21 px, 3 levels at full size); the full-size settings are run too.
-// min_tracked 100000 forces detection on every frame (the worst case).
+// 150-300 features: 40 or 60 kept per quadrant (out of the book's 150 candidates; 60 is the
+// default); every candidate (about 370 features on these frames) for reference. At 376x240 the LK
+// window and pyramid shrink with the image as well (11 px, 2 levels: the same field of view as
+// 21 px, 3 levels at full size). min_tracked 100000 forces detection on every frame (the worst
+// case).
 const std::vector<std::string> kArgNames = {"width", "per_quadrant", "lk_window", "lk_levels",
                                             "min_tracked"};
 void frontendArgs(benchmark::internal::Benchmark* b) {
   b->ArgNames(kArgNames);
-  for (int per_quadrant : {40, 75, 150}) b->Args({752, per_quadrant, 21, 3, 150});
-  b->Args({752, 75, 15, 3, 150});
-  b->Args({752, 75, 21, 3, 100000});
-  for (int per_quadrant : {40, 75}) b->Args({376, per_quadrant, 11, 2, 150});
-  b->Args({376, 75, 21, 3, 150});
-  b->Args({376, 75, 11, 2, 100000});
+  for (int width : {752, 376}) {
+    for (int per_quadrant : {40, 60, 0}) b->Args({width, per_quadrant, 15, 3, 150});
+    b->Args({width, 60, 21, 3, 150});
+    b->Args({width, 60, 15, 3, 100000});
+  }
+  b->Args({376, 60, 11, 2, 150});
   b->Unit(benchmark::kMillisecond);
 }
 
 BENCHMARK(BM_TrackStereo)->Apply(frontendArgs);
 BENCHMARK(BM_TrackStereoVo)
-    ->Args({752, 75, 21, 3, 150})
-    ->Args({376, 75, 11, 2, 150})
+    ->Args({752, 60, 15, 3, 150})
+    ->Args({376, 60, 15, 3, 150})
     ->ArgNames(kArgNames)
     ->Unit(benchmark::kMillisecond);
 
@@ -127,6 +140,24 @@ int main(int argc, char** argv) {
     return 1;
   }
   cv::setNumThreads(1);  // one core: OpenCV's own thread pool off as well
+  // --config FILE: the defaults of that file's `frontend:` mapping, at both sizes, with the VO.
+  std::vector<char*> args;
+  for (int i = 0; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--config" && i + 1 < argc) {
+      const FrontendOptions o = FrontendOptions::loadFile(argv[++i]);
+      benchmark::RegisterBenchmark("BM_Config",
+                                   [o](benchmark::State& st) { runFrontendWith<true>(st, o); })
+          ->ArgName("width")
+          ->Arg(752)
+          ->Arg(376)
+          ->Unit(benchmark::kMillisecond);
+    } else {
+      args.push_back(argv[i]);
+    }
+  }
+  argc = static_cast<int>(args.size());
+  argv = args.data();
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

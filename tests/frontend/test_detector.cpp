@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -18,6 +19,7 @@ TEST(Detector, QuadrantsSpacingAndBorderOnRealImage) {
   ASSERT_FALSE(img.empty());
   frontend::DetectorOptions o;
   o.max_corners_per_quadrant = 40;
+  o.max_features_per_quadrant = 0;  // every candidate
   const auto pts = frontend::detectQuadrantCorners(img, o);
   int per_quadrant[4] = {0, 0, 0, 0};
   for (const auto& p : pts) {
@@ -56,4 +58,36 @@ TEST(Detector, RejectsBadImages) {
   EXPECT_THROW(frontend::detectQuadrantCorners(cv::Mat(), o), Error);
   EXPECT_THROW(frontend::detectQuadrantCorners(cv::Mat(10, 10, CV_32F), o), Error);
   EXPECT_TRUE(frontend::detectQuadrantCorners(cv::Mat(10, 10, CV_8UC1, cv::Scalar(0)), o).empty());
+}
+
+TEST(Detector, KeepsTheBestCandidatesUpToTheQuadrantCap) {
+  const std::string path =
+      quadvio::test::microDataset() + "/mav0/cam0/data/1403715273262142976.png";
+  QUADVIO_REQUIRE_DATA(path);
+  const cv::Mat img = cv::imread(path, cv::IMREAD_GRAYSCALE);
+  ASSERT_FALSE(img.empty());
+  frontend::DetectorOptions all;
+  all.max_features_per_quadrant = 0;
+  frontend::DetectorOptions capped = all;
+  capped.max_features_per_quadrant = 30;
+  const auto every = frontend::detectQuadrantCorners(img, all);
+  const auto best = frontend::detectQuadrantCorners(img, capped);
+  auto quadrant = [&](const cv::Point2f& p) {
+    return (p.x >= img.cols / 2 ? 1 : 0) + (p.y >= img.rows / 2 ? 2 : 0);
+  };
+  int count[4] = {0, 0, 0, 0}, count_all[4] = {0, 0, 0, 0};
+  for (const auto& p : best) ++count[quadrant(p)];
+  for (const auto& p : every) ++count_all[quadrant(p)];
+  for (int q = 0; q < 4; ++q) {
+    EXPECT_LE(count[q], 30) << "quadrant " << q;
+    EXPECT_EQ(count[q], std::min(30, count_all[q])) << "quadrant " << q;
+  }
+  // The capped set is the best-first prefix of each quadrant's candidates.
+  for (size_t i = 0; i < 10 && i < best.size(); ++i) EXPECT_EQ(best[i], every[i]);
+  // Existing features count against the cap: a full quadrant gets nothing new.
+  std::vector<cv::Point2f> existing;
+  for (const auto& p : best)
+    if (quadrant(p) == 0) existing.push_back(p);
+  for (const auto& p : frontend::detectQuadrantCorners(img, capped, existing))
+    EXPECT_NE(quadrant(p), 0);
 }

@@ -32,8 +32,15 @@ struct FlightFigures {
   int frames = 0, lost = 0;
 };
 
+// The options shipped for the book's 376 x 240 rig (LK window and pyramid scaled to the image).
+frontend::FrontendOptions bookRigOptions() {
+  return frontend::FrontendOptions::loadFile(std::string(QUADVIO_SOURCE_DIR) +
+                                             "/config/frontend/book_376x240.yaml");
+}
+
 // Flies `scenario` for `duration_s` with truth feedback and runs the frontend on every frame.
-FlightFigures fly(const std::string& scenario, double duration_s) {
+FlightFigures fly(const std::string& scenario, double duration_s,
+                  const frontend::FrontendOptions& options) {
   const std::string cfg = std::string(QUADVIO_SOURCE_DIR) + "/config";
   const sim::Scenario sc = sim::loadScenario(cfg + "/scenarios/" + scenario + ".yaml");
   sim::SimulatorConfig simc = sc.simulatorConfig(sc.seed);
@@ -43,7 +50,7 @@ FlightFigures fly(const std::string& scenario, double duration_s) {
   const calib::StereoRig rig = calib::loadStereoRig(sc.sensors.camera.rig_file);
   const sim::StereoRenderer renderer(scene, rig);
   const sim::Renderer left_depth(scene, rig.cam0);
-  frontend::StereoFrontend fe(rig, frontend::FrontendOptions{}, simc.initial_T_W_B);
+  frontend::StereoFrontend fe(rig, options, simc.initial_T_W_B);
   const frontend::RigProjections P = frontend::rigProjections(rig);
   control::FlightController ctl(control::loadFlightControllerConfig(cfg + "/controllers/pd.yaml"),
                                 sc.vehicle);
@@ -149,17 +156,16 @@ void report(const char* name, const FlightFigures& f) {
 
 }  // namespace
 
-// Issue 5 asks for a per-frame VO error below 2 mm and 0.05 deg (median) and a drift over the
-// square below 1 % of the distance and 0.1 deg/m. Measured here (docs/frontend.md): about 4-5 mm
-// and 0.055-0.07 deg per frame, 2.7 % and 0.36 deg/m over the square: those targets are NOT
-// reached by the book's VO on the book's 376 x 240 rig. The VO bounds below guard the measured
-// level against regressions; the epipolar and depth targets are met and asserted as stated.
+// Issue 5's targets, asserted as it states them: per-frame VO error below 2 mm and 0.05 deg
+// (median), drift over the square below 1 % of the distance and 0.1 deg/m, stereo matches within
+// 1 px of their epipolar lines, triangulated depth within 2 % at 2 m. Measured figures in
+// docs/frontend.md.
 TEST(FrontendOnRenderedSim, Hover) {
-  const FlightFigures f = fly("hover", 25.0);
+  const FlightFigures f = fly("hover", 25.0, bookRigOptions());
   report("hover", f);
   ASSERT_GT(f.rel_trans_m.size(), 200u);
-  EXPECT_LT(median(f.rel_trans_m), 8e-3);
-  EXPECT_LT(median(f.rel_rot_deg), 0.1);
+  EXPECT_LT(median(f.rel_trans_m), 2e-3);
+  EXPECT_LT(median(f.rel_rot_deg), 0.05);
   EXPECT_EQ(f.lost, 0);
   // The epipolar check (7.1) keeps only matches within 1 px.
   ASSERT_FALSE(f.epipolar_px.empty());
@@ -167,16 +173,34 @@ TEST(FrontendOnRenderedSim, Hover) {
 }
 
 TEST(FrontendOnRenderedSim, Square) {
-  const FlightFigures f = fly("square", 50.0);
+  const FlightFigures f = fly("square", 50.0, bookRigOptions());
   report("square", f);
   ASSERT_GT(f.distance_m, 8.0);
-  EXPECT_LT(median(f.rel_trans_m), 8e-3);
-  EXPECT_LT(median(f.rel_rot_deg), 0.1);
-  EXPECT_LT(f.drift_m / f.distance_m, 0.05);
-  EXPECT_LT(f.drift_deg / f.distance_m, 0.6);
+  EXPECT_LT(median(f.rel_trans_m), 2e-3);
+  EXPECT_LT(median(f.rel_rot_deg), 0.05);
+  EXPECT_EQ(f.lost, 0);
+  EXPECT_LT(f.drift_m / f.distance_m, 0.01);
+  EXPECT_LT(f.drift_deg / f.distance_m, 0.1);
   ASSERT_FALSE(f.epipolar_px.empty());
   EXPECT_LE(*std::max_element(f.epipolar_px.begin(), f.epipolar_px.end()), 1.0 + 1e-9);
   // Triangulated depth of stereo matches at 2 m (1.8-2.2 m) against the rendered depth.
   ASSERT_GT(f.depth_rel_err_at_2m.size(), 20u);
   EXPECT_LT(median(f.depth_rel_err_at_2m), 0.02);
+}
+
+// The book's VO as printed (plain (7.11), no refinement, frame-to-frame chain (7.20)) and the
+// keyframe variant, on the same tracks, for comparison: the refinement must do better per frame.
+TEST(FrontendOnRenderedSim, SquareBookLiteralAndKeyframeVo) {
+  frontend::FrontendOptions o = bookRigOptions();
+  o.vo.reference_mode = "previous_frame";
+  o.vo.weighting = "none";
+  o.vo.refinement = "none";
+  const FlightFigures book = fly("square", 50.0, o);
+  report("square, book-literal VO", book);
+  frontend::FrontendOptions keyframe = bookRigOptions();
+  keyframe.vo.reference_mode = "keyframe";
+  const FlightFigures kf = fly("square", 50.0, keyframe);
+  report("square, keyframe reference with refinement", kf);
+  EXPECT_LT(median(kf.rel_trans_m), median(book.rel_trans_m));
+  EXPECT_LT(median(kf.rel_rot_deg), median(book.rel_rot_deg));
 }

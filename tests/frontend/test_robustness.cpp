@@ -110,7 +110,7 @@ TEST(FrontendRobustness, BadFramesAreLostAndTrackingRecoversOnTheNextGoodOne) {
     expectFinite(out);
     const FrontendOutput rec = good();
     EXPECT_EQ(rec.tracker.status, TrackerStats::Status::kOk);
-    EXPECT_GE(rec.tracker.stereo_matched, 150);
+    EXPECT_GE(rec.tracker.stereo_matched, 140);  // ~150 of ~220 with the default cap
     EXPECT_EQ(rec.vo.measurement.status, VoMeasurement::Status::kOk);
     EXPECT_LT(rec.vo.measurement.T_W_B.translation().norm(), 0.02);
   }
@@ -199,9 +199,15 @@ TEST(FrontendConfig, LoadsPrintsAndRejects) {
       "    epipolar_threshold_px: 0.8\n"
       "    detector:\n"
       "      max_corners_per_quadrant: 75\n"
+      "      max_features_per_quadrant: 0\n"
+      "    lk_stereo_prior_levels: 2\n"
+      "    temporal_retry_below: 0.25\n"
       "  vo:\n"
       "    ransac_seed: 7\n"
-      "    reference_mode: previous_frame\n",
+      "    reference_mode: previous_frame\n"
+      "    weighting: none\n"
+      "    refinement: none\n"
+      "    refine_huber_px: 2.5\n",
       "test.yaml");
   const FrontendOptions o = FrontendOptions::fromConfig(cfg.child("frontend"));
   EXPECT_EQ(o.tracker.min_tracked, 120);
@@ -209,6 +215,12 @@ TEST(FrontendConfig, LoadsPrintsAndRejects) {
   EXPECT_EQ(o.tracker.detector.max_corners_per_quadrant, 75);
   EXPECT_EQ(o.vo.ransac_seed, 7u);
   EXPECT_EQ(o.vo.reference_mode, "previous_frame");
+  EXPECT_EQ(o.tracker.detector.max_features_per_quadrant, 0);
+  EXPECT_EQ(o.tracker.lk_stereo_prior_levels, 2);
+  EXPECT_DOUBLE_EQ(o.tracker.temporal_retry_below, 0.25);
+  EXPECT_EQ(o.vo.weighting, "none");
+  EXPECT_EQ(o.vo.refinement, "none");
+  EXPECT_DOUBLE_EQ(o.vo.refine_huber_px, 2.5);
   const FrontendOptions d;  // absent keys keep the documented defaults
   EXPECT_EQ(o.tracker.lk_window_px, d.tracker.lk_window_px);
   EXPECT_DOUBLE_EQ(o.vo.max_depth_m, d.vo.max_depth_m);
@@ -237,6 +249,10 @@ TEST(FrontendConfig, LoadsPrintsAndRejects) {
   EXPECT_THROW(load("tracker:\n  lk_window_px: 2\n"), ConfigError);  // out of range
   EXPECT_THROW(load("tracker:\n  detector:\n    quality_level: x\n"), ConfigError);
   EXPECT_THROW(load("vo:\n  reference_mode: sometimes\n"), ConfigError);
+  EXPECT_THROW(load("vo:\n  weighting: some\n"), ConfigError);
+  EXPECT_THROW(load("vo:\n  refinement: lm\n"), ConfigError);
+  EXPECT_THROW(load("tracker:\n  lk_pyramid_levels: 2\n  lk_stereo_prior_levels: 3\n"),
+               ConfigError);
   EXPECT_THROW(load("vo:\n  min_depth_m: 5\n  max_depth_m: 1\n"), ConfigError);
   EXPECT_THROW(load("other: 1\n"), ConfigError);
 }

@@ -1,5 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "quadvio/core/error.hpp"
@@ -214,4 +217,109 @@ TEST(StereoVoOptionsTest, RejectsBadOptions) {
   o = StereoVoOptions{};
   o.min_inliers = 2;
   EXPECT_THROW(StereoVo vo(syntheticRig(), o), Error);
+}
+
+namespace {
+
+// Normalised observations of X_B in both cameras of a body at T_Bref_B (the reference is the
+// origin), with Gaussian pixel noise.
+std::optional<StereoPairObservation> observePair(const calib::StereoRig& rig, const Vec3& X_ref,
+                                                 const SE3& T_c_p, double sigma_px,
+                                                 std::mt19937& rng) {
+  std::normal_distribution<double> n(0.0, sigma_px);
+  const SE3 T_C0_B = rig.T_B_C0.inverse(), T_C1_B = rig.T_B_C1().inverse();
+  auto obs = [&](const SE3& T_C_B, const Vec3& X, double f, Eigen::Vector2d* x) {
+    const Vec3 p = T_C_B * X;
+    if (p.z() < 0.5) return false;
+    *x = p.head<2>() / p.z() + Eigen::Vector2d(n(rng), n(rng)) / f;
+    return true;
+  };
+  StereoPairObservation o;
+  const Vec3 X_cur = T_c_p * X_ref;
+  if (!obs(T_C0_B, X_ref, rig.cam0.fx, &o.ref0) || !obs(T_C1_B, X_ref, rig.cam1.fx, &o.ref1) ||
+      !obs(T_C0_B, X_cur, rig.cam0.fx, &o.cur0) || !obs(T_C1_B, X_cur, rig.cam1.fx, &o.cur1)) {
+    return std::nullopt;
+  }
+  return o;
+}
+
+}  // namespace
+
+TEST(StereoRefinement, NoiseFreeConvergesToTheTruthFromAPerturbedStart) {
+  const calib::StereoRig rig = syntheticRig();
+  std::mt19937 rng(31);
+  const SE3 T_true = truePose(1).inverse();  // X_c = T_c_p X_p
+  std::vector<Vec3> X;
+  std::vector<StereoPairObservation> obs;
+  for (const Vec3& p : worldPoints(150, rng)) {
+    if (const auto o = observePair(rig, p, T_true, 0.0, rng)) {
+      X.push_back(p);
+      obs.push_back(*o);
+    }
+  }
+  ASSERT_GT(X.size(), 50u);
+  const SE3 start = SE3(expSO3(Vec3(0.01, -0.008, 0.005)), Vec3(0.03, -0.02, 0.01)) * T_true;
+  std::vector<Vec3> X_start = X;
+  for (Vec3& p : X_start) p *= 1.02;  // depths off by 2 %
+  const auto r =
+      refineStereoMotion(start, X_start, obs, rig.T_B_C0.inverse(), rig.T_B_C1().inverse(),
+                         rig.cam0.fx, rig.cam1.fx, StereoRefinementOptions{30, 1.0});
+  ASSERT_TRUE(r.has_value());
+  const SE3 e = T_true.inverse() * r->T_c_p;
+  EXPECT_LT(e.translation().norm(), 1e-6);
+  EXPECT_LT(logSO3(e.quaternion()).norm(), 1e-7);
+  EXPECT_LT(r->rms_px_after, 1e-4);
+  EXPECT_GT(r->rms_px_before, 1.0);
+}
+
+TEST(StereoRefinement, BeatsTheWeightedSvdOnNoisyStereoPoints) {
+  // 0.3 px noise, points 2-8 m, 11 cm baseline: the SVD (7.10)-(7.17) on triangulated points
+  // against the reprojection refinement from the SVD's answer, over 20 draws.
+  const calib::StereoRig rig = syntheticRig();
+  const RigProjections P = rigProjections(rig);
+  const SE3 T_C0_B = rig.T_B_C0.inverse(), T_C1_B = rig.T_B_C1().inverse();
+  const SE3 T_true = truePose(1).inverse();
+  std::vector<double> svd_err, ba_err;
+  for (int trial = 0; trial < 20; ++trial) {
+    std::mt19937 rng(100 + trial);
+    std::vector<Vec3> X_p, X_c, X_ref;
+    std::vector<double> w;
+    std::vector<StereoPairObservation> obs;
+    for (const Vec3& p : worldPoints(120, rng)) {
+      const auto o = observePair(rig, p, T_true, 0.3, rng);
+      if (!o) continue;
+      const auto a = calib::triangulateLinear(P.P0, P.P1, o->ref0, o->ref1);
+      const auto b = calib::triangulateLinear(P.P0, P.P1, o->cur0, o->cur1);
+      if (!a || !b) continue;
+      X_p.push_back(*a);
+      X_c.push_back(*b);
+      const double zp = (T_C0_B * *a).z(), zc = (T_C0_B * *b).z();
+      w.push_back(1.0 / (std::pow(zp, 4) + std::pow(zc, 4)));
+      obs.push_back(*o);
+    }
+    ASSERT_GT(X_p.size(), 40u);
+    const auto svd = alignPointSets(X_p, X_c, &w);
+    ASSERT_TRUE(svd.has_value());
+    const auto ba =
+        refineStereoMotion(svd->T_c_p, X_p, obs, T_C0_B, T_C1_B, rig.cam0.fx, rig.cam1.fx);
+    ASSERT_TRUE(ba.has_value());
+    svd_err.push_back((T_true.inverse() * svd->T_c_p).translation().norm());
+    ba_err.push_back((T_true.inverse() * ba->T_c_p).translation().norm());
+    EXPECT_LE(ba->rms_px_after, ba->rms_px_before);
+  }
+  std::sort(svd_err.begin(), svd_err.end());
+  std::sort(ba_err.begin(), ba_err.end());
+  std::printf(
+      "[ figures  ] 0.3 px noise, 20 draws: median translation error SVD %.2f mm, "
+      "refined %.2f mm\n",
+      svd_err[10] * 1e3, ba_err[10] * 1e3);
+  EXPECT_LT(ba_err[10], 0.5 * svd_err[10]);
+}
+
+TEST(StereoRefinement, RejectsTooFewPoints) {
+  const calib::StereoRig rig = syntheticRig();
+  EXPECT_FALSE(refineStereoMotion(SE3(), {Vec3(1, 0, 5), Vec3(0, 1, 5)},
+                                  std::vector<StereoPairObservation>(2), rig.T_B_C0.inverse(),
+                                  rig.T_B_C1().inverse(), 458.0, 458.0)
+                   .has_value());
 }

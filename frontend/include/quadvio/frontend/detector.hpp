@@ -14,10 +14,15 @@ namespace quadvio::frontend {
 
 struct DetectorOptions {
   int max_corners_per_quadrant = 150;  ///< book: 150 candidates per region
-  double quality_level = 0.01;         ///< relative to the best corner's Shi-Tomasi score
-  double min_distance_px = 10.0;       ///< between any two returned features
-  int block_size = 3;                  ///< px, side of the Shi-Tomasi averaging window
-  int border_px = 8;                   ///< no features this close to the image edge
+  /// At most this many features per quadrant after detection, existing ones included: the best
+  /// candidates (by Shi-Tomasi score) fill each quadrant up to it, and a quadrant that already
+  /// holds this many is not searched at all. 0 = keep every candidate (the book). LK's cost grows
+  /// with the number of features, so this sets the frontend's speed.
+  int max_features_per_quadrant = 60;
+  double quality_level = 0.01;    ///< relative to the best corner's Shi-Tomasi score
+  double min_distance_px = 10.0;  ///< between any two returned features
+  int block_size = 3;             ///< px, side of the Shi-Tomasi averaging window
+  int border_px = 8;              ///< no features this close to the image edge
   /// Absolute floor on the corner's smaller structure-tensor eigenvalue, in (grey level / px)^2
   /// (central differences averaged over a 7x7 window). quality_level is relative to the best
   /// corner, so on a black, saturated or flat frame it would accept sensor noise; this does not.
@@ -30,7 +35,9 @@ struct DetectorOptions {
 std::ostream& operator<<(std::ostream& os, const DetectorOptions& o);
 
 /// Corners in `gray` (CV_8UC1), at least min_distance_px from each other and from any of
-/// `existing` (features already tracked). Output in pixel coordinates, sub-pixel refined.
+/// `existing` (features already tracked), at most max_features_per_quadrant per quadrant with the
+/// existing ones counted. Output in pixel coordinates, sub-pixel refined, quadrant by quadrant and
+/// best first within a quadrant.
 /// Throws quadvio::Error for an empty or non-8-bit image.
 std::vector<cv::Point2f> detectQuadrantCorners(const cv::Mat& gray, const DetectorOptions& options,
                                                const std::vector<cv::Point2f>& existing = {});

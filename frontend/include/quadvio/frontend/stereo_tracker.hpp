@@ -24,11 +24,24 @@ struct TrackerOptions {
   DetectorOptions detector;
   /// Re-detect when fewer features than this survive temporal tracking (book: 150).
   int min_tracked = 150;
-  int lk_window_px = 21;      ///< side of the square LK window
+  int lk_window_px = 15;      ///< side of the square LK window (px; 11 suits 376x240)
   int lk_pyramid_levels = 3;  ///< levels above the full-resolution image
   /// Levels of the backward (check) pass. It starts at the feature's origin, where a correct
   /// forward match converges at once, so it needs no coarse levels; fewer levels halve its cost.
   int lk_backward_pyramid_levels = 0;
+  /// Levels of the stereo (left -> right) LK for features matched in the previous frame: it starts
+  /// from last frame's disparity moved by the temporal flow, within a pixel or two of the answer,
+  /// so the coarse levels (which cost as much as the fine one) are not needed. New features start
+  /// from the point-at-infinity guess and use lk_pyramid_levels.
+  int lk_stereo_prior_levels = 1;
+  /// When fewer than this fraction of the temporal tracks succeed (the image moved further than
+  /// the pyramid reaches), the failed ones are tracked again from the global shift between the
+  /// two images (phase correlation on a coarse pyramid level). 0 = never.
+  double temporal_retry_below = 0.5;
+  /// A feature that found no right match is searched for again only every this many frames (it
+  /// is usually outside the right camera's view or occluded there, and a failing LK search runs
+  /// all its iterations on every level). 1 = every frame.
+  int stereo_retry_every = 4;
   int lk_max_iterations = 30;   ///< per pyramid level
   double lk_epsilon_px = 0.01;  ///< LK stops when the update is smaller than this
   /// OpenCV's minEigThreshold: smallest eigenvalue of LK's 2x2 normal matrix (5.48) divided by
@@ -69,6 +82,7 @@ struct TrackerStats {
   int stereo_matched = 0;  ///< features with a right pixel
   int rejected_forward_backward = 0;  ///< temporal + stereo
   int rejected_epipolar = 0;
+  int temporal_retried = 0;  ///< temporal tracks tried again from the global shift
   bool detection_ran = false;
   int bridged_frames = 0;  ///< consecutive unusable frames before this one
 };
@@ -110,18 +124,26 @@ class StereoTracker {
     bool has_right;
     cv::Point2f right;
     int age;
+    int stereo_misses;  // consecutive frames without a right match
   };
-  void trackTemporal(const std::vector<cv::Mat>& pyramid, std::vector<Track>* tracks);
+  void trackTemporal(std::vector<Track>* tracks);
   void detectNew(const cv::Mat& left, std::vector<Track>* tracks);
-  void matchStereo(const std::vector<cv::Mat>& left_pyramid, const cv::Mat& right,
-                   std::vector<Track>* tracks);
+  void matchStereo(const cv::Mat& right, std::vector<Track>* tracks);
   cv::Point2f stereoGuess(const cv::Point2f& left) const;
 
   calib::StereoRig rig_;
   TrackerOptions options_;
   Mat3 E_C1_C0_;
   std::vector<Track> prev_tracks_;
-  std::vector<cv::Mat> prev_pyramid_;
+  // LK pyramids with derivatives, built once per image: the current left one serves the temporal
+  // and the stereo LK and becomes the next frame's previous one (the buffers are swapped, not
+  // reallocated).
+  std::vector<cv::Mat> pyramid_, prev_pyramid_, right_pyramid_;
+  cv::Mat right_normalised_;
+  // Scratch buffers of the LK calls, kept to avoid reallocating them every frame.
+  std::vector<cv::Point2f> p0_, p1_, back_;
+  std::vector<uchar> st_fwd_, st_bwd_;
+  std::vector<float> err_;
   bool have_prev_ = false;
   bool have_time_ = false;
   Timestamp prev_t_ns_ = 0;

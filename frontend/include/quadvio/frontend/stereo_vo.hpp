@@ -14,6 +14,7 @@
 #include "quadvio/calib/triangulation.hpp"
 #include "quadvio/core/measurements.hpp"
 #include "quadvio/frontend/rigid_alignment.hpp"
+#include "quadvio/frontend/stereo_refinement.hpp"
 
 namespace quadvio {
 class ConfigNode;
@@ -26,7 +27,7 @@ struct StereoVoOptions {
   double max_depth_m = 20.0;  ///< and farther than this (depth noise grows with depth^2)
   /// Inlier test of RANSAC: the previous point moved by the hypothesis must reproject within this
   /// distance of the current observation, in both the left and the right image (pixels).
-  double ransac_threshold_px = 2.0;
+  double ransac_threshold_px = 1.0;
   int ransac_max_iterations = 200;
   double ransac_confidence = 0.999;
   std::uint64_t ransac_seed = 1;
@@ -37,12 +38,18 @@ struct StereoVoOptions {
   /// of frame-to-frame motions, one link per frame. "keyframe": the reference frame is kept while
   /// at least keyframe_min_overlap of its points are still matched (and the fit is ok), so a
   /// still or slow camera does not accumulate per-frame noise; (7.20) gets one link per keyframe.
-  std::string reference_mode = "keyframe";
+  std::string reference_mode = "previous_frame";
   double keyframe_min_overlap = 0.7;  ///< matched / reference points, in [0, 1]
   /// Weights of the refit on the inliers. "none": the book's plain (7.11)-(7.14).
   /// "depth_variance": each pair weighted by 1 / (z_p^4 + z_c^4) (z = depth in C0), the inverse
   /// of its stereo depth variance up to a constant, since depth noise grows with z^2.
   std::string weighting = "depth_variance";
+  /// What follows RANSAC. "none": the book, the SVD refit on the inliers is the answer.
+  /// "stereo_ba": the refit is refined jointly with the inliers' 3-D points on their reprojection
+  /// errors in both cameras of both frames (refineStereoMotion, Huber at refine_huber_px).
+  std::string refinement = "stereo_ba";
+  int refine_max_iterations = 10;
+  double refine_huber_px = 1.0;  ///< px
 
   /// Reads a `vo:` mapping. Absent keys keep the defaults above; unknown keys and out-of-range
   /// values throw ConfigError.
@@ -76,7 +83,9 @@ struct StereoVoResult {
   int matched = 0;             ///< of those, also triangulated in the reference frame
   double rms_m = 0.0;          ///< sqrt of (7.11) over the inliers
   int ransac_iterations = 0;
-  double vo_ms = 0.0;  ///< wall time of process()
+  bool refined = false;              ///< refinement "stereo_ba" ran and was kept
+  double reprojection_rms_px = 0.0;  ///< inliers, 4 views, after the refinement (or the refit)
+  double vo_ms = 0.0;                ///< wall time of process()
 };
 const char* toString(VoMeasurement::Status s);
 
@@ -109,6 +118,7 @@ class StereoVo {
   SE3 T_W_B_;
   SE3 T_W_Bref_;  // pose of the reference frame
   bool initialised_ = false;
+  int failed_fits_ = 0;  // consecutive frames whose fit to the reference failed
   std::unordered_map<std::uint64_t, Point> reference_;
 };
 
