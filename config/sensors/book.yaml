@@ -28,3 +28,17 @@ camera:
   rate_hz: 13
   rig: ../rigs/book_uEye_stereo.yaml
   pixel_noise_px: 0.5
+# The monocular camera of chapter 6 (§5.4: Sony CTDM-5351, 640 x 480, under the vehicle pointing
+# down; §6.1: vision feedback at 15 Hz). K of (5.19), calibrated by the book at 752 x 582 and used
+# unchanged at 640 x 480, so the principal point is off-centre; the book gives no distortion.
+# Off by default (the chapter-7 stereo platform does not carry it); `quadvio sim --down-camera`
+# turns it on.
+down_camera:
+  enabled: false
+  rate_hz: 15
+  resolution: [640, 480]
+  intrinsics: [615.33303, 614.07367, 377.68498, 289.88436]  # fx, fy, cx, cy (pixels), (5.19)
+  distortion: [0, 0, 0, 0, 0]                              # k1, k2, p1, p2, k3
+  T_B_C:                    # 8 cm under the IMU; z_C down, x_C to the body's right, y_C backwards
+    translation_m: [0.0, 0.0, -0.08]
+    rpy_deg: [180.0, 0.0, -90.0]

@@ -51,6 +51,9 @@ PhysicsWorld::PhysicsWorld(Duration step_ns, double gravity_m_s2)
     : impl_(std::make_unique<Impl>()), step_ns_(step_ns) {
   if (step_ns <= 0) throw Error("PhysicsWorld: step must be positive");
   impl_->world.setGravity(btVector3(0, 0, -gravity_m_s2));
+  // Static bodies never move: refresh only the active (vehicle's) bounding box each step instead
+  // of all of them (Bullet's default); same contacts, same ray tests.
+  impl_->world.setForceUpdateAllAabbs(false);
   btRigidBody::btRigidBodyConstructionInfo info(0.0, &impl_->ground_motion, &impl_->ground_shape);
   impl_->ground = std::make_unique<btRigidBody>(info);
   impl_->world.addRigidBody(impl_->ground.get());

@@ -387,6 +387,7 @@ GrayImage Renderer::render(const SE3& T_W_C, DepthImage* depth) const {
   std::vector<const QuadC*> local_aa;
   auto shading = [&](int ty) {
     for (int v = ty * kTile; v < std::min(h, (ty + 1) * kTile); ++v) {
+      const bool inner_row = v % kTile != 0 && v % kTile != kTile - 1 && v + 1 < h;
       for (int u = 0; u < w; ++u) {
         const size_t i = static_cast<size_t>(v) * w + u;
         if (std::isnan(bx_[i])) {
@@ -394,7 +395,12 @@ GrayImage Renderer::render(const SE3& T_W_C, DepthImage* depth) const {
         }
         const int k = hit[i];
         bool edge = false;
-        if (options_.antialias_edges) {
+        // Inside a tile that one rectangle covers alone, every 4-neighbour sees the same
+        // rectangle: no silhouette there, no need to look.
+        const int uu = u % kTile;
+        const bool inner = inner_row && uu != 0 && uu != kTile - 1 && u + 1 < w &&
+                           single_cover[static_cast<size_t>(ty) * tiles_x_ + u / kTile] != 0;
+        if (options_.antialias_edges && !inner) {
           // A silhouette: the neighbour sees another rectangle at another depth (creases where two
           // rectangles meet, e.g. wall and floor, are continuous and left alone).
           const float wi = inv_depth[i];

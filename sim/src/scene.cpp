@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 
 #include "quadvio/core/error.hpp"
 
@@ -94,7 +95,7 @@ int Scene::addSurface(const SE3& T_W_S, const TexturedSurface& surface, bool dec
   const int index = addQuad(q);
   if (add_landmarks) {
     for (const auto& c : surface.corners_m) {
-      landmarks_.push_back(Landmark{landmarks_.size(), q.pointW(c.x(), c.y())});
+      landmarks_.push_back(Landmark{landmarks_.size(), q.pointW(c.x(), c.y()), index});
     }
   }
   return index;
@@ -195,33 +196,187 @@ std::vector<SceneBox> Scene::collisionBoxes(double wall_thickness_m) const {
   return out;
 }
 
-std::optional<RayHit> Scene::intersect(const Vec3& origin_W, const Vec3& dir_W,
-                                       double max_range_m) const {
+namespace {
+
+/// Rectangle `index` against the unit ray (o, d): replaces `best` when hit nearer. The one
+/// arithmetic of Scene::intersect and ViewRayIndex::intersect, so that both give the same bits.
+inline void testQuad(const Quad& q, int index, const Vec3& o, const Vec3& d, double max_range_m,
+                     std::optional<RayHit>& best) {
+  const Vec3 n = q.normalW();
+  const double nd = n.dot(d);
+  if (!(nd < 0.0)) {
+    return;  // parallel or seen from behind
+  }
+  const double r = n.dot(q.origin_W - o) / nd;
+  if (!(r >= 0.0) || r > max_range_m || (best && r >= best->range_m)) {
+    return;
+  }
+  const Vec3 p = o + r * d;
+  const double s = q.axis_u_W.dot(p - q.origin_W);
+  const double t = q.axis_v_W.dot(p - q.origin_W);
+  if (s < 0.0 || t < 0.0 || s > q.size_u_m || t > q.size_v_m) {
+    return;
+  }
+  best = RayHit{r, p, n, index};
+}
+
+Vec3 unitRay(const Vec3& origin_W, const Vec3& dir_W) {
   const double len = dir_W.norm();
   if (!(len > 0.0) || !origin_W.allFinite() || !dir_W.allFinite()) {
     throw Error("Scene::intersect: the ray needs a finite origin and a non-zero direction");
   }
-  const Vec3 d = dir_W / len;
+  return dir_W / len;
+}
+
+}  // namespace
+
+std::optional<RayHit> Scene::intersect(const Vec3& origin_W, const Vec3& dir_W,
+                                       double max_range_m) const {
+  const Vec3 d = unitRay(origin_W, dir_W);
   std::optional<RayHit> best;
   for (size_t i = 0; i < quads_.size(); ++i) {
-    const Quad& q = quads_[i];
-    const Vec3 n = q.normalW();
-    const double nd = n.dot(d);
-    if (!(nd < 0.0)) {
-      continue;  // parallel or seen from behind
-    }
-    const double r = n.dot(q.origin_W - origin_W) / nd;
-    if (!(r >= 0.0) || r > max_range_m || (best && r >= best->range_m)) {
-      continue;
-    }
-    const Vec3 p = origin_W + r * d;
-    const double s = q.axis_u_W.dot(p - q.origin_W);
-    const double t = q.axis_v_W.dot(p - q.origin_W);
-    if (s < 0.0 || t < 0.0 || s > q.size_u_m || t > q.size_v_m) {
-      continue;
-    }
-    best = RayHit{r, p, n, static_cast<int>(i)};
+    testQuad(quads_[i], static_cast<int>(i), origin_W, d, max_range_m, best);
   }
+  return best;
+}
+
+ViewRayIndex::ViewRayIndex(const Scene& scene, const Vec3& origin_W, const Quat& q_W_C,
+                           const Eigen::Vector2d& lo, const Eigen::Vector2d& hi, int cells_x,
+                           int cells_y, double near_m)
+    : scene_(scene),
+      origin_W_(origin_W),
+      R_C_W_(q_W_C.normalized().toRotationMatrix().transpose()),
+      lo_(lo),
+      hi_(hi),
+      cells_x_(cells_x),
+      cells_y_(cells_y) {
+  if (!origin_W.allFinite() || !q_W_C.coeffs().allFinite() || !lo.allFinite() || !hi.allFinite() ||
+      !(hi.x() > lo.x()) || !(hi.y() > lo.y()) || cells_x < 1 || cells_y < 1 || !(near_m > 0.0)) {
+    throw Error(
+        "ViewRayIndex: needs a finite origin and rotation, lo < hi, at least one cell and "
+        "near_m > 0");
+  }
+  cell_w_ = (hi.x() - lo.x()) / cells_x;
+  cell_h_ = (hi.y() - lo.y()) / cells_y;
+  // |p| / z_C of any direction inside the grid: bounds how far a point with z_C < near_m can be.
+  const double k = std::sqrt(1.0 + std::max(lo.x() * lo.x(), hi.x() * hi.x()) +
+                             std::max(lo.y() * lo.y(), hi.y() * hi.y()));
+  constexpr double kMargin = 1e-7;  // normalised units (~4e-5 px at f = 370 px): rounding
+  const size_t num_cells = static_cast<size_t>(cells_x) * static_cast<size_t>(cells_y);
+  // Cell ranges per rectangle (x0, x1, y0, y1), then the cells' lists in compressed rows.
+  struct Span {
+    int quad, x0, x1, y0, y1;
+  };
+  std::vector<Span> spans;
+  const auto cellX = [&](double x) {
+    return std::clamp(static_cast<int>(std::floor((x - lo_.x()) / cell_w_)), 0, cells_x_ - 1);
+  };
+  const auto cellY = [&](double y) {
+    return std::clamp(static_cast<int>(std::floor((y - lo_.y()) / cell_h_)), 0, cells_y_ - 1);
+  };
+  const auto& quads = scene.quads();
+  reaches_grid_.assign(quads.size(), 0);
+  facing_.reserve(quads.size());
+  spans.reserve(quads.size());
+  for (size_t i = 0; i < quads.size(); ++i) {
+    const Quad& q = quads[i];
+    // Seen from behind (or edge-on beyond the plane): Scene::intersect's range n.(o_q - o) / nd
+    // is negative for every ray it does not reject already for nd >= 0.
+    if (q.normalW().dot(q.origin_W - origin_W) > 0.0) {
+      continue;
+    }
+    const int index = static_cast<int>(i);
+    facing_.push_back(index);
+    // Within near_m * k of the origin, hits may have z_C < near_m: such a rectangle goes in
+    // every cell.
+    const Vec3 rel = origin_W - q.origin_W;
+    const double s = std::clamp(q.axis_u_W.dot(rel), 0.0, q.size_u_m);
+    const double t = std::clamp(q.axis_v_W.dot(rel), 0.0, q.size_v_m);
+    if ((q.pointW(s, t) - origin_W).norm() <= near_m * k * (1.0 + 1e-6) + 1e-9) {
+      spans.push_back({index, 0, cells_x_ - 1, 0, cells_y_ - 1});
+      reaches_grid_[i] = 1;
+      continue;
+    }
+    // Every hit has z_C >= near_m: it lies in the rectangle clipped at z_C = near_m, whose
+    // projection is inside the projected vertices' bounding box.
+    const Vec3 corners[4] = {R_C_W_ * (q.origin_W - origin_W),
+                             R_C_W_ * (q.pointW(q.size_u_m, 0.0) - origin_W),
+                             R_C_W_ * (q.pointW(q.size_u_m, q.size_v_m) - origin_W),
+                             R_C_W_ * (q.pointW(0.0, q.size_v_m) - origin_W)};
+    double bx0 = std::numeric_limits<double>::max(), by0 = bx0;
+    double bx1 = -std::numeric_limits<double>::max(), by1 = bx1;
+    bool any = false;
+    const auto add = [&](const Vec3& p) {
+      bx0 = std::min(bx0, p.x() / p.z());
+      bx1 = std::max(bx1, p.x() / p.z());
+      by0 = std::min(by0, p.y() / p.z());
+      by1 = std::max(by1, p.y() / p.z());
+      any = true;
+    };
+    for (int c = 0; c < 4; ++c) {
+      const Vec3& a = corners[c];
+      const Vec3& b = corners[(c + 1) % 4];
+      const bool a_in = a.z() >= near_m, b_in = b.z() >= near_m;
+      if (a_in) add(a);
+      if (a_in != b_in) add(a + (near_m - a.z()) / (b.z() - a.z()) * (b - a));
+    }
+    if (!any) {
+      continue;  // wholly nearer than near_m along z_C: only rays outside the grid reach it
+    }
+    bx0 -= kMargin + kMargin * std::abs(bx0);
+    by0 -= kMargin + kMargin * std::abs(by0);
+    bx1 += kMargin + kMargin * std::abs(bx1);
+    by1 += kMargin + kMargin * std::abs(by1);
+    if (bx1 < lo_.x() || bx0 > hi_.x() || by1 < lo_.y() || by0 > hi_.y()) {
+      continue;
+    }
+    reaches_grid_[i] = 1;
+    spans.push_back({index, cellX(bx0), cellX(bx1), cellY(by0), cellY(by1)});
+  }
+  cell_begin_.assign(num_cells + 1, 0);
+  for (const Span& sp : spans) {
+    for (int cy = sp.y0; cy <= sp.y1; ++cy) {
+      for (int cx = sp.x0; cx <= sp.x1; ++cx)
+        ++cell_begin_[static_cast<size_t>(cy * cells_x_ + cx) + 1];
+    }
+  }
+  for (size_t c = 0; c < num_cells; ++c) cell_begin_[c + 1] += cell_begin_[c];
+  cell_quads_.resize(static_cast<size_t>(cell_begin_[num_cells]));
+  std::vector<int> fill(cell_begin_.begin(), cell_begin_.end() - 1);
+  for (const Span& sp : spans) {  // ascending quad order, so each cell's list is sorted
+    for (int cy = sp.y0; cy <= sp.y1; ++cy) {
+      for (int cx = sp.x0; cx <= sp.x1; ++cx) {
+        cell_quads_[static_cast<size_t>(fill[static_cast<size_t>(cy * cells_x_ + cx)]++)] = sp.quad;
+      }
+    }
+  }
+}
+
+double ViewRayIndex::meanQuadsPerCell() const {
+  return static_cast<double>(cell_quads_.size()) / static_cast<double>(cells_x_ * cells_y_);
+}
+
+std::optional<RayHit> ViewRayIndex::intersect(const Vec3& dir_W, double max_range_m) const {
+  const Vec3 d = unitRay(origin_W_, dir_W);
+  const auto& quads = scene_.quads();
+  std::optional<RayHit> best;
+  const Vec3 d_C = R_C_W_ * d;
+  if (d_C.z() > 0.0) {
+    const double x = d_C.x() / d_C.z(), y = d_C.y() / d_C.z();
+    if (x >= lo_.x() && x <= hi_.x() && y >= lo_.y() && y <= hi_.y()) {
+      const int cx =
+          std::clamp(static_cast<int>(std::floor((x - lo_.x()) / cell_w_)), 0, cells_x_ - 1);
+      const int cy =
+          std::clamp(static_cast<int>(std::floor((y - lo_.y()) / cell_h_)), 0, cells_y_ - 1);
+      const size_t c = static_cast<size_t>(cy * cells_x_ + cx);
+      for (int k = cell_begin_[c]; k < cell_begin_[c + 1]; ++k) {
+        const int i = cell_quads_[static_cast<size_t>(k)];
+        testQuad(quads[static_cast<size_t>(i)], i, origin_W_, d, max_range_m, best);
+      }
+      return best;
+    }
+  }
+  for (int i : facing_) testQuad(quads[static_cast<size_t>(i)], i, origin_W_, d, max_range_m, best);
   return best;
 }
 

@@ -46,7 +46,7 @@ std::uint64_t sensorSeed(std::uint64_t run_seed, const std::string& sensor) {
 
 SensorSuiteParams loadSensorSuite(const std::string& path) {
   const ConfigNode root = ConfigNode::loadFile(path);
-  root.requireOnlyKeys({"imu", "attitude", "ultrasonic", "camera"});
+  root.requireOnlyKeys({"imu", "attitude", "ultrasonic", "camera", "down_camera"});
   SensorSuiteParams s;
   const ConfigNode imu = root.child("imu");
   imu.requireOnlyKeys({"rate_hz", "gyroscope_noise_density", "gyroscope_random_walk",
@@ -88,7 +88,55 @@ SensorSuiteParams loadSensorSuite(const std::string& path) {
   s.camera.rate_hz = cam.getDouble("rate_hz", 0.1, 1000.0);
   s.camera.rig_file = cam.getString("rig");
   s.camera.pixel_noise_px = cam.getDouble("pixel_noise_px", 0.0, 10.0);
+
+  if (root.has("down_camera")) {
+    const ConfigNode dc = root.child("down_camera");
+    dc.requireOnlyKeys({"enabled", "rate_hz", "resolution", "intrinsics", "distortion", "T_B_C"});
+    DownCameraSimParams& d = s.down_camera;
+    d.enabled = dc.getBool("enabled");
+    d.rate_hz = dc.getDouble("rate_hz", 0.1, 1000.0);
+    const auto res = dc.getDoubleList("resolution", 2);
+    const auto k = dc.getDoubleList("intrinsics", 4);
+    const auto dist = dc.getDoubleList("distortion", 5);
+    if (!(res[0] >= 1 && res[1] >= 1 && res[0] <= 10000 && res[1] <= 10000) ||
+        res[0] != std::floor(res[0]) || res[1] != std::floor(res[1])) {
+      throw ConfigError(dc.where("resolution") + ": expected two positive whole numbers");
+    }
+    if (!(k[0] > 0.0 && k[1] > 0.0)) {
+      throw ConfigError(dc.where("intrinsics") + ": fx and fy must be positive");
+    }
+    d.camera.width = static_cast<int>(res[0]);
+    d.camera.height = static_cast<int>(res[1]);
+    d.camera.fx = k[0];
+    d.camera.fy = k[1];
+    d.camera.cx = k[2];
+    d.camera.cy = k[3];
+    d.camera.k1 = dist[0];
+    d.camera.k2 = dist[1];
+    d.camera.p1 = dist[2];
+    d.camera.p2 = dist[3];
+    d.camera.k3 = dist[4];
+    d.T_B_C = mountingFromConfig(dc, "T_B_C");
+  }
   return s;
+}
+
+AslCameraCalibration aslCalibration(const DownCameraSimParams& p) {
+  if (p.camera.k3 != 0.0) {
+    throw Error(
+        "down_camera: an ASL sensor.yaml holds four radial-tangential coefficients; k3 "
+        "must be 0");
+  }
+  AslCameraCalibration a;
+  a.camera_model = "pinhole";
+  a.distortion_model = "radial-tangential";
+  a.intrinsics = {p.camera.fx, p.camera.fy, p.camera.cx, p.camera.cy};
+  a.distortion = {p.camera.k1, p.camera.k2, p.camera.p1, p.camera.p2};
+  a.width = p.camera.width;
+  a.height = p.camera.height;
+  a.rate_hz = p.rate_hz;
+  a.T_B_C = p.T_B_C;
+  return a;
 }
 
 ImuSimulator::ImuSimulator(const ImuSimParams& p, std::uint64_t seed, double g)
@@ -173,6 +221,9 @@ SensorSchedule::SensorSchedule(const SensorSuiteParams& p, std::uint64_t seed, d
       next_range_(initial.t_ns),
       imu_start_(initial) {
   if (!(p.camera.rate_hz > 0.0)) throw Error("camera: rate must be positive");
+  if (p.down_camera.enabled && !(p.down_camera.rate_hz > 0.0)) {
+    throw Error("down_camera: rate must be positive");
+  }
   for (Duration d : {imu_period_, attitude_period_, range_period_}) {
     if (d % step_ns != 0) {
       throw Error("simulator: sensor period " + std::to_string(d) +
@@ -202,6 +253,14 @@ void SensorSchedule::emit(const TrueState& truth, SensorSink* sink, const RayFn&
   if (truth.t_ns >= next_cam) {
     sink->onCameraTrigger(truth);
     ++camera_index_;
+  }
+  if (p_.down_camera.enabled) {
+    const Timestamp next_down = static_cast<Timestamp>(
+        std::ceil(static_cast<double>(down_camera_index_) * 1e9 / p_.down_camera.rate_hz));
+    if (truth.t_ns >= next_down) {
+      sink->onDownCameraTrigger(truth);
+      ++down_camera_index_;
+    }
   }
 }
 

@@ -65,6 +65,13 @@ Texture::Texture(int width, int height, std::vector<std::uint8_t> texels) {
     }
     levels_.push_back(std::move(dst));
   }
+  for (size_t i = 0; i < levels_.size(); ++i) {
+    const TextureLevel& l = levels_[i];
+    sampling_.push_back({256.0f / static_cast<float>(1 << i),
+                         256.0f * static_cast<float>(l.width - 1),
+                         256.0f * static_cast<float>(l.height - 1)});
+  }
+  max_lod_ = static_cast<float>(levels_.size() - 1);
 }
 
 TexturedSurface makeMosaic(double size_u_m, double size_v_m, double texels_per_m,

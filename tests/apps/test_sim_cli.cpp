@@ -85,6 +85,44 @@ TEST(SimCli, SameSeedGivesByteIdenticalDatasetsAndGroundTruth) {
   EXPECT_EQ(ds.stereoPairs().size(), 40u);
   EXPECT_EQ(ds.imu().size(), 600u);
   EXPECT_EQ(ds.groundTruth().size(), 300u);
+  // And `quadvio dataset-info --strict` lists no problem.
+  std::string info;
+  ASSERT_EQ(runQuadvio("dataset-info --strict " + (a / "ds").string() + " --json " +
+                           (a / "info.json").string(),
+                       &info),
+            0)
+      << info;
+  EXPECT_NE(info.find("Problems: none"), std::string::npos) << info;
+  const auto j = nlohmann::json::parse(readFile(a / "info.json"));
+  EXPECT_TRUE(j["problems"].empty()) << j["problems"].dump();
+}
+
+TEST(SimCli, ReplaysTheV1_02Flight) {
+  QUADVIO_REQUIRE_DATA(imuGtDataset());
+  const fs::path out = scratchDir("replay");
+  std::string log;
+  ASSERT_EQ(runQuadvio("sim --scenario replay_v1_02 --duration 5 -q --out " +
+                           (out / "out").string() + " --save-dataset " + (out / "ds").string(),
+                       &log),
+            0)
+      << log;
+  const auto gt = readTum((out / "out/groundtruth.tum").string());
+  ASSERT_EQ(gt.size(), 500u);  // 100 Hz for 5 s
+  // start_at_origin: the replayed flight starts above (0, 0) and then moves.
+  EXPECT_LT(gt.front().T_W_B.translation().head<2>().norm(), 0.01);  // spline: least squares
+  double moved = 0;
+  for (const auto& p : gt) {
+    moved = std::max(moved, (p.T_W_B.translation() - gt.front().T_W_B.translation()).norm());
+  }
+  EXPECT_GT(moved, 0.2);
+  const auto stats = nlohmann::json::parse(readFile(out / "out/stats.json"));
+  EXPECT_FALSE(stats["crashed"].get<bool>());
+  EXPECT_EQ(stats["camera_frames"].get<int>(), 66);  // 13 Hz for 5 s, t = 0 included
+  AslReadOptions ro;
+  ro.strict = true;
+  const AslDataset ds = AslDataset::open((out / "ds").string(), ro);
+  EXPECT_TRUE(ds.report().problems.empty());
+  EXPECT_EQ(ds.imu().size(), 1000u);
 }
 
 TEST(SimCli, BadArgumentsFailClearly) {

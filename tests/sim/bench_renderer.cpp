@@ -5,8 +5,10 @@
 
 #include <cmath>
 
+#include "quadvio/calib/rig_io.hpp"
 #include "quadvio/sim/renderer.hpp"
 #include "quadvio/sim/scene.hpp"
+#include "quadvio/sim/sensors.hpp"
 
 namespace quadvio::sim {
 namespace {
@@ -104,6 +106,37 @@ void BM_RenderMonoEurocCamera(benchmark::State& state) {
   state.SetItemsProcessed(static_cast<int64_t>(state.iterations()));
 }
 BENCHMARK(BM_RenderMonoEurocCamera)->Unit(benchmark::kMillisecond);
+
+// The `hover` scenario's view: the shipped rig file (T_B_C0 of (7.4)), body level at 1.5 m facing
+// the far wall, small rocking as in flight. Arg: 1 = also the 640 x 480 downward camera (5.19).
+void BM_RenderHoverView(benchmark::State& state) {
+  const Scene scene = makeIndoorRoom(SceneOptions{});
+  const calib::StereoRig rig =
+      calib::loadStereoRig(std::string(QUADVIO_SOURCE_DIR) + "/config/rigs/book_uEye_stereo.yaml");
+  const StereoRenderer renderer(scene, rig);
+  const SensorSuiteParams sensors =
+      loadSensorSuite(std::string(QUADVIO_SOURCE_DIR) + "/config/sensors/book.yaml");
+  const Renderer down(scene, sensors.down_camera.camera);
+  const bool with_down = state.range(0) != 0;
+  std::vector<SE3> poses;
+  for (int i = 0; i < 64; ++i) {
+    const double a = 2.0 * M_PI * i / 64.0;
+    poses.emplace_back(expSO3(Vec3(0.02 * std::sin(a), 0.02 * std::cos(2 * a), 0.05 * std::sin(a))),
+                       Vec3(0.05 * std::cos(a), 0.05 * std::sin(a), 1.5));
+  }
+  size_t i = 0;
+  for (auto _ : state) {
+    const SE3& T_W_B = poses[i++ % poses.size()];
+    StereoFrame f = renderer.render(0, T_W_B);
+    benchmark::DoNotOptimize(f.left.pixels->data());
+    if (with_down) {
+      GrayImage d = down.render(T_W_B * sensors.down_camera.T_B_C);
+      benchmark::DoNotOptimize(d.pixels->data());
+    }
+  }
+  state.SetItemsProcessed(static_cast<int64_t>(state.iterations()));
+}
+BENCHMARK(BM_RenderHoverView)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void BM_BuildIndoorRoom(benchmark::State& state) {
   for (auto _ : state) {

@@ -1,6 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <cstdio>
+#include <random>
+
 #include "quadvio/calib/rig_io.hpp"
+#include "quadvio/core/error.hpp"
 #include "quadvio/sim/feature_camera.hpp"
 #include "test_util.hpp"
 
@@ -109,4 +113,92 @@ TEST(FeatureCamera, NoiseHasTheConfiguredSigmaAndIsSeeded) {
     }
   }
   EXPECT_NEAR(std::sqrt(sq / n), 0.5, 0.02);
+}
+
+TEST(ViewRayIndex, SameHitsAsSceneIntersectBitForBit) {
+  // Rays from many viewpoints (some a few millimetres from a surface, so the near-origin path
+  // is used), inside and outside the grid, forward and backward: the index must give exactly
+  // Scene::intersect's answer.
+  const Scene scene = makeIndoorRoom(SceneOptions{});
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> ux(-2.9, 4.9), uy(-4.4, 1.4), uz(0.05, 2.95);
+  std::uniform_real_distribution<double> angle(-M_PI, M_PI), unit(-1.0, 1.0);
+  const Eigen::Vector2d lo(-0.5, -0.4), hi(0.55, 0.35);  // about the book camera's view
+  int rays = 0, hits = 0, in_grid = 0;
+  double quads_per_cell = 0.0, facing = 0.0;
+  int views = 0;
+  for (int view = 0; view < 200; ++view) {
+    Vec3 origin(ux(rng), uy(rng), uz(rng));
+    if (view % 10 == 0) {
+      // 3 mm in front of a box face.
+      const SceneBox& b = scene.boxes()[static_cast<size_t>(view / 10) % scene.boxes().size()];
+      origin = b.T_W_box * Vec3(b.half_extents_m.x() + 0.003, 0.0, 0.0);
+    }
+    const Quat q_W_C(expSO3(Vec3(angle(rng), angle(rng), angle(rng))));
+    const ViewRayIndex index(scene, origin, q_W_C, lo, hi);
+    quads_per_cell += index.meanQuadsPerCell();
+    facing += index.facingQuads();
+    ++views;
+    for (int k = 0; k < 200; ++k) {
+      Vec3 d_C(0.7 * unit(rng), 0.5 * unit(rng), 1.0);              // mostly in the grid
+      if (k % 4 == 3) d_C = Vec3(unit(rng), unit(rng), unit(rng));  // any direction
+      if (d_C.x() >= lo.x() && d_C.x() <= hi.x() && d_C.y() >= lo.y() && d_C.y() <= hi.y() &&
+          d_C.z() == 1.0) {
+        ++in_grid;
+      }
+      const Vec3 dir_W = q_W_C * d_C;
+      const double max_range = k % 5 == 0 ? 1.0 : 1e9;
+      const auto a = scene.intersect(origin, dir_W, max_range);
+      const auto b = index.intersect(dir_W, max_range);
+      ++rays;
+      ASSERT_EQ(a.has_value(), b.has_value()) << "view " << view << " ray " << k;
+      if (!a) continue;
+      ++hits;
+      EXPECT_EQ(a->quad, b->quad);
+      EXPECT_EQ(a->range_m, b->range_m);
+      EXPECT_EQ(a->p_W, b->p_W);
+      EXPECT_EQ(a->normal_W, b->normal_W);
+    }
+  }
+  std::printf(
+      "[ figures  ] %d rays (%d in the grid), %d hits: identical; %.1f of %zu rectangles face "
+      "a viewpoint, %.1f per grid cell\n",
+      rays, in_grid, hits, facing / views, scene.quads().size(), quads_per_cell / views);
+  EXPECT_GT(hits, rays / 2);
+  EXPECT_GT(in_grid, rays / 4);
+  EXPECT_LT(quads_per_cell / views, facing / views);  // the grid prunes
+  EXPECT_THROW(ViewRayIndex(scene, Vec3::Zero(), Quat::Identity(), hi, lo), Error);
+  EXPECT_THROW(ViewRayIndex(scene, Vec3::Zero(), Quat::Identity(), lo, hi).intersect(Vec3::Zero()),
+               Error);
+}
+
+TEST(FeatureCamera, RayIndexGivesTheSameTracksAsBruteForce) {
+  const Scene scene = makeIndoorRoom(SceneOptions{});
+  const calib::StereoRig rig = bookRig();
+  FeatureCameraOptions o;
+  FeatureCameraOptions brute = o;
+  brute.use_ray_index = false;
+  FeatureCamera fast(scene, rig, o, 11), slow(scene, rig, brute, 11);
+  size_t total = 0;
+  for (int k = 0; k < 40; ++k) {
+    const double t = 0.25 * k;
+    TrueState s;
+    s.t_ns = fromSeconds(t);
+    s.T_W_B = SE3(expSO3(Vec3(0.1 * std::sin(t), 0.08 * std::cos(1.3 * t), 0.7 * t)),
+                  Vec3(1.2 * std::sin(0.5 * t), -1.5 + 1.5 * std::cos(0.4 * t),
+                       0.3 + 1.0 * (1 + std::sin(0.9 * t))));
+    const FrameTracks a = fast.observe(s), b = slow.observe(s);
+    ASSERT_EQ(a.features.size(), b.features.size()) << "frame " << k;
+    for (size_t i = 0; i < a.features.size(); ++i) {
+      EXPECT_EQ(a.features[i].id, b.features[i].id);
+      EXPECT_EQ(a.features[i].left_px, b.features[i].left_px);
+      EXPECT_EQ(a.features[i].right_px.has_value(), b.features[i].right_px.has_value());
+      if (a.features[i].right_px && b.features[i].right_px) {
+        EXPECT_EQ(*a.features[i].right_px, *b.features[i].right_px);
+      }
+      EXPECT_EQ(a.features[i].age, b.features[i].age);
+    }
+    total += a.features.size();
+  }
+  EXPECT_GT(total, 40u * 100u);
 }

@@ -13,6 +13,7 @@
 #include "quadvio/core/error.hpp"
 #include "quadvio/sim/renderer.hpp"
 #include "quadvio/sim/scene.hpp"
+#include "quadvio/sim/sensors.hpp"
 
 namespace quadvio::sim {
 namespace {
@@ -364,4 +365,99 @@ TEST(Renderer, RejectsBadInput) {
 }
 
 }  // namespace
+}  // namespace quadvio::sim
+
+namespace quadvio::sim {
+
+// The downward camera of the sensor suite (issue 4: 640 x 480, K of (5.19), looking down).
+TEST(DownCamera, IntrinsicsAndMountingFromTheSensorSuite) {
+  const SensorSuiteParams s =
+      loadSensorSuite(std::string(QUADVIO_SOURCE_DIR) + "/config/sensors/book.yaml");
+  const DownCameraSimParams& d = s.down_camera;
+  EXPECT_FALSE(d.enabled);  // off by default (docs/sim.md)
+  EXPECT_EQ(d.rate_hz, 15.0);
+  EXPECT_EQ(d.camera.width, 640);
+  EXPECT_EQ(d.camera.height, 480);
+  // (5.19)
+  EXPECT_EQ(d.camera.fx, 615.33303);
+  EXPECT_EQ(d.camera.fy, 614.07367);
+  EXPECT_EQ(d.camera.cx, 377.68498);
+  EXPECT_EQ(d.camera.cy, 289.88436);
+  EXPECT_EQ(d.camera.k1, 0.0);
+  // Optical axis down the body's z, image right along the body's right (-y_B), image down
+  // towards the body's back (-x_B).
+  const Mat3 R = d.T_B_C.rotationMatrix();
+  EXPECT_LT((R.col(2) - Vec3(0, 0, -1)).norm(), 1e-12);
+  EXPECT_LT((R.col(0) - Vec3(0, -1, 0)).norm(), 1e-12);
+  EXPECT_LT((R.col(1) - Vec3(-1, 0, 0)).norm(), 1e-12);
+  const AslCameraCalibration a = aslCalibration(d);
+  EXPECT_EQ(a.width, 640);
+  EXPECT_EQ(a.intrinsics, (std::vector<double>{615.33303, 614.07367, 377.68498, 289.88436}));
+}
+
+TEST(DownCamera, ProjectsKnownFloorPointsAndSeesThePad) {
+  const SensorSuiteParams s =
+      loadSensorSuite(std::string(QUADVIO_SOURCE_DIR) + "/config/sensors/book.yaml");
+  const DownCameraSimParams& d = s.down_camera;
+  SceneOptions o;
+  o.landing_pad = true;
+  o.landing_pad_centre_W = Eigen::Vector2d(0.2, -0.1);
+  const Scene scene = makeIndoorRoom(o);
+  const Renderer renderer(scene, d.camera);
+  // Level body at 1.5 m over the pad, yawed.
+  const SE3 T_W_B(expSO3(Vec3(0, 0, 0.3)), Vec3(0.2, -0.1, 1.5));
+  const SE3 T_W_C = T_W_B * d.T_B_C;
+  const SE3 T_C_W = T_W_C.inverse();
+  DepthImage depth;
+  const GrayImage img = renderer.render(T_W_C, &depth);
+  ASSERT_EQ(img.width, 640);
+  ASSERT_EQ(img.height, 480);
+  // The floor point straight under the camera is at the principal point, at the camera's height.
+  const Vec3 nadir_W(T_W_C.translation().x(), T_W_C.translation().y(), 0.0);
+  const Eigen::Vector2d nadir_px = d.camera.project(T_C_W * nadir_W);
+  EXPECT_NEAR(nadir_px.x(), d.camera.cx, 1e-9);
+  EXPECT_NEAR(nadir_px.y(), d.camera.cy, 1e-9);
+  // Known floor points (away from the pad): the ray through their pixel ends on them.
+  const double h = T_W_C.translation().z();
+  for (const Eigen::Vector2d& px : {Eigen::Vector2d(40, 30), Eigen::Vector2d(600, 450),
+                                    Eigen::Vector2d(620, 20), Eigen::Vector2d(10, 470)}) {
+    const Vec3 b = *d.camera.unproject(px);
+    const Vec3 dir_W = T_W_C.quaternion() * b;
+    const Vec3 p_W = T_W_C.translation() - (h / dir_W.z()) * dir_W;  // on z = 0
+    EXPECT_NEAR(p_W.z(), 0.0, 1e-12);
+    EXPECT_LT((d.camera.project(T_C_W * p_W) - px).norm(), 1e-9);
+    const float z = depth.at(static_cast<int>(px.x()), static_cast<int>(px.y()));
+    EXPECT_NEAR(z, (T_C_W * p_W).z(), 1e-4);
+  }
+  // A point ahead of the body is in the upper half of the image, one to its right on the right.
+  const Eigen::Vector2d ahead = d.camera.project(T_C_W * (T_W_B * Vec3(0.3, 0, -1.2)));
+  const Eigen::Vector2d right = d.camera.project(T_C_W * (T_W_B * Vec3(0, -0.3, -1.2)));
+  EXPECT_LT(ahead.y(), d.camera.cy - 100);
+  EXPECT_GT(right.x(), d.camera.cx + 100);
+  // The pad's dark circles: intensity-weighted centroids match the projected centres (a circle
+  // parallel to the image plane images as a circle about its centre's projection).
+  const LandingPadInfo& pad = *scene.landingPad();
+  double worst = 0.0;
+  for (size_t i = 0; i < pad.circle_centres_W.size(); ++i) {
+    const Eigen::Vector2d c = d.camera.project(T_C_W * pad.circle_centres_W[i]);
+    ASSERT_TRUE(d.camera.inImage(c, 60)) << c.transpose();
+    const double r_px = pad.circle_radii_m[i] * d.camera.fx / (T_C_W * pad.circle_centres_W[i]).z();
+    const int win = static_cast<int>(std::ceil(r_px * 1.35));
+    double sw = 0, su = 0, sv = 0;
+    for (int v = static_cast<int>(c.y()) - win; v <= static_cast<int>(c.y()) + win; ++v) {
+      for (int u = static_cast<int>(c.x()) - win; u <= static_cast<int>(c.x()) + win; ++u) {
+        const double w = std::max(0.0, 200.0 - img.at(u, v));  // dark is heavy
+        sw += w;
+        su += w * u;
+        sv += w * v;
+      }
+    }
+    ASSERT_GT(sw, 0.0);
+    worst = std::max(worst, (Eigen::Vector2d(su / sw, sv / sw) - c).norm());
+  }
+  std::printf("[ figures  ] downward camera, pad circles: centroid vs projection max %.3f px\n",
+              worst);
+  EXPECT_LT(worst, 0.5);
+}
+
 }  // namespace quadvio::sim

@@ -5,6 +5,7 @@
 
 #include "quadvio/core/asl_dataset.hpp"
 #include "quadvio/core/error.hpp"
+#include "quadvio/core/trajectory_io.hpp"
 #include "quadvio/sim/replay.hpp"
 #include "quadvio/sim/scenario.hpp"
 #include "test_util.hpp"
@@ -146,4 +147,68 @@ TEST(Replay, SynthesisedImuResemblesTheRealOne) {
       rms, sig);
   ASSERT_GT(n, 5000);
   EXPECT_LT(rms, 0.25 * sig);
+}
+
+TEST(Replay, TumAndEurocGroundTruthFilesReplayTheSameFlight) {
+  // A `kind: replay` scenario may name a TUM file or an EuRoC ground-truth CSV: the V1_02 flight
+  // written as TUM replays as its CSV does (TUM keeps 9 decimals: sub-micrometre differences).
+  const std::string csv =
+      quadvio::test::imuGtDataset() + "/mav0/state_groundtruth_estimate0/data.csv";
+  QUADVIO_REQUIRE_DATA(csv);
+  const auto dir = quadvio::test::scratchDir("tum");
+  const auto from_csv = readTrajectoryFile(csv);
+  writeTum((dir / "v1_02.tum").string(), from_csv);
+  const std::string text = quadvio::test::readFile(std::string(QUADVIO_SOURCE_DIR) +
+                                                   "/config/scenarios/replay_v1_02.yaml");
+  const auto scenarioNaming = [&](const std::string& file, const std::string& name) {
+    std::string t = text;
+    const size_t a = t.find("trajectory: ");
+    t.replace(a, t.find('\n', a) - a, "trajectory: " + file);
+    for (const char* key : {"../vehicles/", "../sensors/"}) {
+      const size_t p = t.find(key);
+      t.replace(p, 3, std::string(QUADVIO_SOURCE_DIR) + "/config/");
+    }
+    quadvio::test::writeFile(dir / name, t);
+    return loadScenario((dir / name).string());
+  };
+  const Scenario tum = scenarioNaming("v1_02.tum", "tum.yaml");  // relative to the scenario
+  const Scenario eu = scenarioNaming(csv, "csv.yaml");
+  EXPECT_EQ(tum.kind, "replay");
+  EXPECT_EQ(tum.trajectory_file, (dir / "v1_02.tum").string());
+  const auto from_tum = readTrajectoryFile(tum.trajectory_file);
+  ASSERT_EQ(from_tum.size(), from_csv.size());
+  for (size_t i = 0; i < from_tum.size(); ++i) {
+    ASSERT_EQ(from_tum[i].t_ns, from_csv[i].t_ns);
+    ASSERT_LT((from_tum[i].T_W_B.translation() - from_csv[i].T_W_B.translation()).norm(), 1e-6);
+    ASSERT_LT(angularDistance(from_tum[i].T_W_B.quaternion(), from_csv[i].T_W_B.quaternion()),
+              1e-6);
+  }
+  const TrajectorySpline sp_tum(from_tum, tum.knot_spacing_s), sp_csv(from_csv, eu.knot_spacing_s);
+  ReplaySimulator a(sp_tum, noiseFreeSensors(), 1), b(sp_csv, noiseFreeSensors(), 1);
+  ImuRecorder ra, rb;
+  while (a.now() < 5 * kNsPerSecond) {
+    a.step(&ra);
+    b.step(&rb);
+  }
+  ASSERT_EQ(ra.imu.size(), 1000u);
+  ASSERT_EQ(ra.imu.size(), rb.imu.size());
+  double worst_gyro = 0, worst_accel = 0;
+  for (size_t i = 0; i < ra.imu.size(); ++i) {
+    EXPECT_EQ(ra.imu[i].t_ns, rb.imu[i].t_ns);
+    worst_gyro = std::max(worst_gyro, (ra.imu[i].gyro_rad_s - rb.imu[i].gyro_rad_s).norm());
+    worst_accel = std::max(worst_accel, (ra.imu[i].accel_m_s2 - rb.imu[i].accel_m_s2).norm());
+  }
+  std::printf("[ figures  ] V1_02 replayed from TUM vs CSV: IMU differs by %.2e rad/s, %.2e m/s2\n",
+              worst_gyro, worst_accel);
+  EXPECT_LT(worst_gyro, 1e-3);
+  EXPECT_LT(worst_accel, 1e-2);
+  EXPECT_LT((a.truth().T_W_B.translation() - b.truth().T_W_B.translation()).norm(), 1e-5);
+  // A trajectory file that is neither fails naming the file.
+  quadvio::test::writeFile(dir / "bad.tum", "1.0 2.0 three\n");
+  try {
+    readTrajectoryFile((dir / "bad.tum").string());
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.tum"), std::string::npos) << e.what();
+  }
 }

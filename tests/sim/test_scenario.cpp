@@ -27,6 +27,23 @@ TEST(Scenario, ShippedScenariosLoad) {
   EXPECT_NEAR(c.initial_T_W_B.translation().z(), sq.vehicle.collision_half_extents_m.z(), 1e-12);
 }
 
+TEST(Scenario, ShippedReplayScenarioNamesTheV1_02GroundTruth) {
+  QUADVIO_REQUIRE_DATA(quadvio::test::imuGtDataset());
+  const Scenario s =
+      loadScenario(std::string(QUADVIO_SOURCE_DIR) + "/config/scenarios/replay_v1_02.yaml");
+  EXPECT_EQ(s.name, "replay_v1_02");
+  EXPECT_EQ(s.kind, "replay");
+  EXPECT_NE(s.trajectory_file.find("euroc_v1_02_imu_gt/mav0/state_groundtruth_estimate0/data.csv"),
+            std::string::npos);
+  EXPECT_EQ(s.duration_s, 40.0);
+  EXPECT_TRUE(s.start_at_origin);
+  // T_Btraj_B is a rotation: level body in the MAV's IMU frame.
+  EXPECT_LT(
+      (s.T_Btraj_B.rotationMatrix() * s.T_Btraj_B.rotationMatrix().transpose() - Mat3::Identity())
+          .norm(),
+      1e-6);
+}
+
 TEST(Scenario, BadFilesNameTheKey) {
   const auto dir = quadvio::test::scratchDir("scn");
   const std::string text =

@@ -46,6 +46,8 @@ struct Recorder : SensorSink {
   std::vector<AttitudeSample> att;
   std::vector<RangeSample> range;
   std::vector<TrueState> cam;
+  std::vector<TrueState> down;
+  void onDownCameraTrigger(const TrueState& s) override { down.push_back(s); }
   void onImu(const ImuSample& s) override { imu.push_back(s); }
   void onAttitude(const AttitudeSample& s) override { att.push_back(s); }
   void onRange(const RangeSample& s) override { range.push_back(s); }
@@ -270,6 +272,23 @@ TEST(Simulator, SensorRatesAndCameraTimes) {
   ASSERT_EQ(rec.cam.size(), 14u);                    // 13 Hz: k / 13 s for k = 0..13
   EXPECT_EQ(rec.cam[1].t_ns, fromMilliseconds(77));  // first tick at or after 76.92 ms
   EXPECT_EQ(rec.imu[0].t_ns, 0);                     // stamped at the start of its interval
+  EXPECT_TRUE(rec.down.empty());                     // the downward camera is off by default
+}
+
+TEST(Simulator, DownwardCameraTriggersAt15HzWhenEnabled) {
+  SensorSuiteParams s = noiseFree();
+  s.down_camera.enabled = true;
+  Simulator sim(airborne(1.5, s));
+  Recorder rec;
+  for (int i = 0; i < 1000; ++i) sim.step(hoverRotorSpeeds(sim.config().vehicle), &rec);
+  ASSERT_EQ(rec.down.size(), 16u);  // k / 15 s for k = 0..15
+  for (size_t k = 0; k < rec.down.size(); ++k) {
+    // The first physics tick at or after k / 15 s.
+    const Timestamp due = static_cast<Timestamp>(std::ceil(k * 1e9 / 15.0));
+    EXPECT_GE(rec.down[k].t_ns, due);
+    EXPECT_LT(rec.down[k].t_ns, due + fromMilliseconds(1));
+  }
+  EXPECT_EQ(rec.cam.size(), 14u);  // the stereo camera is unchanged
 }
 
 TEST(Simulator, SameSeedSameNoiseDifferentSeedDifferentNoise) {

@@ -44,6 +44,7 @@ struct SceneBox {
 struct Landmark {
   std::uint64_t id = 0;
   Vec3 p_W = Vec3::Zero();
+  int quad = -1;  ///< index into Scene::quads() of the surface it lies on (-1: unknown)
 };
 
 struct RayHit {
@@ -121,6 +122,45 @@ class Scene {
   std::optional<std::pair<Vec3, Vec3>> room_;
   std::optional<LandingPadInfo> landing_pad_;
   std::optional<RoadInfo> road_;
+};
+
+/// Scene::intersect for many rays from one viewpoint (the feature camera's occlusion tests),
+/// accelerated by an image-plane grid. Built once per viewpoint: the rectangles whose visible
+/// side faces the origin (no other can be hit from it: Scene::intersect's range would be
+/// negative) are projected through the frame C (z forward) onto the plane z_C = 1, clipped at
+/// z_C = near_m, and binned by their bounding boxes into a grid over [lo, hi] of normalised
+/// coordinates (x_C/z_C, y_C/z_C). A ray then tests only its cell's rectangles, in index order and
+/// with the same arithmetic as Scene::intersect, so the result is the same, bit for bit: every
+/// rectangle it can hit is in its cell (bounding boxes carry a margin for rounding; rectangles
+/// that reach within near_m of the origin are in every cell). Rays outside the grid or not
+/// pointing forward test every rectangle facing the origin.
+class ViewRayIndex {
+ public:
+  /// Throws quadvio::Error on non-finite input, an empty [lo, hi] or a grid without cells.
+  ViewRayIndex(const Scene& scene, const Vec3& origin_W, const Quat& q_W_C,
+               const Eigen::Vector2d& lo, const Eigen::Vector2d& hi, int cells_x = 16,
+               int cells_y = 12, double near_m = 0.01);
+  /// The same as scene.intersect(origin_W, dir_W, max_range_m).
+  std::optional<RayHit> intersect(const Vec3& dir_W, double max_range_m = 1e9) const;
+  const Vec3& originW() const { return origin_W_; }
+  /// False when no ray inside the grid can hit rectangle `quad` (it faces away, or it projects
+  /// outside the grid and stays farther than near_m): a point on it then projects outside.
+  bool reachesGrid(int quad) const { return reaches_grid_[static_cast<size_t>(quad)] != 0; }
+  /// Rectangles facing the origin, and the mean number per grid cell (for tests and stats).
+  int facingQuads() const { return static_cast<int>(facing_.size()); }
+  double meanQuadsPerCell() const;
+
+ private:
+  const Scene& scene_;
+  Vec3 origin_W_;
+  Mat3 R_C_W_;
+  Eigen::Vector2d lo_, hi_;
+  int cells_x_, cells_y_;
+  double cell_w_, cell_h_;
+  std::vector<int> facing_;      ///< indices of the rectangles facing the origin, ascending
+  std::vector<int> cell_begin_;  ///< CSR offsets into cell_quads_, cells_x * cells_y + 1
+  std::vector<int> cell_quads_;  ///< per cell, quad indices ascending
+  std::vector<std::uint8_t> reaches_grid_;  ///< per quad of the scene
 };
 
 /// Height of decals (landing pad, road) above the floor, and of posters in front of walls: enough

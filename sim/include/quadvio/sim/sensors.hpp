@@ -7,6 +7,7 @@
 #include <random>
 #include <string>
 
+#include "quadvio/calib/camera.hpp"
 #include "quadvio/core/asl_dataset.hpp"
 #include "quadvio/core/measurements.hpp"
 
@@ -50,12 +51,25 @@ struct CameraSimParams {
   double pixel_noise_px = 0.0;  ///< feature mode: white noise on projected landmarks
 };
 
+/// The monocular camera of the book's chapter 6 (§5.4, §6.1.2: a Sony CTDM-5351, 640 x 480,
+/// "installed in the lower part of the vehicle, placed pointing downwards"), K of (5.19).
+struct DownCameraSimParams {
+  bool enabled = false;  ///< off: no triggers (the chapter-7 stereo experiments do not carry it)
+  double rate_hz = 15.0;
+  calib::PinholeRadtan camera;
+  SE3 T_B_C;  ///< mounting; z_C is the optical axis
+};
+
 struct SensorSuiteParams {
   ImuSimParams imu;
   AttitudeSimParams attitude;
   UltrasonicSimParams ultrasonic;
   CameraSimParams camera;
+  DownCameraSimParams down_camera;
 };
+
+/// The downward camera as an ASL camera calibration (cam2/sensor.yaml of a saved dataset).
+AslCameraCalibration aslCalibration(const DownCameraSimParams& p);
 
 /// Reads config/sensors/*.yaml. Throws ConfigError naming file, line and key.
 SensorSuiteParams loadSensorSuite(const std::string& path);
@@ -126,12 +140,15 @@ class SensorSink {
   virtual void onRange(const RangeSample&) {}
   /// A synchronised stereo exposure at `truth.t_ns`; the caller renders or projects landmarks.
   virtual void onCameraTrigger(const TrueState&) {}
+  /// An exposure of the downward camera (only when it is enabled); the caller renders it.
+  virtual void onDownCameraTrigger(const TrueState&) {}
 };
 
 /// Every sensor of the suite on one clock, shared by the closed-loop Simulator and the open-loop
 /// ReplaySimulator: after each step, emit() sends what is due at the new time (IMU over the
-/// interval that just ended, attitude, ultrasonic, camera trigger at the first tick at or after
-/// k / rate, since 13 Hz does not divide 1 kHz).
+/// interval that just ended, attitude, ultrasonic, camera triggers (stereo, and the downward
+/// camera when enabled) at the first tick at or after k / rate, since 13 Hz does not divide
+/// 1 kHz).
 class SensorSchedule {
  public:
   /// Distance to the first surface along a direction, negative when none (ultrasonic rays).
@@ -152,6 +169,7 @@ class SensorSchedule {
   Duration imu_period_, attitude_period_, range_period_;
   Timestamp next_imu_, next_attitude_ = 0, next_range_ = 0;
   std::int64_t camera_index_ = 0;
+  std::int64_t down_camera_index_ = 0;
   TrueState imu_start_;
 };
 

@@ -39,18 +39,24 @@ class Texture {
   float sampleMipmapped(float x, float y, float lod) const;
 
  private:
+  struct LevelSampling {
+    float scale;           ///< 256 / 2^level: level-0 texel coordinates to 1/256 texels
+    float max_fx, max_fy;  ///< the last texel centre, in the same units
+  };
   std::vector<TextureLevel> levels_;
+  std::vector<LevelSampling> sampling_;  ///< per level, computed once (not per sample)
+  float max_lod_ = 0.0f;
 };
 
 // Inline: the renderer calls these once per pixel.
 inline float Texture::sampleBilinear(int level, float x, float y) const {
   const TextureLevel& l = levels_[static_cast<size_t>(level)];
+  const LevelSampling& m = sampling_[static_cast<size_t>(level)];
   // Fixed point with 8 fractional bits (1/256 texel, far below what corner positions need):
   // integer weights are cheaper than float ones. Texel centres of level L sit at
   // (i + 0.5) * 2^L in level-0 units.
-  const float scale = 256.0f / static_cast<float>(1 << level);
-  const float fx = std::clamp(x * scale - 128.0f, 0.0f, 256.0f * static_cast<float>(l.width - 1));
-  const float fy = std::clamp(y * scale - 128.0f, 0.0f, 256.0f * static_cast<float>(l.height - 1));
+  const float fx = std::clamp(x * m.scale - 128.0f, 0.0f, m.max_fx);
+  const float fy = std::clamp(y * m.scale - 128.0f, 0.0f, m.max_fy);
   const int X = static_cast<int>(fx);
   const int Y = static_cast<int>(fy);
   const int x0 = X >> 8;
@@ -67,16 +73,18 @@ inline float Texture::sampleBilinear(int level, float x, float y) const {
 }
 
 inline float Texture::sampleMipmapped(float x, float y, float lod) const {
-  const float max_lod = static_cast<float>(levels_.size() - 1);
-  lod = std::clamp(lod, 0.0f, max_lod);
+  lod = std::clamp(lod, 0.0f, max_lod_);
   const int l0 = static_cast<int>(lod);
   const float a = std::clamp(4.0f * (lod - static_cast<float>(l0)) - 1.5f, 0.0f, 1.0f);
-  const float v0 = sampleBilinear(l0, x, y);
   if (a <= 0.0f || l0 + 1 >= numLevels()) {
-    return v0;
+    return sampleBilinear(l0, x, y);
   }
+  if (a >= 1.0f) {
+    return sampleBilinear(l0 + 1, x, y);  // the upper level alone: no need to sample both
+  }
+  const float v0 = sampleBilinear(l0, x, y);
   const float v1 = sampleBilinear(l0 + 1, x, y);
-  return a >= 1.0f ? v1 : v0 + a * (v1 - v0);
+  return v0 + a * (v1 - v0);
 }
 
 /// A texture and how it lies on a rectangular surface of size_u_m x size_v_m, with the pattern's
