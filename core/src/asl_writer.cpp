@@ -2,6 +2,8 @@
 
 #include <charconv>
 #include <filesystem>
+#include <map>
+#include <set>
 
 #include "quadvio/core/error.hpp"
 #include "quadvio/core/image_io.hpp"
@@ -41,10 +43,19 @@ std::string list(const std::vector<double>& v) {
 
 struct AslWriter::Files {
   std::ofstream cam0, cam1, imu, gt, range;
+  std::map<std::string, std::ofstream> extra;  // AslWriterOptions::extra_cameras by name
 };
 
 AslWriter::AslWriter(const std::string& dir, const AslWriterOptions& o)
     : opt_(o), files_(std::make_unique<Files>()) {
+  std::set<std::string> names{"cam0", "cam1"};  // checked before anything is created
+  for (const auto& extra : o.extra_cameras) {
+    const std::string& cam = extra.first;
+    if (cam.empty() || cam.find('/') != std::string::npos || !names.insert(cam).second) {
+      throw Error("AslWriter: extra camera name '" + cam +
+                  "' is empty, has a '/', or repeats another camera's");
+    }
+  }
   if (fs::exists(dir) && !fs::is_empty(dir)) {
     throw Error(dir + ": exists and is not empty (refusing to overwrite a dataset)");
   }
@@ -72,6 +83,10 @@ AslWriter::AslWriter(const std::string& dir, const AslWriterOptions& o)
   if (o.cam1) {
     camYaml("cam1", *o.cam1);
     open(files_->cam1, "cam1", "#timestamp [ns],filename");
+  }
+  for (const auto& [cam, calib] : o.extra_cameras) {
+    camYaml(cam, calib);
+    open(files_->extra[cam], cam, "#timestamp [ns],filename");
   }
   if (o.imu) {
     fs::create_directories(mav0_ + "/imu0");
@@ -119,6 +134,16 @@ void AslWriter::writeStereo(const StereoFrame& f) {
   files_->cam1 << f.t_ns << "," << name << "\n";
 }
 
+void AslWriter::writeCamera(const std::string& cam, Timestamp t_ns, const GrayImage& image) {
+  const auto it = files_->extra.find(cam);
+  if (it == files_->extra.end() || !it->second.is_open()) {
+    throw Error("AslWriter: no extra camera '" + cam + "' configured");
+  }
+  const std::string name = std::to_string(t_ns) + ".png";
+  writePngGray(mav0_ + "/" + cam + "/data/" + name, image);
+  it->second << t_ns << "," << name << "\n";
+}
+
 void AslWriter::writeGroundTruth(const GroundTruthSample& g) {
   if (!files_->gt.is_open()) throw Error("AslWriter: no ground-truth folder configured");
   if (!g.v_W_m_s || !g.bias_gyro_rad_s || !g.bias_accel_m_s2) {
@@ -142,8 +167,10 @@ void AslWriter::writeRange(const RangeSample& r) {
 }
 
 void AslWriter::close() {
-  for (std::ofstream* f :
-       {&files_->cam0, &files_->cam1, &files_->imu, &files_->gt, &files_->range}) {
+  std::vector<std::ofstream*> all{&files_->cam0, &files_->cam1, &files_->imu, &files_->gt,
+                                  &files_->range};
+  for (auto& [cam, f] : files_->extra) all.push_back(&f);
+  for (std::ofstream* f : all) {
     if (f->is_open()) {
       f->flush();
       if (!*f) throw Error(mav0_ + ": a write failed (disk full?)");

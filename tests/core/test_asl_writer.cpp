@@ -1,8 +1,12 @@
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <functional>
+
 #include "quadvio/core/asl_dataset.hpp"
 #include "quadvio/core/asl_writer.hpp"
 #include "quadvio/core/error.hpp"
+#include "quadvio/core/image_io.hpp"
 #include "test_util.hpp"
 
 using namespace quadvio;
@@ -31,8 +35,9 @@ AslWriterOptions options() {
   return o;
 }
 
-void writeSmall(const std::string& dir) {
-  AslWriter w(dir, options());
+void writeSmall(const std::string& dir, const AslWriterOptions& o = options(),
+                const std::function<void(AslWriter&)>& more = {}) {
+  AslWriter w(dir, o);
   for (int i = 0; i < 40; ++i) {
     ImuSample s;
     s.t_ns = i * 5000000LL;
@@ -56,6 +61,7 @@ void writeSmall(const std::string& dir) {
     f.left = f.right = GrayImage{16, 8, px};
     w.writeStereo(f);
   }
+  if (more) more(w);
   w.close();
 }
 
@@ -101,4 +107,43 @@ TEST(AslWriter, RefusesToOverwrite) {
   const auto dir = quadvio::test::scratchDir("asl_busy");
   quadvio::test::writeFile(dir / "something", "x");
   EXPECT_THROW(AslWriter(dir.string(), options()), Error);
+}
+
+TEST(AslWriter, ExtraCameraGetsItsOwnFolderAndTheDatasetStillReadsCleanly) {
+  const auto dir = quadvio::test::scratchDir("asl_cam2") / "ds";
+  AslWriterOptions o = options();
+  AslCameraCalibration down = *o.cam0;
+  down.width = 4;
+  down.height = 2;
+  o.extra_cameras.push_back({"cam2", down});
+  writeSmall(dir.string(), o, [](AslWriter& w) {
+    auto px = std::make_shared<std::vector<std::uint8_t>>(
+        std::vector<std::uint8_t>{0, 10, 20, 30, 40, 50, 60, 70});
+    w.writeCamera("cam2", 123, GrayImage{4, 2, px});
+    w.writeCamera("cam2", 456, GrayImage{4, 2, px});
+    EXPECT_THROW(w.writeCamera("cam3", 1, GrayImage{4, 2, px}), Error);
+  });
+  EXPECT_EQ(quadvio::test::readFile(dir / "mav0/cam2/data.csv"),
+            "#timestamp [ns],filename\n123,123.png\n456,456.png\n");
+  const GrayImage img = readPngGray((dir / "mav0/cam2/data/456.png").string());
+  ASSERT_EQ(img.width, 4);
+  ASSERT_EQ(img.height, 2);
+  EXPECT_EQ(img.at(3, 1), 70);  // x 3, y 1
+  EXPECT_NE(quadvio::test::readFile(dir / "mav0/cam2/sensor.yaml").find("resolution: [4, 2]"),
+            std::string::npos);
+  AslReadOptions ro;
+  ro.strict = true;
+  const AslDataset ds = AslDataset::open(dir.string(), ro);
+  EXPECT_TRUE(ds.report().problems.empty());
+  EXPECT_EQ(ds.stereoPairs().size(), 3u);
+}
+
+TEST(AslWriter, RejectsClashingExtraCameraNames) {
+  for (const char* name : {"cam0", "", "a/b"}) {
+    AslWriterOptions o = options();
+    o.extra_cameras.push_back({name, *o.cam0});
+    const auto dir = quadvio::test::scratchDir("asl_clash") / "ds";
+    EXPECT_THROW(AslWriter(dir.string(), o), Error) << name;
+    EXPECT_FALSE(std::filesystem::exists(dir)) << name;  // refused before creating anything
+  }
 }
