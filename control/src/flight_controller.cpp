@@ -127,6 +127,9 @@ void FlightController::latchPosition(Timestamp t_ns, const StateEstimate& est,
   h.error_H_m = R_H_W * e_W.head<2>();
   h.vel_H_m_s = R_H_W * est.v_W_m_s.head<2>();
   position_.setHorizontalState(h);
+  // The held tilt depends only on the latched state: solve for it here, at the position rate,
+  // not at every attitude step (it was the largest cost of a feature-mode sim run).
+  tilt_ref_rad_ = position_.tiltReference();
   altitude_term_ = altitudePdTerm(config_.altitude, vehicle_.mass_kg, e_W.z(), est.v_W_m_s.z());
 }
 
@@ -174,8 +177,7 @@ FlightCommand FlightController::update(Timestamp t_ns, const StateEstimate& esti
   const double yaw_acc =
       anglePd(config_.yaw, wrapAngle(rpy.z() - setpoint.yaw_rad), eta_d.z());  // (6.12)
   out.euler_acc_cmd_rad_s2 = Vec3(tc.roll_acc_rad_s2, tc.pitch_acc_rad_s2, yaw_acc);
-  const Eigen::Vector2d ref = position_.tiltReference();
-  out.rpy_ref_rad = Vec3(ref.x(), ref.y(), setpoint.yaw_rad);
+  out.rpy_ref_rad = Vec3(tilt_ref_rad_.x(), tilt_ref_rad_.y(), setpoint.yaw_rad);
 
   bool tilt_limited = false;
   out.thrust_cmd_N = tiltCompensatedThrust(altitude_term_.force_N, vehicle_.mass_kg,

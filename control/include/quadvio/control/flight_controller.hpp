@@ -96,6 +96,7 @@ class FlightController {
   std::optional<Timestamp> next_position_ns_;
   AltitudePdTerm altitude_term_;
   double z_ref_m_ = 0.0;
+  Eigen::Vector2d tilt_ref_rad_ = Eigen::Vector2d::Zero();  // roll, pitch held by the laws
   bool estimate_valid_ = false;
   Duration estimate_age_ns_ = 0;
   FlightCommand last_;
