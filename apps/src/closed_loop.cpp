@@ -80,9 +80,9 @@ class LoopSink : public sim::SensorSink {
 
   // Estimates the stack has finished reach the controller `latency` after their frame.
   void collect() {
-    for (auto& [e, truth] : stack_->takeReady()) {
-      pairs_->push_back({e, truth});
-      pending_.push_back({truth.t_ns + o_.estimate_latency_ns, e});
+    for (FrameEstimate& f : stack_->takeReady()) {
+      pending_.push_back({f.truth.t_ns + o_.estimate_latency_ns, f.estimate});
+      pairs_->push_back({std::move(f.estimate), std::move(f.truth), std::move(f.vo)});
     }
   }
 
@@ -311,6 +311,40 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
     csv << "\n";
   }
   if (!csv) throw Error(dir + "/groundtruth.csv: write failed");
+  // Per camera frame: what the estimator said, what was true and what the VO measured.
+  std::ofstream fr(dir + "/frames.csv");
+  fr << "t_s,status,p_x_m,p_y_m,p_z_m,v_x_m_s,v_y_m_s,v_z_m_s,true_p_x_m,true_p_y_m,true_p_z_m,"
+        "true_v_x_m_s,true_v_y_m_s,true_v_z_m_s,vo_status,vo_p_x_m,vo_p_y_m,vo_p_z_m\n";
+  fr.precision(9);
+  const auto statusName = [](StateEstimate::Status s) {
+    switch (s) {
+      case StateEstimate::Status::kNotInitialised:
+        return "not_initialised";
+      case StateEstimate::Status::kTracking:
+        return "tracking";
+      case StateEstimate::Status::kDegraded:
+        return "degraded";
+      default:
+        return "lost";
+    }
+  };
+  for (const EstimatePair& p : r.estimate_vs_truth) {
+    fr << toSeconds(p.truth.t_ns) << "," << statusName(p.estimate.status);
+    const Vec3 pe = p.estimate.T_W_B.translation(), pt = p.truth.T_W_B.translation();
+    for (const Vec3* v : {&pe, &p.estimate.v_W_m_s, &pt, &p.truth.v_W_m_s})
+      fr << "," << v->x() << "," << v->y() << "," << v->z();
+    if (p.vo) {
+      const Vec3 pv = p.vo->T_W_B.translation();
+      fr << ","
+         << (p.vo->status == VoMeasurement::Status::kOk         ? "ok"
+             : p.vo->status == VoMeasurement::Status::kDegraded ? "degraded"
+                                                                : "lost")
+         << "," << pv.x() << "," << pv.y() << "," << pv.z() << "\n";
+    } else {
+      fr << ",none,,,\n";
+    }
+  }
+  if (!fr) throw Error(dir + "/frames.csv: write failed");
   nlohmann::ordered_json j;
   j["sim_s"] = r.sim_s;
   j["wall_s"] = r.wall_s;

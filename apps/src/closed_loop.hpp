@@ -8,6 +8,7 @@
 
 #include "quadvio/control/flight_controller.hpp"
 #include "quadvio/control/metrics.hpp"
+#include "quadvio/core/measurements.hpp"
 #include "quadvio/core/trajectory_io.hpp"
 #include "quadvio/sim/scenario.hpp"
 
@@ -29,10 +30,12 @@ struct ClosedLoopOptions {
   std::function<void(double sim_s, double duration_s)> progress;  ///< called about once per s
 };
 
-/// The estimate delivered for a camera frame, and the truth at that frame.
+/// The estimate delivered for a camera frame, the truth at that frame and the book VO's
+/// measurement of it (absent for the truth estimator).
 struct EstimatePair {
   StateEstimate estimate;
   StateEstimate truth;
+  std::optional<VoMeasurement> vo;
 };
 
 struct GroundTruthRow {
@@ -60,7 +63,8 @@ struct ClosedLoopResult {
 /// Runs one closed-loop flight. Deterministic: same options, same result.
 ClosedLoopResult runClosedLoop(const ClosedLoopOptions& options);
 
-/// groundtruth.tum, groundtruth.csv, estimate.tum and stats.json in `dir`.
+/// groundtruth.tum, groundtruth.csv, estimate.tum, frames.csv (per camera frame: truth, estimate,
+/// VO) and stats.json in `dir`.
 void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r);
 
 }  // namespace quadvio::apps

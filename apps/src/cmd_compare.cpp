@@ -1,5 +1,8 @@
 // quadvio compare: the book's estimator comparison (§7.2.4, Tables 7.1-7.2) with one more
 // contestant, in the simulated closed loop on identical sensor noise, against ground truth.
+// quadvio compare --cell runs one cell (scenario x seed x estimator) and writes it as JSON;
+// quadvio compare-merge turns cell files into the same table, JSON and report as one compare run
+// (docs/campaigns.md). Both paths go through the same cell JSON, so they agree by construction.
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -9,6 +12,7 @@
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -24,6 +28,11 @@ namespace quadvio::apps {
 
 namespace {
 
+using Json = nlohmann::ordered_json;
+
+// Format tag of a cell file; bump when the layout changes.
+constexpr int kCellFormat = 1;
+
 struct Options {
   std::string scenario;
   int seeds = 3;
@@ -33,15 +42,35 @@ struct Options {
   double settle_s = 10.0;
   double latency_ms = -1.0;
   bool open_loop = false;
+  std::string cell;  // SCENARIO:SEED:ESTIMATOR
   std::string json_path;
   std::string report_dir;
 };
 
-struct RunFigures {
-  std::map<std::string, double> v;  // the keys
-  bool failed = false;
-  std::vector<double> update_ms;
+struct MergeOptions {
+  std::vector<std::string> cells;
+  std::string json_path;
+  std::string report_dir;
 };
+
+// Per-run figures: the keys, in table order.
+const std::vector<std::string>& runKeys() {
+  static const std::vector<std::string> k = {
+      "vel_rmse_mps",  "pos_rmse_m",  "ate_m",     "x_mean_m", "x_std_m",
+      "y_mean_m",      "y_std_m",     "ez_mean_m", "ez_std_m", "roll_std_deg",
+      "pitch_std_deg", "yaw_std_deg", "nees_pos"};
+  return k;
+}
+
+// Columns of a cell's time series (one row per camera frame once the estimator reports a state).
+const std::vector<std::string>& seriesColumns() {
+  static const std::vector<std::string> c = {
+      "t_s",          "p_x_m",        "p_y_m",        "p_z_m",         "v_x_m_s",
+      "v_y_m_s",      "v_z_m_s",      "true_p_x_m",   "true_p_y_m",    "true_p_z_m",
+      "true_v_x_m_s", "true_v_y_m_s", "true_v_z_m_s", "true_roll_deg", "true_pitch_deg",
+      "true_yaw_deg", "setpoint_z_m"};
+  return c;
+}
 
 double percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
@@ -50,27 +79,114 @@ double percentile(std::vector<double> v, double q) {
   return v[i];
 }
 
-RunFigures figures(const ClosedLoopResult& r, const sim::Scenario& sc, double settle_s) {
-  RunFigures f;
-  f.update_ms = r.update_ms;
-  const Timestamp from = fromSeconds(settle_s);
+// A double as JSON: NaN (a figure that does not exist) is null.
+Json number(double v) {
+  return std::isfinite(v) ? Json(v) : Json(nullptr);
+}
+double fromJson(const Json& j) {
+  return j.is_number() ? j.get<double>() : NAN;
+}
+
+// Everything a cell's figures depend on besides its seed and estimator: cells merge only when
+// these agree.
+struct Setup {
+  sim::Scenario scenario;
+  control::FlightControllerConfig controller;
+  double latency_s = 0.0;
+  double settle_s = 10.0;
+  bool open_loop = false;
+};
+
+Setup makeSetup(const std::string& scenario, const Options& o) {
+  Setup s;
+  s.scenario = sim::loadScenario(resolveConfig("scenarios", scenario));
+  if (o.open_loop && s.scenario.kind != "replay") {
+    throw Error("--open-loop needs a replay scenario (kind: replay), e.g. replay_v1_02; '" +
+                s.scenario.name + "' is " + s.scenario.kind);
+  }
+  if (!o.open_loop && s.scenario.kind == "replay") {
+    throw Error("scenario '" + s.scenario.name + "' is a replay: pass --open-loop");
+  }
+  s.controller = control::loadFlightControllerConfig(resolveConfig("controllers", o.controller));
+  s.latency_s = o.latency_ms >= 0 ? o.latency_ms * 1e-3 : 1.0 / s.scenario.sensors.camera.rate_hz;
+  s.settle_s = o.settle_s;
+  s.open_loop = o.open_loop;
+  return s;
+}
+
+Json setupJson(const Setup& s) {
+  Json j;
+  j["scenario"] = s.scenario.name;
+  j["controller"] = s.controller.lawName();
+  j["latency_s"] = s.latency_s;
+  j["settle_s"] = s.settle_s;
+  j["open_loop"] = s.open_loop;
+  return j;
+}
+
+void checkEstimatorName(const std::string& n) {
+  const auto available = estimatorNames();
+  if (std::find(available.begin(), available.end(), n) == available.end()) {
+    std::string list;
+    for (const auto& a : available) list += (list.empty() ? "" : ", ") + a;
+    throw Error("unknown estimator '" + n + "' (available: " + list + ")");
+  }
+}
+
+// One closed-loop (or replayed) run and its figures, as the cell JSON that compare-merge reads.
+Json runCell(const Setup& s, const std::string& estimator, std::uint64_t seed) {
+  ClosedLoopOptions lo;
+  lo.scenario = s.scenario;
+  lo.seed = seed;
+  lo.controller = s.controller;
+  lo.estimator = estimator;
+  lo.config_dir = configDir();
+  lo.camera_mode = "features";
+  lo.estimate_latency_ns = fromSeconds(s.latency_s);
+  const ClosedLoopResult r = runClosedLoop(lo);
+
+  const Timestamp from = fromSeconds(s.settle_s);
   const control::RunMetrics m =
-      control::computeRunMetrics(r.samples, sc.vehicle.mass_kg, 9.81, from);
-  f.v = {{"x_mean_m", m.x_mean_m},         {"x_std_m", m.x_std_m},
-         {"y_mean_m", m.y_mean_m},         {"y_std_m", m.y_std_m},
-         {"ez_mean_m", m.ez_mean_m},       {"ez_std_m", m.ez_std_m},
-         {"roll_std_deg", m.roll_std_deg}, {"pitch_std_deg", m.pitch_std_deg},
-         {"yaw_std_deg", m.yaw_std_deg}};
+      control::computeRunMetrics(r.samples, s.scenario.vehicle.mass_kg, 9.81, from);
+  std::map<std::string, double> v = {
+      {"x_mean_m", m.x_mean_m},         {"x_std_m", m.x_std_m},
+      {"y_mean_m", m.y_mean_m},         {"y_std_m", m.y_std_m},
+      {"ez_mean_m", m.ez_mean_m},       {"ez_std_m", m.ez_std_m},
+      {"roll_std_deg", m.roll_std_deg}, {"pitch_std_deg", m.pitch_std_deg},
+      {"yaw_std_deg", m.yaw_std_deg}};
   // Estimate against truth at the frames, once the estimator reports a state.
   double sq_p = 0, sq_v = 0, nees = 0, worst = 0;
   int n = 0, n_nees = 0;
+  bool non_finite = false;
   std::vector<StampedPose> gt, est;
+  std::vector<std::vector<double>> series(seriesColumns().size());
   for (const EstimatePair& p : r.estimate_vs_truth) {
-    if (p.truth.t_ns < from || p.estimate.status == StateEstimate::Status::kNotInitialised)
-      continue;
-    const Vec3 dp = p.estimate.T_W_B.translation() - p.truth.T_W_B.translation();
+    if (p.estimate.status == StateEstimate::Status::kNotInitialised) continue;
+    const Vec3 pe = p.estimate.T_W_B.translation(), pt = p.truth.T_W_B.translation();
+    const Vec3 rpy = rollPitchYawFromRotation(p.truth.T_W_B.rotationMatrix()) * 180.0 / M_PI;
+    const double t_s = toSeconds(p.truth.t_ns);
+    const double row[] = {t_s,
+                          pe.x(),
+                          pe.y(),
+                          pe.z(),
+                          p.estimate.v_W_m_s.x(),
+                          p.estimate.v_W_m_s.y(),
+                          p.estimate.v_W_m_s.z(),
+                          pt.x(),
+                          pt.y(),
+                          pt.z(),
+                          p.truth.v_W_m_s.x(),
+                          p.truth.v_W_m_s.y(),
+                          p.truth.v_W_m_s.z(),
+                          rpy.x(),
+                          rpy.y(),
+                          rpy.z(),
+                          s.scenario.setpointAt(t_s).p_W_m.z()};
+    for (size_t c = 0; c < series.size(); ++c) series[c].push_back(row[c]);
+    if (p.truth.t_ns < from) continue;
+    const Vec3 dp = pe - pt;
     if (!dp.allFinite()) {
-      f.failed = true;
+      non_finite = true;
       continue;
     }
     sq_p += dp.squaredNorm();
@@ -85,151 +201,135 @@ RunFigures figures(const ClosedLoopResult& r, const sim::Scenario& sc, double se
     gt.push_back({p.truth.t_ns, p.truth.T_W_B});
     est.push_back({p.estimate.t_ns, p.estimate.T_W_B});
   }
-  f.v["pos_rmse_m"] = n ? std::sqrt(sq_p / n) : NAN;
-  f.v["vel_rmse_mps"] = n ? std::sqrt(sq_v / n) : NAN;
-  f.v["nees_pos"] = n_nees ? nees / n_nees : NAN;
-  f.v["ate_m"] = NAN;
+  v["pos_rmse_m"] = n ? std::sqrt(sq_p / n) : NAN;
+  v["vel_rmse_mps"] = n ? std::sqrt(sq_v / n) : NAN;
+  v["nees_pos"] = n_nees ? nees / n_nees : NAN;
+  v["ate_m"] = NAN;
   if (gt.size() >= 3) {
     EvalOptions eo;
     eo.align = AlignMode::kPosYaw;
     eo.max_dt_ns = fromMilliseconds(1);
     eo.rpe_lengths_m = {};
     try {
-      f.v["ate_m"] = evaluateTrajectories(gt, est, eo).ate_rmse_m;
+      v["ate_m"] = evaluateTrajectories(gt, est, eo).ate_rmse_m;
     } catch (const Error&) {
       // Degenerate trajectory (e.g. no spread): ATE stays NaN, reported as null.
     }
   }
   // A failure: the vehicle crashed, or the estimate diverged (2 m off the truth).
-  f.failed = f.failed || r.crashed || n == 0 || worst > 2.0;
-  return f;
+  const bool failed = non_finite || r.crashed || n == 0 || worst > 2.0;
+
+  Json j;
+  j["quadvio_compare_cell"] = kCellFormat;
+  j["setup"] = setupJson(s);
+  j["seed"] = seed;
+  j["estimator"] = estimator;
+  j["failed"] = failed;
+  j["crashed"] = r.crashed;
+  j["max_position_error_m"] = worst;
+  Json f;
+  for (const auto& k : runKeys()) f[k] = number(v[k]);
+  j["figures"] = f;
+  j["update_ms"] = r.update_ms;
+  Json sj;
+  for (size_t c = 0; c < series.size(); ++c) {
+    Json col = Json::array();
+    for (double x : series[c]) col.push_back(number(x));
+    sj[seriesColumns()[c]] = std::move(col);
+  }
+  j["series"] = std::move(sj);
+  return j;
 }
 
-int run(const Options& o) {
-  const sim::Scenario scenario = sim::loadScenario(resolveConfig("scenarios", o.scenario));
-  if (o.open_loop && scenario.kind != "replay") {
-    throw Error("--open-loop needs a replay scenario (kind: replay), e.g. replay_v1_02; '" +
-                scenario.name + "' is " + scenario.kind);
+// The figures and report of a set of cells: what `compare` prints after its runs and what
+// `compare-merge` prints from cell files. Estimators in estimatorNames() order, seeds ascending.
+int summarise(std::vector<Json> cells, const std::string& json_path,
+              const std::string& report_dir) {
+  if (cells.empty()) throw Error("no cells to summarise");
+  const Json setup = cells.front()["setup"];
+  std::vector<std::string> names;
+  std::set<std::uint64_t> seeds;
+  for (const Json& c : cells) {
+    const std::string n = c["estimator"].get<std::string>();
+    if (std::find(names.begin(), names.end(), n) == names.end()) names.push_back(n);
+    seeds.insert(c["seed"].get<std::uint64_t>());
   }
-  if (!o.open_loop && scenario.kind == "replay") {
-    throw Error("scenario '" + scenario.name + "' is a replay: pass --open-loop");
-  }
-  std::vector<std::string> names = o.estimators;
-  const auto available = estimatorNames();
-  if (names.empty()) {
-    for (const auto& n : available)
-      if (n != "vo") names.push_back(n);
-  }
-  for (const auto& n : names) {
-    if (std::find(available.begin(), available.end(), n) == available.end()) {
-      std::string list;
-      for (const auto& a : available) list += (list.empty() ? "" : ", ") + a;
-      throw Error("unknown estimator '" + n + "' (available: " + list + ")");
-    }
-  }
-  const control::FlightControllerConfig controller =
-      control::loadFlightControllerConfig(resolveConfig("controllers", o.controller));
-  const double latency_s =
-      o.latency_ms >= 0 ? o.latency_ms * 1e-3 : 1.0 / scenario.sensors.camera.rate_hz;
-
-  // Cells: seed x estimator, each an independent deterministic run.
-  struct Cell {
-    std::string estimator;
-    std::uint64_t seed;
-    RunFigures fig;
-    ClosedLoopResult result;  // kept for the first seed (plots)
+  const auto order = estimatorNames();
+  const auto rank = [&](const std::string& n) {
+    return std::find(order.begin(), order.end(), n) - order.begin();
   };
-  std::vector<Cell> cells;
-  for (int k = 0; k < o.seeds; ++k)
-    for (const auto& n : names)
-      cells.push_back({n, scenario.seed + static_cast<std::uint64_t>(k), {}, {}});
-  std::atomic<size_t> next{0};
-  std::atomic<int> done{0};
-  std::mutex io;
-  std::string error;
-  auto worker = [&] {
-    for (size_t i = next++; i < cells.size(); i = next++) {
-      Cell& c = cells[i];
-      try {
-        ClosedLoopOptions lo;
-        lo.scenario = scenario;
-        lo.seed = c.seed;
-        lo.controller = controller;
-        lo.estimator = c.estimator;
-        lo.config_dir = configDir();
-        lo.camera_mode = "features";
-        lo.estimate_latency_ns = fromSeconds(latency_s);
-        ClosedLoopResult r = runClosedLoop(lo);
-        c.fig = figures(r, scenario, o.settle_s);
-        if (c.seed == scenario.seed) c.result = std::move(r);
-      } catch (const std::exception& e) {
-        std::lock_guard<std::mutex> lock(io);
-        if (error.empty())
-          error = c.estimator + " seed " + std::to_string(c.seed) + ": " + e.what();
-      }
-      std::lock_guard<std::mutex> lock(io);
-      std::fprintf(stderr, "\rcompare: %d/%zu runs done   ", ++done, cells.size());
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int j = 0; j < std::max(1, o.jobs); ++j) pool.emplace_back(worker);
-  for (auto& t : pool) t.join();
-  std::fprintf(stderr, "\n");
-  if (!error.empty()) throw Error(error);
+  std::sort(names.begin(), names.end(),
+            [&](const std::string& a, const std::string& b) { return rank(a) < rank(b); });
+  std::sort(cells.begin(), cells.end(), [&](const Json& a, const Json& b) {
+    const auto sa = a["seed"].get<std::uint64_t>(), sb = b["seed"].get<std::uint64_t>();
+    if (sa != sb) return sa < sb;
+    return rank(a["estimator"].get<std::string>()) < rank(b["estimator"].get<std::string>());
+  });
+  const std::uint64_t first_seed = *seeds.begin();
+  const double latency_s = setup["latency_s"].get<double>();
+  const double settle_s = setup["settle_s"].get<double>();
+  const std::string scenario = setup["scenario"].get<std::string>();
+  const std::string controller = setup["controller"].get<std::string>();
 
-  // Means over seeds of each run's figures; failures counted; update times pooled.
-  const std::vector<std::string> keys = {
-      "vel_rmse_mps",  "pos_rmse_m",  "ate_m",     "x_mean_m", "x_std_m",
-      "y_mean_m",      "y_std_m",     "ez_mean_m", "ez_std_m", "roll_std_deg",
-      "pitch_std_deg", "yaw_std_deg", "nees_pos"};
-  nlohmann::ordered_json j;
-  j["scenario"] = scenario.name;
-  j["seeds"] = o.seeds;
-  j["controller"] = controller.lawName();
+  // Means over seeds of each run's figures (failed runs excluded); failures counted; update
+  // times pooled.
+  Json j;
+  j["scenario"] = scenario;
+  j["seeds"] = seeds.size();
+  j["seed_values"] = std::vector<std::uint64_t>(seeds.begin(), seeds.end());
+  j["controller"] = controller;
   j["latency_s"] = latency_s;
-  j["settle_s"] = o.settle_s;
+  j["settle_s"] = settle_s;
+  j["open_loop"] = setup["open_loop"];
   std::map<std::string, std::map<std::string, double>> table;
   for (const auto& n : names) {
     std::map<std::string, double> sum;
     std::map<std::string, int> cnt;
     int failures = 0;
     std::vector<double> ms;
-    for (const Cell& c : cells) {
-      if (c.estimator != n) continue;
-      if (c.fig.failed) ++failures;
-      ms.insert(ms.end(), c.fig.update_ms.begin(), c.fig.update_ms.end());
-      if (c.fig.failed) continue;
-      for (const auto& k : keys) {
-        const auto it = c.fig.v.find(k);
-        if (it != c.fig.v.end() && std::isfinite(it->second)) {
-          sum[k] += it->second;
+    for (const Json& c : cells) {
+      if (c["estimator"] != n) continue;
+      const bool failed = c["failed"].get<bool>();
+      if (failed) ++failures;
+      for (const Json& x : c["update_ms"]) ms.push_back(x.get<double>());
+      if (failed) continue;
+      for (const auto& k : runKeys()) {
+        const double x = fromJson(c["figures"][k]);
+        if (std::isfinite(x)) {
+          sum[k] += x;
           ++cnt[k];
         }
       }
     }
-    nlohmann::ordered_json e;
-    for (const auto& k : keys) {
-      if (cnt[k]) {
-        e[k] = sum[k] / cnt[k];
-        table[n][k] = sum[k] / cnt[k];
-      } else {
-        e[k] = nullptr;
-        table[n][k] = NAN;
-      }
+    Json e;
+    for (const auto& k : runKeys()) {
+      table[n][k] = cnt[k] ? sum[k] / cnt[k] : NAN;
+      e[k] = number(table[n][k]);
     }
-    e["update_ms_median"] = percentile(ms, 0.5);
-    e["update_ms_p99"] = percentile(ms, 0.99);
-    e["failures"] = failures;
     table[n]["update_ms_median"] = percentile(ms, 0.5);
     table[n]["update_ms_p99"] = percentile(ms, 0.99);
     table[n]["failures"] = failures;
+    e["update_ms_median"] = table[n]["update_ms_median"];
+    e["update_ms_p99"] = table[n]["update_ms_p99"];
+    e["failures"] = failures;
     j["estimators"][n] = e;
   }
+  // Which runs failed, and how far off they were: a failure count alone does not say why.
+  Json failed_runs = Json::array();
+  for (const Json& c : cells) {
+    if (!c["failed"].get<bool>()) continue;
+    Json fr;
+    fr["estimator"] = c["estimator"];
+    fr["seed"] = c["seed"];
+    fr["crashed"] = c["crashed"];
+    fr["max_position_error_m"] = c["max_position_error_m"];
+    failed_runs.push_back(fr);
+  }
+  j["failed_runs"] = failed_runs;
 
   std::ostringstream t;
-  t << "scenario " << scenario.name << ", " << o.seeds << " seed(s), controller "
-    << controller.lawName() << ", latency " << latency_s * 1e3 << " ms, figures after "
-    << o.settle_s << " s\n";
+  t << "scenario " << scenario << ", " << seeds.size() << " seed(s), controller " << controller
+    << ", latency " << latency_s * 1e3 << " ms, figures after " << settle_s << " s\n";
   const std::vector<std::pair<std::string, std::string>> cols = {
       {"roll_std_deg", "roll_sd"}, {"pitch_std_deg", "pitch_sd"},
       {"yaw_std_deg", "yaw_sd"},   {"x_mean_m", "x_mean"},
@@ -261,107 +361,316 @@ int run(const Options& o) {
     }
     t << "\n";
   }
+  for (const Json& fr : failed_runs) {
+    t << "failed: " << fr["estimator"].get<std::string>() << " seed " << fr["seed"]
+      << (fr["crashed"].get<bool>() ? " (vehicle crashed)" : "") << ", largest position error "
+      << fr["max_position_error_m"].get<double>() << " m\n";
+  }
   std::fputs(t.str().c_str(), stdout);
 
-  if (!o.json_path.empty()) {
-    std::ofstream f(o.json_path);
+  if (!json_path.empty()) {
+    std::ofstream f(json_path);
     f << j.dump(2) << "\n";
-    if (!f) throw Error(o.json_path + ": cannot write");
+    if (!f) throw Error(json_path + ": cannot write");
   }
-  if (!o.report_dir.empty()) {
-    namespace fs = std::filesystem;
-    fs::create_directories(o.report_dir);
-    // Figs. 7.13-7.21: positions and velocities estimated vs true, Euler angles, first seed.
-    std::vector<Panel> pos(3), vel(3), ang(3);
-    const char* axes[3] = {"x", "y", "z"};
-    for (int a = 0; a < 3; ++a) {
-      pos[a] = {std::string(axes[a]) + " [m]", "t [s]", "m", {}};
-      vel[a] = {std::string("v") + axes[a] + " [m/s]", "t [s]", "m/s", {}};
+  if (report_dir.empty()) return 0;
+
+  namespace fs = std::filesystem;
+  fs::create_directories(report_dir);
+  // Figures like Figs. 7.13-7.21 for the first seed: per estimator, x-y positions and the z
+  // error, velocities estimated vs true, Euler angles; and all estimators overlaid.
+  const auto column = [](const Json& c, const std::string& name) {
+    std::vector<double> v;
+    for (const Json& x : c["series"][name]) v.push_back(fromJson(x));
+    return v;
+  };
+  std::vector<Panel> pos(3), vel(3), ang(3);
+  const char* axes[3] = {"x", "y", "z"};
+  const char* angn[3] = {"roll", "pitch", "yaw"};
+  const char* angc[3] = {"true_roll_deg", "true_pitch_deg", "true_yaw_deg"};
+  for (int a = 0; a < 3; ++a) {
+    pos[a] = {std::string("true ") + axes[a] + " of each flight [m]", "t [s]", "m", {}};
+    vel[a] = {std::string("v") + axes[a] + " error, estimated - true [m/s]", "t [s]", "m/s", {}};
+    ang[a] = {std::string(angn[a]) + " of the vehicle [deg]", "t [s]", "deg", {}};
+  }
+  std::vector<std::string> per_estimator_pngs;
+  for (const auto& n : names) {
+    for (const Json& c : cells) {
+      if (c["estimator"] != n || c["seed"].get<std::uint64_t>() != first_seed) continue;
+      const std::vector<double> t_s = column(c, "t_s");
+      std::vector<Panel> ppos(3), pvel(3), pang(3);
+      for (int a = 0; a < 3; ++a) {
+        std::vector<double> est = column(c, std::string("p_") + axes[a] + "_m");
+        std::vector<double> tru = column(c, std::string("true_p_") + axes[a] + "_m");
+        std::string title = std::string(axes[a]) + " position [m]";
+        if (a == 2) {
+          // The book plots the altitude as the error e_z = z - z_d.
+          const std::vector<double> zd = column(c, "setpoint_z_m");
+          for (size_t i = 0; i < est.size(); ++i) {
+            est[i] -= zd[i];
+            tru[i] -= zd[i];
+          }
+          title = "z error e_z = z - z_d [m]";
+        }
+        ppos[a] = {title, "t [s]", "m", {{"true", t_s, tru}, {n + " estimate", t_s, est}}};
+        const std::vector<double> ve = column(c, std::string("v_") + axes[a] + "_m_s");
+        const std::vector<double> vt = column(c, std::string("true_v_") + axes[a] + "_m_s");
+        pvel[a] = {std::string("v") + axes[a] + " [m/s]",
+                   "t [s]",
+                   "m/s",
+                   {{"true", t_s, vt}, {n + " estimate", t_s, ve}}};
+        const std::vector<double> an = column(c, angc[a]);
+        pang[a] = {std::string(angn[a]) + " [deg]", "t [s]", "deg", {{"vehicle", t_s, an}}};
+        // Each estimator flew its own flight: the overlays show what each vehicle did and each
+        // estimate's error against the truth of its own flight.
+        std::vector<double> dv = ve;
+        for (size_t i = 0; i < dv.size(); ++i) dv[i] -= vt[i];
+        pos[a].series.push_back({n, t_s, column(c, std::string("true_p_") + axes[a] + "_m")});
+        vel[a].series.push_back({n, t_s, dv});
+        ang[a].series.push_back({n, t_s, an});
+      }
+      const std::string seed_txt = " (seed " + std::to_string(first_seed) + ")";
+      plotPanels(report_dir + "/" + n + "_positions.png",
+                 n + ": x-y positions and z error" + seed_txt, ppos, 1000, 220);
+      plotPanels(report_dir + "/" + n + "_velocities.png",
+                 n + ": velocities, estimated vs true" + seed_txt, pvel, 1000, 220);
+      plotPanels(report_dir + "/" + n + "_angles.png", n + ": Euler angles" + seed_txt, pang, 1000,
+                 220);
+      per_estimator_pngs.push_back(n);
     }
-    const char* angn[3] = {"roll [deg]", "pitch [deg]", "yaw [deg]"};
-    for (int a = 0; a < 3; ++a) ang[a] = {angn[a], "t [s]", "deg", {}};
-    bool truth_added = false;
+  }
+  plotPanels(report_dir + "/positions.png", "Where each vehicle flew (true position)", pos);
+  plotPanels(report_dir + "/velocities.png", "Velocity error of each estimator", vel);
+  plotPanels(report_dir + "/angles.png", "Euler angles of the vehicle, per estimator", ang);
+
+  // index.html: the tables and the figures.
+  std::ofstream h(report_dir + "/index.html");
+  h << "<!DOCTYPE html><html><head><meta charset='utf-8'><title>quadvio compare: " << scenario
+    << "</title><style>body{font-family:sans-serif;margin:2em;max-width:1400px}"
+    << "table{border-collapse:collapse;margin-bottom:1em}td,th{border:1px solid #999;"
+    << "padding:3px 8px;text-align:right}th{background:#eee}td.name,th.name{text-align:left}"
+    << "figure{margin:0 0 1.5em 0}figcaption{font-weight:bold;margin-bottom:4px}"
+    << "img{max-width:100%;border:1px solid #ccc}.grid{display:grid;"
+    << "grid-template-columns:repeat(auto-fit,minmax(900px,1fr));gap:8px}</style></head><body>\n"
+    << "<h1>Estimator comparison: " << scenario << "</h1>\n<p>" << seeds.size() << " seed(s) (";
+  for (auto it = seeds.begin(); it != seeds.end(); ++it)
+    h << (it == seeds.begin() ? "" : ", ") << *it;
+  std::snprintf(buf, sizeof(buf), "%.1f", latency_s * 1e3);
+  h << "), controller " << controller << ", estimate latency " << buf << " ms; figures after "
+    << settle_s
+    << " s. Means over seeds (failed runs excluded from the means, counted as failures).</p>\n";
+  auto htmlTable = [&](const std::string& title,
+                       const std::vector<std::pair<std::string, std::string>>& ks) {
+    h << "<h2>" << title << "</h2><table><tr><th class='name'>estimator</th>";
+    for (const auto& k : ks) h << "<th>" << k.second << "</th>";
+    h << "</tr>\n";
     for (const auto& n : names) {
-      for (const Cell& c : cells) {
-        if (c.estimator != n || c.seed != scenario.seed) continue;
-        Series sp[3], sv[3], sa[3], tp[3], tv[3];
-        for (int a = 0; a < 3; ++a) {
-          sp[a].name = sv[a].name = sa[a].name = n;
-          tp[a].name = tv[a].name = "true";
+      h << "<tr><th class='name'>" << n << "</th>";
+      for (const auto& k : ks) {
+        const double v = table[n][k.first];
+        if (k.first == "failures") {
+          std::snprintf(buf, sizeof(buf), "%d / %zu", static_cast<int>(v), seeds.size());
+          h << "<td>" << buf << "</td>";
+        } else if (std::isfinite(v)) {
+          std::snprintf(buf, sizeof(buf), "%.4f", v);
+          h << "<td>" << buf << "</td>";
+        } else {
+          h << "<td>-</td>";
         }
-        for (const EstimatePair& p : c.result.estimate_vs_truth) {
-          if (p.estimate.status == StateEstimate::Status::kNotInitialised) continue;
-          const double ts = toSeconds(p.truth.t_ns);
-          const Vec3 rpy = rollPitchYawFromRotation(p.estimate.T_W_B.rotationMatrix()) * 180 / M_PI;
-          for (int a = 0; a < 3; ++a) {
-            sp[a].x.push_back(ts);
-            sp[a].y.push_back(p.estimate.T_W_B.translation()[a]);
-            sv[a].x.push_back(ts);
-            sv[a].y.push_back(p.estimate.v_W_m_s[a]);
-            sa[a].x.push_back(ts);
-            sa[a].y.push_back(rpy[a]);
-            tp[a].x.push_back(ts);
-            tp[a].y.push_back(p.truth.T_W_B.translation()[a]);
-            tv[a].x.push_back(ts);
-            tv[a].y.push_back(p.truth.v_W_m_s[a]);
-          }
-        }
-        for (int a = 0; a < 3; ++a) {
-          if (!truth_added) {
-            pos[a].series.push_back(tp[a]);
-            vel[a].series.push_back(tv[a]);
-          }
-          pos[a].series.push_back(sp[a]);
-          vel[a].series.push_back(sv[a]);
-          ang[a].series.push_back(sa[a]);
-        }
-        truth_added = true;
       }
-    }
-    plotPanels(o.report_dir + "/positions.png", "Position, estimated vs true", pos);
-    plotPanels(o.report_dir + "/velocities.png", "Velocity, estimated vs true", vel);
-    plotPanels(o.report_dir + "/angles.png", "Euler angles per estimator", ang);
-    // index.html: the tables and the figures.
-    std::ofstream h(o.report_dir + "/index.html");
-    h << "<!DOCTYPE html><html><head><meta charset='utf-8'><title>quadvio compare: "
-      << scenario.name << "</title><style>body{font-family:sans-serif;margin:2em}"
-      << "table{border-collapse:collapse}td,th{border:1px solid #999;padding:3px 8px;"
-      << "text-align:right}th{background:#eee}</style></head><body>\n<h1>Estimator comparison: "
-      << scenario.name << "</h1>\n<p>" << o.seeds << " seed(s), controller " << controller.lawName()
-      << ", estimate latency " << latency_s * 1e3 << " ms; figures after " << o.settle_s
-      << " s. Means over seeds (failed runs excluded; failures counted).</p>\n";
-    auto htmlTable = [&](const std::string& title, const std::vector<std::string>& ks) {
-      h << "<h2>" << title << "</h2><table><tr><th>estimator</th>";
-      for (const auto& k : ks) h << "<th>" << k << "</th>";
       h << "</tr>\n";
-      for (const auto& n : names) {
-        h << "<tr><th>" << n << "</th>";
-        for (const auto& k : ks) {
-          const double v = table[n][k];
-          if (std::isfinite(v)) {
-            std::snprintf(buf, sizeof(buf), "%.4f", v);
-            h << "<td>" << buf << "</td>";
-          } else {
-            h << "<td>-</td>";
-          }
-        }
-        h << "</tr>\n";
-      }
-      h << "</table>\n";
-    };
-    htmlTable("Table 7.1 analogue: means", {"x_mean_m", "y_mean_m", "ez_mean_m"});
-    htmlTable("Table 7.2 analogue: standard deviations",
-              {"roll_std_deg", "pitch_std_deg", "yaw_std_deg", "x_std_m", "y_std_m", "ez_std_m"});
-    htmlTable("Against ground truth", {"vel_rmse_mps", "pos_rmse_m", "ate_m", "nees_pos",
-                                       "update_ms_median", "update_ms_p99", "failures"});
-    for (const char* png : {"positions.png", "velocities.png", "angles.png"}) {
-      h << "<h2>" << png << "</h2><img src='" << png << "' style='max-width:100%'>\n";
     }
-    h << "</body></html>\n";
-    if (!h) throw Error(o.report_dir + "/index.html: cannot write");
-    std::printf("report: %s/index.html\n", o.report_dir.c_str());
+    h << "</table>\n";
+  };
+  htmlTable("Table 7.1 analogue: means",
+            {{"x_mean_m", "X [m]"}, {"y_mean_m", "Y [m]"}, {"ez_mean_m", "e<sub>z</sub> [m]"}});
+  htmlTable("Table 7.2 analogue: standard deviations", {{"roll_std_deg", "roll [deg]"},
+                                                        {"pitch_std_deg", "pitch [deg]"},
+                                                        {"yaw_std_deg", "yaw [deg]"},
+                                                        {"x_std_m", "X [m]"},
+                                                        {"y_std_m", "Y [m]"},
+                                                        {"ez_std_m", "e<sub>z</sub> [m]"}});
+  htmlTable("Against ground truth", {{"vel_rmse_mps", "velocity RMSE [m/s]"},
+                                     {"pos_rmse_m", "position RMSE [m]"},
+                                     {"ate_m", "ATE (pos+yaw) [m]"},
+                                     {"nees_pos", "NEES (position)"},
+                                     {"update_ms_median", "update median [ms]"},
+                                     {"update_ms_p99", "update p99 [ms]"},
+                                     {"failures", "failures"}});
+  if (!failed_runs.empty()) {
+    h << "<p>Failed runs (vehicle crashed, or the estimate more than 2 m off the truth):";
+    for (const Json& fr : failed_runs) {
+      std::snprintf(buf, sizeof(buf), "%.2f", fr["max_position_error_m"].get<double>());
+      h << " " << fr["estimator"].get<std::string>() << " seed " << fr["seed"] << " ("
+        << (fr["crashed"].get<bool>() ? "crashed, " : "") << buf << " m);";
+    }
+    h << "</p>\n";
   }
+  h << "<h2>All estimators, seed " << first_seed << "</h2>\n";
+  for (const auto& [png, cap] : std::vector<std::pair<std::string, std::string>>{
+           {"positions.png", "True position of each estimator's flight"},
+           {"velocities.png", "Velocity error (estimate - truth of the same flight)"},
+           {"angles.png", "Euler angles of the vehicle"}}) {
+    h << "<figure><figcaption>" << cap << "</figcaption><img src='" << png << "' alt='" << png
+      << "'></figure>\n";
+  }
+  h << "<h2>Per estimator, seed " << first_seed
+    << " (like Figs. 7.13-7.21: positions and z error, velocities, Euler angles)</h2>\n";
+  for (const auto& n : per_estimator_pngs) {
+    h << "<h3>" << n << "</h3><div class='grid'>";
+    for (const char* kind : {"positions", "velocities", "angles"}) {
+      const std::string png = n + "_" + kind + ".png";
+      h << "<figure><figcaption>" << kind << "</figcaption><a href='" << png << "'><img src='"
+        << png << "' alt='" << png << "'></a></figure>";
+    }
+    h << "</div>\n";
+  }
+  h << "</body></html>\n";
+  if (!h) throw Error(report_dir + "/index.html: cannot write");
+  std::printf("report: %s/index.html\n", report_dir.c_str());
   return 0;
+}
+
+// SCENARIO:SEED:ESTIMATOR (the scenario may itself contain ':', e.g. a path).
+void parseCell(const std::string& spec, std::string* scenario, std::uint64_t* seed,
+               std::string* estimator) {
+  const size_t b = spec.rfind(':');
+  const size_t a = b == std::string::npos || b == 0 ? std::string::npos : spec.rfind(':', b - 1);
+  if (a == std::string::npos || a == 0 || b == a + 1 || b + 1 == spec.size()) {
+    throw Error("--cell '" + spec + "': expected SCENARIO:SEED:ESTIMATOR, e.g. hover:2:kalman");
+  }
+  *scenario = spec.substr(0, a);
+  const std::string s = spec.substr(a + 1, b - a - 1);
+  if (s.find_first_not_of("0123456789") != std::string::npos || s.size() > 18) {
+    throw Error("--cell '" + spec + "': seed '" + s + "' is not a non-negative integer");
+  }
+  *seed = std::stoull(s);
+  *estimator = spec.substr(b + 1);
+}
+
+int run(const Options& o) {
+  if (!o.cell.empty()) {
+    std::string scenario, estimator;
+    std::uint64_t seed = 0;
+    parseCell(o.cell, &scenario, &seed, &estimator);
+    checkEstimatorName(estimator);
+    if (o.json_path.empty()) throw Error("--cell needs --json FILE (the cell's result)");
+    const Setup s = makeSetup(scenario, o);
+    std::fprintf(stderr, "compare: cell %s seed %llu %s\n", s.scenario.name.c_str(),
+                 static_cast<unsigned long long>(seed), estimator.c_str());
+    const Json cell = runCell(s, estimator, seed);
+    std::ofstream f(o.json_path);
+    f << cell.dump() << "\n";
+    if (!f) throw Error(o.json_path + ": cannot write");
+    std::printf("cell %s seed %llu %s: %s, written to %s\n", s.scenario.name.c_str(),
+                static_cast<unsigned long long>(seed), estimator.c_str(),
+                cell["failed"].get<bool>() ? "failed" : "ok", o.json_path.c_str());
+    return 0;
+  }
+  if (o.scenario.empty()) throw Error("compare needs --scenario (or --cell)");
+  const Setup s = makeSetup(o.scenario, o);
+  std::vector<std::string> names = o.estimators;
+  if (names.empty()) {
+    for (const auto& n : estimatorNames())
+      if (n != "vo") names.push_back(n);
+  }
+  for (const auto& n : names) checkEstimatorName(n);
+
+  // Cells: seed x estimator, each an independent deterministic run.
+  struct Cell {
+    std::string estimator;
+    std::uint64_t seed;
+    Json result;
+  };
+  std::vector<Cell> cells;
+  for (int k = 0; k < o.seeds; ++k)
+    for (const auto& n : names)
+      cells.push_back({n, s.scenario.seed + static_cast<std::uint64_t>(k), {}});
+  std::atomic<size_t> next{0};
+  std::atomic<int> done{0};
+  std::mutex io;
+  std::string error;
+  auto worker = [&] {
+    for (size_t i = next++; i < cells.size(); i = next++) {
+      Cell& c = cells[i];
+      try {
+        // Through text, as compare-merge reads it: one run and a merge of cells agree exactly.
+        c.result = Json::parse(runCell(s, c.estimator, c.seed).dump());
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> lock(io);
+        if (error.empty())
+          error = c.estimator + " seed " + std::to_string(c.seed) + ": " + e.what();
+      }
+      std::lock_guard<std::mutex> lock(io);
+      std::fprintf(stderr, "\rcompare: %d/%zu runs done   ", ++done, cells.size());
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int j = 0; j < std::max(1, o.jobs); ++j) pool.emplace_back(worker);
+  for (auto& t : pool) t.join();
+  std::fprintf(stderr, "\n");
+  if (!error.empty()) throw Error(error);
+  std::vector<Json> results;
+  for (Cell& c : cells) results.push_back(std::move(c.result));
+  return summarise(std::move(results), o.json_path, o.report_dir);
+}
+
+int merge(const MergeOptions& o) {
+  std::vector<Json> cells;
+  std::set<std::pair<std::uint64_t, std::string>> seen;
+  Json setup;
+  std::string first_file;
+  for (const std::string& path : o.cells) {
+    std::ifstream f(path);
+    if (!f) throw Error(path + ": cannot read");
+    Json c;
+    try {
+      c = Json::parse(f);
+    } catch (const nlohmann::json::exception& e) {
+      throw Error(path + ": not JSON (" + e.what() + ")");
+    }
+    if (!c.is_object() || !c.contains("quadvio_compare_cell")) {
+      throw Error(path + ": not a cell file of `quadvio compare --cell` (no quadvio_compare_cell)");
+    }
+    if (c["quadvio_compare_cell"] != kCellFormat) {
+      throw Error(path + ": cell format " + c["quadvio_compare_cell"].dump() +
+                  ", this quadvio "
+                  "reads " +
+                  std::to_string(kCellFormat));
+    }
+    for (const char* key : {"setup", "seed", "estimator", "failed", "crashed",
+                            "max_position_error_m", "figures", "update_ms", "series"}) {
+      if (!c.contains(key)) throw Error(path + ": key '" + key + "' missing");
+    }
+    if (first_file.empty()) {
+      setup = c["setup"];
+      first_file = path;
+    } else if (c["setup"] != setup) {
+      throw Error(path + ": set-up " + c["setup"].dump() + " differs from " + first_file + "'s " +
+                  setup.dump() + " (cells of different campaigns)");
+    }
+    const auto key =
+        std::make_pair(c["seed"].get<std::uint64_t>(), c["estimator"].get<std::string>());
+    if (!seen.insert(key).second) {
+      throw Error(path + ": a second cell for seed " + std::to_string(key.first) + " " +
+                  key.second);
+    }
+    cells.push_back(std::move(c));
+  }
+  if (cells.empty()) throw Error("compare-merge: no cell files given");
+  // Every estimator for every seed, as one compare run has.
+  std::set<std::uint64_t> seeds;
+  std::set<std::string> names;
+  for (const auto& [seed, name] : seen) {
+    seeds.insert(seed);
+    names.insert(name);
+  }
+  std::string missing;
+  for (std::uint64_t seed : seeds)
+    for (const std::string& n : names)
+      if (!seen.count({seed, n})) missing += " " + n + ":" + std::to_string(seed);
+  if (!missing.empty()) throw Error("compare-merge: cells missing (estimator:seed):" + missing);
+  return summarise(std::move(cells), o.json_path, o.report_dir);
 }
 
 }  // namespace
@@ -372,22 +681,27 @@ Command addCompare(CLI::App& app) {
       "compare",
       "Fly a scenario once per estimator and seed on identical sensor noise (closed loop), or "
       "replay a recorded motion (--open-loop), and print the analogues of Tables 7.1-7.2 plus "
-      "errors against ground truth, update times and failures");
-  sub->add_option("--scenario", o->scenario, "Scenario file or shipped name (hover, square, ...)")
-      ->required();
-  sub->add_option("--seeds", o->seeds, "Noise seeds (runs per estimator)")
-      ->check(CLI::Range(1, 1000))
-      ->capture_default_str();
-  sub->add_option("--estimators", o->estimators,
-                  "Comma-separated list (default: every available one but vo; see "
-                  "`quadvio compare --help` of your build and docs/estimators.md)")
-      ->delimiter(',');
+      "errors against ground truth, update times and failures. --cell runs one cell for "
+      "compare-merge (docs/campaigns.md)");
+  CLI::Option* scenario = sub->add_option("--scenario", o->scenario,
+                                          "Scenario file or shipped name (hover, square, ...)");
+  CLI::Option* seeds =
+      sub->add_option("--seeds", o->seeds,
+                      "Noise seeds (runs per estimator): the scenario's seed and the next ones")
+          ->check(CLI::Range(1, 1000))
+          ->capture_default_str();
+  CLI::Option* estimators =
+      sub->add_option("--estimators", o->estimators,
+                      "Comma-separated list (default: every available one but vo; see "
+                      "docs/estimators.md)")
+          ->delimiter(',');
   sub->add_option("--controller", o->controller,
                   "Position controller (book §7.2.4: nested_saturation)")
       ->capture_default_str();
-  sub->add_option("--jobs", o->jobs, "Runs in parallel threads (results do not depend on it)")
-      ->check(CLI::Range(1, 64))
-      ->capture_default_str();
+  CLI::Option* jobs =
+      sub->add_option("--jobs", o->jobs, "Runs in parallel threads (results do not depend on it)")
+          ->check(CLI::Range(1, 64))
+          ->capture_default_str();
   sub->add_option("--settle", o->settle_s, "Seconds of take-off left out of the figures")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
@@ -397,9 +711,33 @@ Command addCompare(CLI::App& app) {
   sub->add_flag("--open-loop", o->open_loop,
                 "Replay a recorded trajectory (scenario kind replay): every estimator sees the "
                 "very same data");
-  sub->add_option("--json", o->json_path, "Write the figures as JSON");
-  sub->add_option("--report", o->report_dir, "Write PNG figures and index.html here");
+  CLI::Option* report =
+      sub->add_option("--report", o->report_dir, "Write PNG figures and index.html here");
+  sub->add_option(
+         "--cell", o->cell,
+         "Run one cell SCENARIO:SEED:ESTIMATOR (SEED = the noise seed, e.g. hover:2:kalman) "
+         "and write it to --json for `quadvio compare-merge`")
+      ->excludes(scenario)
+      ->excludes(seeds)
+      ->excludes(estimators)
+      ->excludes(jobs)
+      ->excludes(report);
+  sub->add_option("--json", o->json_path, "Write the figures as JSON (with --cell: the cell)");
   return [o] { return run(*o); };
+}
+
+Command addCompareMerge(CLI::App& app) {
+  auto o = std::make_shared<MergeOptions>();
+  CLI::App* sub = app.add_subcommand(
+      "compare-merge",
+      "Merge cell files of `quadvio compare --cell` into the table, JSON and report one "
+      "`quadvio compare` run over the same seeds and estimators gives (docs/campaigns.md)");
+  sub->add_option("cells", o->cells, "Cell JSON files (every estimator for every seed)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  sub->add_option("--json", o->json_path, "Write the merged figures as JSON");
+  sub->add_option("--report", o->report_dir, "Write PNG figures and index.html here");
+  return [o] { return merge(*o); };
 }
 
 }  // namespace quadvio::apps

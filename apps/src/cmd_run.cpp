@@ -27,6 +27,7 @@ struct RunCliOptions {
   std::string out;
   std::string stats;
   bool realtime = false;
+  double realtime_speed = 1.0;
   bool quiet = false;
 };
 
@@ -61,6 +62,7 @@ int run(const RunCliOptions& o) {
   if (!o.frontend_config.empty())
     ro.frontend = frontend::FrontendOptions::loadFile(o.frontend_config);
   ro.realtime = o.realtime;
+  ro.realtime_speed = o.realtime_speed;
   if (!o.quiet) {
     ro.progress = [](size_t done, size_t total, double t_s) {
       if (done % 20 == 0 || done == total) {
@@ -172,9 +174,15 @@ Command addRun(CLI::App& app) {
   sub->add_option("--out", o->out, "Trajectory output, TUM (t x y z qx qy qz qw, T_W_B)")
       ->required();
   sub->add_option("--stats", o->stats, "Write run statistics as JSON to this file");
-  sub->add_flag("--realtime", o->realtime,
-                "Pace the input to the recording's clock and drop (and count) frames that cannot "
-                "be processed in time");
+  CLI::Option* rt =
+      sub->add_flag("--realtime", o->realtime,
+                    "Pace the input to the recording's clock and drop (and count) frames that "
+                    "cannot be processed in time");
+  sub->add_option("--realtime-speed", o->realtime_speed,
+                  "With --realtime: play the recording this many times faster than it was recorded")
+      ->needs(rt)
+      ->check(CLI::Range(0.01, 10000.0))
+      ->capture_default_str();
   sub->add_flag("-q,--quiet", o->quiet, "No progress line");
   return [o] { return run(*o); };
 }

@@ -19,8 +19,11 @@ Command addSim(CLI::App& app);
 /// `quadvio compare-controllers --scenario FILE --seeds N ...`
 Command addCompareControllers(CLI::App& app);
 
-/// `quadvio compare --scenario FILE --seeds N ...`
+/// `quadvio compare --scenario FILE --seeds N ...` (or `--cell SCENARIO:SEED:ESTIMATOR`)
 Command addCompare(CLI::App& app);
+
+/// `quadvio compare-merge CELL.json... [--json FILE] [--report DIR]`
+Command addCompareMerge(CLI::App& app);
 
 /// `quadvio eval --gt FILE --est FILE [--align se3|sim3|posyaw|none] ...`
 Command addEval(CLI::App& app);

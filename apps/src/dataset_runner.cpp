@@ -161,7 +161,8 @@ DatasetRunResult runDataset(const AslDataset& ds, const calib::StereoRig& rig,
       // Frame i arrives at wall0 + (t - t_first); a newer frame already there means this one is
       // stale: drop it. Ahead of the clock: wait.
       const auto arrival = [&](size_t k) {
-        return wall0 + std::chrono::nanoseconds(pairs[k].t_ns - t_first);
+        return wall0 + std::chrono::nanoseconds(static_cast<std::int64_t>(
+                           static_cast<double>(pairs[k].t_ns - t_first) / o.realtime_speed));
       };
       if (i + 1 < pairs.size() && Clock::now() >= arrival(i + 1)) {
         ++r.frames_dropped;

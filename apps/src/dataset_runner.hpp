@@ -30,6 +30,8 @@ struct DatasetRunOptions {
   frontend::FrontendOptions frontend;
   /// Pace the input to the recording's clock and drop frames that cannot be processed in time.
   bool realtime = false;
+  /// With realtime: the recording's clock runs this many times faster than the wall clock.
+  double realtime_speed = 1.0;
   /// The VO world is levelled with the mean accelerometer reading of the IMU samples in the last
   /// gravity_window_s before the first processed frame; frames before gravity_min_samples such
   /// samples exist are skipped (counted in frames_waiting_for_imu).

@@ -66,10 +66,10 @@ void EstimatorStack::release() {
         pending_ms_ += msSince(t0);
         break;
       case 3:
-        ready_.push_back({onTracks(it.tracks, it.truth), it.truth});
+        ready_.push_back(onTracks(it.tracks, it.truth));
         break;
       default:
-        ready_.push_back({onImages(it.images, it.truth), it.truth});
+        ready_.push_back(onImages(it.images, it.truth));
         break;
     }
   }
@@ -112,13 +112,13 @@ void EstimatorStack::addImages(const StereoFrame& frame, const StateEstimate& tr
   push(frame.t_ns, std::move(it));
 }
 
-std::vector<std::pair<StateEstimate, StateEstimate>> EstimatorStack::takeReady() {
-  std::vector<std::pair<StateEstimate, StateEstimate>> out;
+std::vector<FrameEstimate> EstimatorStack::takeReady() {
+  std::vector<FrameEstimate> out;
   out.swap(ready_);
   return out;
 }
 
-StateEstimate EstimatorStack::afterVo(const FrameTracks& tracks, const VoMeasurement& vo,
+FrameEstimate EstimatorStack::afterVo(const FrameTracks& tracks, const VoMeasurement& vo,
                                       const StateEstimate& truth, double vo_ms) {
   const auto t0 = std::chrono::steady_clock::now();
   StateEstimate e;
@@ -142,10 +142,12 @@ StateEstimate EstimatorStack::afterVo(const FrameTracks& tracks, const VoMeasure
   last_vo_ = vo;
   update_ms_.push_back(vo_ms + msSince(t0) + pending_ms_);
   pending_ms_ = 0.0;
-  return e;
+  FrameEstimate f{e, truth, std::nullopt};
+  if (name_ != "truth") f.vo = vo;
+  return f;
 }
 
-StateEstimate EstimatorStack::onTracks(const FrameTracks& tracks, const StateEstimate& truth) {
+FrameEstimate EstimatorStack::onTracks(const FrameTracks& tracks, const StateEstimate& truth) {
   if (name_ == "truth") return afterVo(tracks, VoMeasurement{}, truth, 0.0);
   if (!vo_) vo_ = std::make_unique<frontend::StereoVo>(rig_, frontend::StereoVoOptions{}, T_W_B0_);
   const auto t0 = std::chrono::steady_clock::now();
@@ -153,7 +155,7 @@ StateEstimate EstimatorStack::onTracks(const FrameTracks& tracks, const StateEst
   return afterVo(tracks, r.measurement, truth, msSince(t0));
 }
 
-StateEstimate EstimatorStack::onImages(const StereoFrame& frame, const StateEstimate& truth) {
+FrameEstimate EstimatorStack::onImages(const StereoFrame& frame, const StateEstimate& truth) {
   if (!frontend_) {
     frontend_ =
         std::make_unique<frontend::StereoFrontend>(rig_, frontend::FrontendOptions{}, T_W_B0_);

@@ -8,6 +8,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,14 @@ namespace quadvio::apps {
 
 /// Names accepted by EstimatorStack.
 std::vector<std::string> estimatorNames();
+
+/// What the stack produced for one camera frame.
+struct FrameEstimate {
+  StateEstimate estimate;
+  StateEstimate truth;
+  /// The book VO's measurement of this frame (not for "truth").
+  std::optional<VoMeasurement> vo;
+};
 
 class EstimatorStack {
  public:
@@ -41,18 +50,18 @@ class EstimatorStack {
   void addTracks(const FrameTracks& tracks, const StateEstimate& truth);
   /// One camera frame given as images (the frontend tracks them first).
   void addImages(const StereoFrame& frame, const StateEstimate& truth);
-  /// (estimate, truth) of every frame processed since the last call.
-  std::vector<std::pair<StateEstimate, StateEstimate>> takeReady();
+  /// Every frame processed since the last call.
+  std::vector<FrameEstimate> takeReady();
   /// Wall time of each frame's estimator update (VO and estimator calls since the previous frame;
   /// image frontend excluded), milliseconds.
   const std::vector<double>& updateMs() const { return update_ms_; }
   const std::vector<double>& frontendMs() const { return frontend_ms_; }
 
  private:
-  StateEstimate afterVo(const FrameTracks& tracks, const VoMeasurement& vo,
+  FrameEstimate afterVo(const FrameTracks& tracks, const VoMeasurement& vo,
                         const StateEstimate& truth, double vo_ms);
-  StateEstimate onTracks(const FrameTracks& tracks, const StateEstimate& truth);
-  StateEstimate onImages(const StereoFrame& frame, const StateEstimate& truth);
+  FrameEstimate onTracks(const FrameTracks& tracks, const StateEstimate& truth);
+  FrameEstimate onImages(const StereoFrame& frame, const StateEstimate& truth);
   struct Item {
     int kind = 0;  // 0 imu, 1 attitude, 2 range, 3 tracks, 4 images
     ImuSample imu;
@@ -68,7 +77,7 @@ class EstimatorStack {
   std::multimap<Timestamp, Item> queue_;  // equal stamps keep their arrival order
   Timestamp horizon_ns_ = std::numeric_limits<Timestamp>::min();
   Timestamp last_imu_ns_ = -1;
-  std::vector<std::pair<StateEstimate, StateEstimate>> ready_;
+  std::vector<FrameEstimate> ready_;
 
   std::string name_;
   std::unique_ptr<backend::Estimator> estimator_;       // null for truth and vo

@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
   add(&quadvio::apps::addSim);
   add(&quadvio::apps::addCompareControllers);
   add(&quadvio::apps::addCompare);
+  add(&quadvio::apps::addCompareMerge);
   add(&quadvio::apps::addRun);
   add(&quadvio::apps::addEval);
 

@@ -15,6 +15,8 @@ inputs:                      # shared by the three book filters (docs/config.md)
     max_range_m: 4.0
     max_tilt_deg: 30.0
     max_innovation_m: 0.5     # heights farther than this from the estimate are outliers; 0 = off
+    relock_after_samples: 10  # ... unless this many in a row agree with each other (0 = never)
+    relock_consistency_m: 0.1 # "agree": each within this of the previous one
     max_age_s: 0.2            # Luenberger/complementary: latest height used if not older
 kalman:
   reference_rate_hz: 13.0     # the book's rate: w is a covariance per 1/13 s step, Q(dt) scales with dt

@@ -15,7 +15,10 @@ inputs:                      # shared by the three book filters (docs/config.md)
     max_range_m: 4.0
     max_tilt_deg: 30.0
     max_innovation_m: 0.5     # heights farther than this from the estimate are outliers; 0 = off
+    relock_after_samples: 10  # ... unless this many in a row agree with each other (0 = never)
+    relock_consistency_m: 0.1 # "agree": each within this of the previous one
     max_age_s: 0.2            # Luenberger/complementary: latest height used if not older
 luenberger:
   l: [0.210, 0.005, 0.020, 0.100, 0.000, 0.300]   # l1..l6, per vision step
   ultrasonic_weight: 0.5      # z output: (1 - w) z_vo + w z_ultrasonic
+  accel_offset_gain: 0.001    # l7 [1/s^2 per step]: acceleration-offset estimate (not in the book; 0 = the book's observer)

@@ -67,6 +67,70 @@ TEST(CompareCli, JobsDoNotChangeTheResultAndKeysAreComplete) {
   EXPECT_TRUE(a["estimators"]["kalman"]["nees_pos"].is_number());
 }
 
+TEST(CompareCli, MergedCellsEqualOneRun) {
+  // A campaign spread over processes (docs/campaigns.md): one `compare --cell` per seed and
+  // estimator, then `compare-merge`, must give the JSON of one `compare` run.
+  const fs::path dir = scratchDir("cmp_cells");
+  const fs::path scn = shortHover(dir, 12.0);
+  std::string log;
+  ASSERT_EQ(runQuadvio("compare --scenario " + scn.string() +
+                           " --seeds 2 --settle 4 --estimators kalman,truth --json " +
+                           (dir / "one.json").string(),
+                       &log),
+            0)
+      << log;
+  std::string cells;
+  for (int seed : {1, 2}) {  // the scenario's seed is 1: --seeds 2 runs seeds 1 and 2
+    for (const char* est : {"truth", "kalman"}) {
+      const fs::path cell = dir / ("cell_" + std::to_string(seed) + "_" + est + ".json");
+      ASSERT_EQ(runQuadvio("compare --cell " + scn.string() + ":" + std::to_string(seed) + ":" +
+                               est + " --settle 4 --json " + cell.string(),
+                           &log),
+                0)
+          << log;
+      cells += " " + cell.string();
+    }
+  }
+  ASSERT_EQ(runQuadvio("compare-merge" + cells + " --json " + (dir / "merged.json").string() +
+                           " --report " + (dir / "rep").string(),
+                       &log),
+            0)
+      << log;
+  auto one = nlohmann::json::parse(readFile(dir / "one.json"));
+  auto merged = nlohmann::json::parse(readFile(dir / "merged.json"));
+  for (auto* j : {&one, &merged}) {
+    for (auto& [name, e] : (*j)["estimators"].items()) {
+      EXPECT_GT(e["update_ms_p99"].get<double>(), 0.0) << name;
+      e.erase("update_ms_median");  // wall time: measured in other processes
+      e.erase("update_ms_p99");
+    }
+  }
+  EXPECT_EQ(one, merged);
+  EXPECT_EQ(merged["seeds"], 2);
+  EXPECT_EQ(merged["seed_values"], nlohmann::json::array({1, 2}));
+  EXPECT_GT(fs::file_size(dir / "rep/kalman_velocities.png"), 10000u);
+  EXPECT_NE(readFile(dir / "rep/index.html").find("Table 7.2"), std::string::npos);
+
+  // A missing cell, a duplicate and a cell of another set-up are refused, naming the problem.
+  const std::string c11 = (dir / "cell_1_truth.json").string();
+  const std::string c12 = (dir / "cell_1_kalman.json").string();
+  const std::string c22 = (dir / "cell_2_kalman.json").string();
+  EXPECT_NE(runQuadvio("compare-merge " + c11 + " " + c12 + " " + c22, &log), 0);
+  EXPECT_NE(log.find("truth:2"), std::string::npos) << log;
+  EXPECT_NE(runQuadvio("compare-merge " + c11 + " " + c11, &log), 0);
+  EXPECT_NE(log.find("second cell"), std::string::npos) << log;
+  const fs::path other = dir / "other.json";
+  ASSERT_EQ(
+      runQuadvio("compare --cell " + scn.string() + ":2:truth --settle 5 --json " + other.string(),
+                 &log),
+      0)
+      << log;
+  EXPECT_NE(runQuadvio("compare-merge " + c11 + " " + other.string(), &log), 0);
+  EXPECT_NE(log.find("differs"), std::string::npos) << log;
+  EXPECT_NE(runQuadvio("compare --cell hover:x:kalman --json " + other.string(), &log), 0);
+  EXPECT_NE(log.find("not a non-negative integer"), std::string::npos) << log;
+}
+
 TEST(CompareCli, ReportHasTablesAndFigures) {
   const fs::path dir = scratchDir("cmp_report");
   const fs::path scn = shortHover(dir, 12.0);
@@ -80,7 +144,8 @@ TEST(CompareCli, ReportHasTablesAndFigures) {
   const std::string html = readFile(dir / "report/index.html");
   EXPECT_NE(html.find("Table 7.1"), std::string::npos);
   EXPECT_NE(html.find("Table 7.2"), std::string::npos);
-  for (const char* png : {"positions.png", "velocities.png", "angles.png"}) {
+  for (const char* png : {"positions.png", "velocities.png", "angles.png", "kalman_positions.png",
+                          "kalman_velocities.png", "kalman_angles.png"}) {
     EXPECT_NE(html.find(png), std::string::npos);
     EXPECT_GT(fs::file_size(dir / "report" / png), 10000u) << png;
   }

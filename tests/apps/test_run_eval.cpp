@@ -164,6 +164,25 @@ TEST(RunCli, OfflineRunsAreDeterministic) {
   std::printf(
       "[ figures ] --realtime on 20 pairs: %d processed, %d dropped, realtime factor %.2f\n",
       j["frames"].get<int>(), j["frames_dropped"].get<int>(), j["realtime_factor"].get<double>());
+  // A pace no machine keeps: 1000 x real time leaves 50 us per 20 Hz frame, less than decoding
+  // one 752x480 image takes, so frames must be dropped, counted and left out of the trajectory.
+  const CliResult fast = runCli("run -q --realtime --realtime-speed 1000 --dataset " + ds.string() +
+                                " --estimator vo --out " + (dir / "fast.tum").string() +
+                                " --stats " + (dir / "fast.json").string());
+  ASSERT_EQ(fast.exit_code, 0) << fast.output;
+  const auto f = readJson(dir / "fast.json");
+  EXPECT_GT(f["frames_dropped"].get<int>(), 0) << f.dump(2);
+  EXPECT_EQ(f["frames"].get<int>() + f["frames_dropped"].get<int>() +
+                f["frames_waiting_for_imu"].get<int>(),
+            20);
+  EXPECT_EQ(static_cast<int>(readTum((dir / "fast.tum").string()).size()), f["frames"].get<int>());
+  std::printf(
+      "[ figures ] --realtime --realtime-speed 1000 on 20 pairs: %d processed, %d dropped\n",
+      f["frames"].get<int>(), f["frames_dropped"].get<int>());
+  const CliResult bad = runCli("run -q --realtime-speed 2 --dataset " + ds.string() + " --out " +
+                               (dir / "x.tum").string());
+  EXPECT_NE(bad.exit_code, 0);  // --realtime-speed needs --realtime
+  EXPECT_EQ(bad.signal, 0);
 }
 
 TEST(RunCli, BadDatasetsEndInAMessageOrACountedDegradation) {

@@ -96,6 +96,9 @@ struct RunOptions {
   /// Each VO interval is 1/13 s plus a uniform draw in [-jitter, jitter], so the filters see
   /// varying steps T.
   double vo_jitter_ms = 15.0;
+  /// From this time on every VO position is off by vo_offset_m (a VO that jumped or drifted).
+  double vo_offset_from_s = std::numeric_limits<double>::infinity();
+  Vec3 vo_offset_m = Vec3::Zero();
 };
 
 /// Streams the sensors of `truth` into `filter` in time order and records the estimate after
@@ -144,7 +147,8 @@ inline std::vector<Record> run(Estimator& filter, const Truth& truth, const Sens
         vo.t_ns = t;
         vo.status = VoMeasurement::Status::kOk;
         vo.inliers = 100;
-        const Vec3 p = truth.p(ts) + noise.vo_m * Vec3(n01(rng), n01(rng), n01(rng));
+        Vec3 p = truth.p(ts) + noise.vo_m * Vec3(n01(rng), n01(rng), n01(rng));
+        if (ts >= ro.vo_offset_from_s) p += ro.vo_offset_m;
         vo.T_W_B = SE3(truth.q(ts), p);
         ++vo_count;
         if (ro.nan_vo_every > 0 && vo_count % ro.nan_vo_every == 0) {

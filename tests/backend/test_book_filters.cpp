@@ -83,6 +83,29 @@ TEST(LuenbergerObserver, BookGainsGiveStableErrorDynamicsAtTheBookRate) {
     const Eigen::VectorXcd e = LuenbergerObserver::errorDynamics(l, Ts).eigenvalues();
     EXPECT_LT(e.cwiseAbs().maxCoeff(), 1.0) << "T = " << Ts;
   }
+  // With the acceleration-offset state (l7, not in the book) the offset's eigenvalue, 1 without
+  // it, moves inside the unit circle at the shipped l7 for every step up to the loss timeout.
+  const double l7 = dynamic_cast<const LuenbergerObserver&>(*makeFromShippedFile("luenberger"))
+                        .options()
+                        .accel_offset_gain;
+  for (double Ts : {T, 0.005, 0.05, 0.1, 0.5, 1.0, 2.0}) {
+    const Eigen::VectorXcd e0 =
+        LuenbergerObserver::errorDynamicsWithOffset(l, 0.0, Ts).eigenvalues();
+    EXPECT_NEAR(e0.cwiseAbs().maxCoeff(), 1.0, 1e-12) << "T = " << Ts;  // offset not observed
+    const Eigen::VectorXcd e = LuenbergerObserver::errorDynamicsWithOffset(l, l7, Ts).eigenvalues();
+    const double r = e.cwiseAbs().maxCoeff();
+    if (Ts == T) {
+      std::cout << "with l7 = " << l7 << " at T = 1/13 s:";
+      for (int i = 0; i < e.size(); ++i) std::cout << " " << e[i];
+      std::cout << "\nspectral radius " << r << ", slowest time constant " << -T / std::log(r)
+                << " s\n";
+    }
+    EXPECT_LT(r, 1.0) << "T = " << Ts;
+  }
+  // The sign matters: the offset estimate must move with the position error, not against it.
+  EXPECT_GT(
+      LuenbergerObserver::errorDynamicsWithOffset(l, -l7, T).eigenvalues().cwiseAbs().maxCoeff(),
+      1.0);
   // The test can fail: a position gain l1 > 2 makes the position mode leave the unit circle.
   std::array<double, 6> bad = l;
   bad[0] = 2.2;
@@ -148,8 +171,20 @@ TEST_P(BookFilterTracking, NoiseFreeDataLeavesOnlyTheModelError) {
   // Without noise only model and discretisation errors remain: the constant-acceleration model
   // on sinusoids, and for the complementary filter the backward difference of (7.49), whose
   // half-step lag costs |a| T / 2 (RMS of |a| here 0.128 m/s^2 -> 0.0049 m/s).
+  // The Luenberger observer's acceleration-offset state (l7, not in the book) turns the model
+  // error into a slowly varying offset estimate; the bound below is for the book's observer
+  // (l7 = 0), the shipped one is checked against a looser bound after it.
   const std::string name = GetParam();
-  const auto f = makeFromShippedFile(name);
+  std::unique_ptr<BookFilterBase> f = makeFromShippedFile(name);
+  std::unique_ptr<BookFilterBase> shipped;
+  if (name == "luenberger") {
+    const auto& l = dynamic_cast<const LuenbergerObserver&>(*f);
+    LuenbergerObserverOptions book = l.options();
+    book.accel_offset_gain = 0.0;
+    auto b = std::make_unique<LuenbergerObserver>(book, l.inputOptions());
+    shipped = std::move(f);
+    f = std::move(b);
+  }
   SensorNoise noise;
   noise.vo_m = 0.0;
   noise.accel_m_s2 = 0.0;
@@ -158,6 +193,13 @@ TEST_P(BookFilterTracking, NoiseFreeDataLeavesOnlyTheModelError) {
   RunOptions ro;
   ro.duration_s = 60.0;
   const Truth truth;
+  if (shipped) {
+    const Errors es = errorsBetween(run(*shipped, truth, noise, ro, 1), 40.0, 60.0);
+    std::cout << name << " (shipped, l7 > 0) noise-free (40-60 s): position RMSE " << es.pos_rmse_m
+              << " m, velocity RMSE " << es.vel_rmse_m_s << " m/s\n";
+    EXPECT_LT(es.pos_rmse_m, 0.03);    // measured 0.016 m
+    EXPECT_LT(es.vel_rmse_m_s, 0.08);  // measured 0.048 m/s
+  }
   const std::vector<Record> recs = run(*f, truth, noise, ro, 1);
   const Errors e = errorsBetween(recs, 40.0, 60.0);
   double a2 = 0.0;
@@ -278,17 +320,35 @@ TEST_P(BookFilterRobustness, AccelerometerOffsetGivesABoundedVelocityOffset) {
   std::cout << name << ", offset " << b.transpose() << " m/s^2: mean velocity error "
             << mid.transpose() << " m/s (40-50 s), " << late.transpose() << " m/s (80-90 s)\n";
   // Integrating the offset would move the velocity by |b| 40 s = 2.4 m/s between the windows;
-  // 0.03 m/s leaves room for the windows' noise.
-  EXPECT_LT((late - mid).norm(), 0.03);
+  // 0.03 m/s leaves room for the windows' noise. The Luenberger observer's offset estimate is
+  // still converging at 40 s (20 s time constant): its error must shrink instead.
+  if (name == "luenberger") {
+    EXPECT_LT(late.norm(), 0.5 * mid.norm());
+  } else {
+    EXPECT_LT((late - mid).norm(), 0.03);
+  }
   const double T = toSeconds(kVoPeriod);
   if (name == "luenberger") {
-    // Fixed point of (7.35)-(7.37) with y = (p, b): a^ = b, l3 e_p = T b, T v^ = l1 e_p - T^2 b/2,
-    // so v^ = (l1/l3 - T/2) b = 10.5 b: the book's small l3 makes the observer very sensitive
-    // to accelerometer offsets and gravity leaking through attitude errors.
-    const auto& l = dynamic_cast<const LuenbergerObserver&>(*f).options().l;
-    const Vec3 expected = (l[0] / l[2] - 0.5 * T) * b;
-    std::cout << "  Luenberger steady state (l1/l3 - T/2) b = " << expected.transpose() << "\n";
-    EXPECT_LT((late - expected).norm(), 0.05 * expected.norm());
+    // The book's observer (l7 = 0). Fixed point of (7.35)-(7.37) with y = (p, b): a^ = b,
+    // l3 e_p = T b, T v^ = l1 e_p - T^2 b/2, so v^ = (l1/l3 - T/2) b = 10.5 b: the book's small
+    // l3 makes the observer very sensitive to accelerometer offsets and gravity leaking through
+    // attitude errors.
+    const auto& shipped = dynamic_cast<const LuenbergerObserver&>(*f);
+    LuenbergerObserverOptions book = shipped.options();
+    book.accel_offset_gain = 0.0;
+    LuenbergerObserver bf(book, shipped.inputOptions());
+    const std::vector<Record> brecs = run(bf, still, noise, ro, 5);
+    const Vec3 blate = meanVelocityError(brecs, 80.0, 90.0);
+    const Vec3 expected = (book.l[0] / book.l[2] - 0.5 * T) * b;
+    std::cout << "  book observer (l7 = 0): " << blate.transpose()
+              << " m/s (80-90 s); steady state (l1/l3 - T/2) b = " << expected.transpose() << "\n";
+    EXPECT_LT((blate - expected).norm(), 0.05 * expected.norm());
+    // The shipped observer estimates the offset (l7 > 0): its velocity error decays (20 s time
+    // constant) instead of settling at 10.5 b.
+    EXPECT_GT(shipped.options().accel_offset_gain, 0.0);
+    EXPECT_LT(late.norm(), 0.1 * expected.norm());
+    EXPECT_LT((shipped.accelOffsetEstimate() - b).norm(), 0.1 * b.norm())
+        << shipped.accelOffsetEstimate().transpose();
   } else if (name == "complementary") {
     const double tau = dynamic_cast<const ComplementaryFilter&>(*f).timeConstantS();
     const Vec3 expected = T / (1.0 - std::exp(-T / tau)) * b;
@@ -298,6 +358,45 @@ TEST_P(BookFilterRobustness, AccelerometerOffsetGivesABoundedVelocityOffset) {
     // integrating the offset would give.
     EXPECT_LT(late.norm(), 2.0 * b.norm());
   }
+}
+
+TEST_P(BookFilterRobustness, UltrasonicIsNotLockedOutByADriftingVo) {
+  // The VO's z jumps by -1.2 m at 10 s. The range gate (max_innovation_m 0.5) compares each
+  // height with the filter's altitude, which the VO pulls away: without the relock the true
+  // ultrasonic heights would be rejected from then on and z would follow the VO.
+  const std::string name = GetParam();
+  std::string text = test::readFile(configPath(name));
+  const std::string key = "relock_after_samples: 10";
+  ASSERT_NE(text.find(key), std::string::npos);
+  const auto shipped = makeBookFilter(ConfigNode::fromString(text, "shipped.yaml"));
+  const auto never = makeBookFilter(ConfigNode::fromString(
+      text.replace(text.find(key), key.size(), "relock_after_samples: 0"), "never.yaml"));
+  const Truth truth;
+  SensorNoise noise;
+  noise.range_invalid_prob = 0.0;
+  RunOptions ro;
+  ro.duration_s = 30.0;
+  ro.vo_offset_from_s = 10.0;
+  ro.vo_offset_m = Vec3(0.0, 0.0, -1.2);
+  const auto zError = [&](const std::vector<Record>& recs) {
+    double sum = 0.0;
+    int n = 0;
+    for (const Record& r : recs) {
+      if (r.t_s < 20.0) continue;
+      sum += std::abs(r.est.T_W_B.translation().z() - r.p_true.z());
+      ++n;
+    }
+    return sum / n;
+  };
+  const double with = zError(run(*shipped, truth, noise, ro, 3));
+  const double without = zError(run(*never, truth, noise, ro, 3));
+  std::cout << name << ": mean |z error| 20-30 s after a -1.2 m VO jump: " << with
+            << " m with the relock (" << shipped->diagnostics().range_relocked
+            << " heights relocked), " << without << " m without\n";
+  EXPECT_GT(shipped->diagnostics().range_relocked, 0);
+  EXPECT_EQ(never->diagnostics().range_relocked, 0);
+  EXPECT_GT(without, 1.0);  // locked out: the VO's offset
+  EXPECT_LT(with, 0.7 * without);
 }
 
 TEST_P(BookFilterRobustness, TimeGoingBackwardsThrows) {

@@ -32,7 +32,8 @@ BookFilterInputOptions BookFilterInputOptions::fromConfig(const ConfigNode& node
   }
   const ConfigNode us = node.child("ultrasonic");
   us.requireOnlyKeys({"enabled", "t_B_U_m", "floor_z_W_m", "min_range_m", "max_range_m",
-                      "max_tilt_deg", "max_innovation_m", "max_age_s"});
+                      "max_tilt_deg", "max_innovation_m", "relock_after_samples",
+                      "relock_consistency_m", "max_age_s"});
   UltrasonicOptions& u = o.ultrasonic;
   u.enabled = us.getBool("enabled");
   u.t_B_U_m = vec3(us, "t_B_U_m");
@@ -47,6 +48,8 @@ BookFilterInputOptions BookFilterInputOptions::fromConfig(const ConfigNode& node
   }
   u.max_tilt_deg = us.getDouble("max_tilt_deg", 0.0, 80.0);
   u.max_innovation_m = us.getDouble("max_innovation_m", 0.0, 100.0);
+  u.relock_after_samples = static_cast<int>(us.getInt("relock_after_samples", 0, 10000));
+  u.relock_consistency_m = us.getDouble("relock_consistency_m", 0.0, 10.0);
   u.max_age_s = us.getDouble("max_age_s", 1e-3, 10.0);
   return o;
 }
@@ -61,7 +64,8 @@ std::string BookFilterInputOptions::describe() const {
      << "ultrasonic: " << (u.enabled ? "on" : "off") << ", t_B_U_m [" << u.t_B_U_m.x() << ", "
      << u.t_B_U_m.y() << ", " << u.t_B_U_m.z() << "], floor_z_W_m " << u.floor_z_W_m
      << ", range_m [" << u.min_range_m << ", " << u.max_range_m << "], max_tilt_deg "
-     << u.max_tilt_deg << ", max_innovation_m " << u.max_innovation_m << ", max_age_s "
+     << u.max_tilt_deg << ", max_innovation_m " << u.max_innovation_m << " (relock after "
+     << u.relock_after_samples << " samples within " << u.relock_consistency_m << " m), max_age_s "
      << u.max_age_s << "\n";
   return os.str();
 }
@@ -143,10 +147,24 @@ void BookFilterBase::addRange(const RangeSample& sample) {
     return;
   }
   const std::optional<double> z = heightFromRange(*q, sample.range_m, us);
-  if (!z || (initialised() && us.max_innovation_m > 0.0 &&
-             std::abs(*z - altitudeForGate(sample.t_ns)) > us.max_innovation_m)) {
+  if (!z) {
     ++diag_.range_rejected;
     return;
+  }
+  // Gating against the filter's own altitude alone would lock the sensor out for good once a
+  // drifting VO has pulled the altitude away: a run of mutually consistent heights wins.
+  const bool consistent =
+      last_height_m_ && std::abs(*z - *last_height_m_) <= us.relock_consistency_m;
+  consistent_run_ = consistent ? consistent_run_ + 1 : 1;
+  last_height_m_ = *z;
+  const bool gated = initialised() && us.max_innovation_m > 0.0 &&
+                     std::abs(*z - altitudeForGate(sample.t_ns)) > us.max_innovation_m;
+  if (gated) {
+    if (us.relock_after_samples == 0 || consistent_run_ < us.relock_after_samples) {
+      ++diag_.range_rejected;
+      return;
+    }
+    ++diag_.range_relocked;
   }
   ++diag_.range_used;
   onHeight(sample.t_ns, *z);

@@ -9,7 +9,7 @@
 namespace quadvio::backend {
 
 LuenbergerObserverOptions LuenbergerObserverOptions::fromConfig(const ConfigNode& node) {
-  node.requireOnlyKeys({"l", "ultrasonic_weight"});
+  node.requireOnlyKeys({"l", "ultrasonic_weight", "accel_offset_gain"});
   LuenbergerObserverOptions o;
   const std::vector<double> l = node.getDoubleList("l", 6);
   for (size_t i = 0; i < 6; ++i) {
@@ -20,6 +20,7 @@ LuenbergerObserverOptions LuenbergerObserverOptions::fromConfig(const ConfigNode
     o.l[i] = l[i];
   }
   o.ultrasonic_weight = node.getDouble("ultrasonic_weight", 0.0, 1.0);
+  o.accel_offset_gain = node.getDouble("accel_offset_gain", 0.0, 0.1);
   return o;
 }
 
@@ -27,7 +28,7 @@ std::string LuenbergerObserverOptions::describe() const {
   std::ostringstream os;
   os << "luenberger: l1..l6 [" << l[0] << ", " << l[1] << ", " << l[2] << ", " << l[3] << ", "
      << l[4] << ", " << l[5] << "] per vision step, ultrasonic_weight " << ultrasonic_weight
-     << "\n";
+     << ", accel_offset_gain (l7) " << accel_offset_gain << "\n";
   return os.str();
 }
 
@@ -69,6 +70,17 @@ LuenbergerObserver::Matrix9 LuenbergerObserver::errorDynamics(const std::array<d
   return stateMatrix(T_s) - gainMatrix(l) * outputMatrix();
 }
 
+Eigen::Matrix4d LuenbergerObserver::errorDynamicsWithOffset(const std::array<double, 6>& l,
+                                                            double l7, double T) {
+  // Rows: (7.35)-(7.37) with the acceleration output a^ + b^, then the offset's integral.
+  Eigen::Matrix4d M;
+  M << 1.0 - l[0], T, 0.5 * T * T - l[1], -l[1],  //
+      -l[2], 1.0, T - l[3], -l[3],                //
+      -l[4], 0.0, 1.0 - l[5], -l[5],              //
+      l7, 0.0, 0.0, 1.0;
+  return M;
+}
+
 void LuenbergerObserver::onAccel(Timestamp /*t_ns*/, const Vec3& a_W_m_s2) {
   accel_sum_ += a_W_m_s2;
   ++accel_count_;
@@ -94,7 +106,9 @@ Vec3 LuenbergerObserver::fusedPosition(Timestamp t_ns, const Vec3& p_vo) const {
 void LuenbergerObserver::onVo(Timestamp t_ns, const Vec3& p_W_m, bool after_loss) {
   const Vec3 p = fusedPosition(t_ns, p_W_m);
   const bool have_mean = accel_count_ > 0;
-  const Vec3 a = have_mean ? Vec3(accel_sum_ / accel_count_) : last_a_W_;
+  // The measured acceleration less the estimated offset: the acceleration output of the model is
+  // a^ + b^ (see the header).
+  const Vec3 a = (have_mean ? Vec3(accel_sum_ / accel_count_) : last_a_W_) - b_hat_W_m_s2_;
   accel_sum_.setZero();
   accel_count_ = 0;
   if (!initialised_ || after_loss) {
@@ -119,7 +133,10 @@ void LuenbergerObserver::onVo(Timestamp t_ns, const Vec3& p_W_m, bool after_loss
   e_k_ = C_ * x_k_ - y;
   if (!have_accel_) {
     for (int i = 0; i < 3; ++i) e_k_(2 * i + 1) = 0.0;  // no IMU yet: no acceleration output
+    return;
   }
+  // b^[k+1] = b^[k] + l7 (x^[k] - x[k]): a persistent position error means an acceleration offset.
+  for (int i = 0; i < 3; ++i) b_hat_W_m_s2_[i] += options_.accel_offset_gain * e_k_(2 * i);
 }
 
 LuenbergerObserver::Vector9 LuenbergerObserver::stateAt(Timestamp t_ns) const {

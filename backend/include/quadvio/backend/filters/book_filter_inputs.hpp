@@ -28,6 +28,11 @@ struct UltrasonicOptions {
   double max_tilt_deg = 30.0;  ///< beyond this tilt the echo is not the floor below: ignored
   /// Heights farther than this from the filter's altitude are ignored (outliers); 0 = no gate.
   double max_innovation_m = 0.5;
+  /// ... unless the last this-many heights agree with each other (each within
+  /// relock_consistency_m of the previous one): then the filter's altitude is what is off (a
+  /// drifting VO pulled it away), not the sensor, and the heights are used again. 0 = never.
+  int relock_after_samples = 10;
+  double relock_consistency_m = 0.1;
   double max_age_s = 0.2;  ///< Luenberger/complementary: a height older than this is not used
 };
 
@@ -55,6 +60,7 @@ struct BookFilterDiagnostics {
   std::int64_t vo_skipped_status = 0;
   std::int64_t range_used = 0;
   std::int64_t range_rejected = 0;  ///< invalid, out of limits, too tilted or gated
+  std::int64_t range_relocked = 0;  ///< gated, but used: part of a consistent run (relock)
   std::int64_t non_finite_dropped = 0;
   std::int64_t reinitialisations = 0;  ///< Luenberger/complementary: restarts after VO loss
 };
@@ -115,6 +121,8 @@ class BookFilterBase : public Estimator {
   std::optional<Timestamp> last_t_ns_;
   std::optional<AttitudeSample> attitude_;
   std::optional<Timestamp> last_vo_ns_;  // last usable VO
+  int consistent_run_ = 0;               // consecutive heights that agree with each other
+  std::optional<double> last_height_m_;  // the previous height (used or not)
   bool last_vo_degraded_ = false;
 };
 

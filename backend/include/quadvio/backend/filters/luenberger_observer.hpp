@@ -11,6 +11,13 @@
 // times T: each noisy acceleration sample would move the velocity by 0.1 s worth of it instead
 // of T's worth, and l1, l3 would act 15 times per book step. Between steps the output is
 // A(t - t_k) x^[k] - L e[k], which equals x^[k+1] when t reaches the next step.
+//
+// Added to the book (docs/estimators.md, "Accelerometer offsets"): an estimate b^ of the offset of
+// the measured acceleration (accelerometer bias, gravity leaking through attitude error), which
+// the book's model lacks: the acceleration output is a^ + b^ and b^[k+1] = b^[k] + l7 (x^[k] -
+// x[k]), an integral of the position error. The book's l1..l6 are unchanged; l7 = 0 is exactly the
+// book's observer. With the book's l3 an offset b otherwise costs (l1/l3 - T/2) b = 10.5 b of
+// velocity error, which in the closed loop pushed the vehicle metres off its setpoint.
 #include <array>
 #include <string>
 
@@ -25,6 +32,9 @@ struct LuenbergerObserverOptions {
   /// than inputs.ultrasonic.max_age_s); 0.5 weights them equally, like the Kalman filter's equal
   /// v. 0 ignores the ultrasonic.
   double ultrasonic_weight = 0.5;
+  /// l7: per-step gain of the acceleration-offset estimate on the position error [1/s^2]; 0 = the
+  /// book's observer without it.
+  double accel_offset_gain = 0.001;
 
   /// Reads a `luenberger:` mapping; every key is required (docs/config.md).
   static LuenbergerObserverOptions fromConfig(const ConfigNode& node);
@@ -51,6 +61,13 @@ class LuenbergerObserver final : public BookFilterBase {
   static Matrix9x6 gainMatrix(const std::array<double, 6>& l);
   /// Error dynamics e[k+1] = (A - L C) e[k] of §7.2.3.1.
   static Matrix9 errorDynamics(const std::array<double, 6>& l, double T_s);
+  /// Error dynamics of one axis with the acceleration-offset state, e = (x, x', x'', b):
+  /// the book's 3x3 block of A - LC with the offset entering through the acceleration output, and
+  /// e_b[k+1] = e_b[k] + l7 e_x[k]. l7 = 0 leaves the offset's eigenvalue at 1 (not estimated).
+  static Eigen::Matrix4d errorDynamicsWithOffset(const std::array<double, 6>& l, double l7,
+                                                 double T_s);
+  /// The current acceleration-offset estimate b^ in W [m/s^2].
+  const Vec3& accelOffsetEstimate() const { return b_hat_W_m_s2_; }
 
  protected:
   void onAccel(Timestamp t_ns, const Vec3& a_W_m_s2) override;
@@ -75,6 +92,7 @@ class LuenbergerObserver final : public BookFilterBase {
   int accel_count_ = 0;
   Vec3 last_a_W_ = Vec3::Zero();
   bool have_accel_ = false;
+  Vec3 b_hat_W_m_s2_ = Vec3::Zero();  // acceleration-offset estimate (kept across restarts)
   std::optional<Timestamp> height_t_ns_;
   double height_m_ = 0.0;
 };
