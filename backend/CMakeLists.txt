@@ -9,7 +9,11 @@ quadvio_module(backend
     src/factors/propagated_range_factor.cpp
     src/factors/zero_velocity_factor.cpp
     src/factors/reprojection_factor.cpp
+    src/factors/marginalisation_prior.cpp
     src/sliding_window.cpp
+    src/sliding_window_problem.cpp
+    src/sliding_window_marginalisation.cpp
+    src/sliding_window_init.cpp
     src/sliding_window_options.cpp
     # The book's three filters (§7.2, issue 8).
     src/filters/book_filter_inputs.cpp

@@ -38,12 +38,16 @@ SlidingWindowOptions SlidingWindowOptions::fromConfig(const ConfigNode& node) {
   SlidingWindowOptions o;
   {
     const auto n = node.child("window");
-    n.requireOnlyKeys(
-        {"size", "keyframe_min_parallax_px", "keyframe_min_tracks", "keyframe_max_interval_s"});
+    n.requireOnlyKeys({"size", "keyframe_min_parallax_px", "keyframe_min_tracks",
+                       "keyframe_max_interval_s", "max_landmarks", "full_batch",
+                       "first_estimate_jacobians"});
     o.window_size = static_cast<int>(n.getInt("size", 2, 200));
     o.keyframe_min_parallax_px = n.getDouble("keyframe_min_parallax_px", 0.0, 1000.0);
     o.keyframe_min_tracks = static_cast<int>(n.getInt("keyframe_min_tracks", 0, 100000));
     o.keyframe_max_interval_s = n.getDouble("keyframe_max_interval_s", 0.01, 100.0);
+    o.max_landmarks = static_cast<int>(n.getInt("max_landmarks", 0, 100000));
+    o.full_batch = n.getBool("full_batch");
+    o.first_estimate_jacobians = n.getBool("first_estimate_jacobians");
   }
   {
     const auto n = node.child("imu");
@@ -73,7 +77,7 @@ SlidingWindowOptions SlidingWindowOptions::fromConfig(const ConfigNode& node) {
   {
     const auto n = node.child("ultrasonic");
     n.requireOnlyKeys({"enabled", "sigma_m", "loss", "loss_scale_sigma", "min_range_m",
-                       "max_range_m", "max_tilt_deg", "gate_chi2", "T_B_U"});
+                       "max_range_m", "max_tilt_deg", "gate_chi2", "max_propagation_s", "T_B_U"});
     o.use_range = n.getBool("enabled");
     o.range.sigma_m = n.getDouble("sigma_m", 1e-5, 10.0);
     o.range.loss = lossFrom(n, "loss");
@@ -85,6 +89,7 @@ SlidingWindowOptions SlidingWindowOptions::fromConfig(const ConfigNode& node) {
     }
     o.range.max_tilt_rad = n.getDouble("max_tilt_deg", 0.0, 89.0) * kDegToRad;
     o.range.gate_chi2 = n.getDouble("gate_chi2", 1e-3, 1e6);
+    o.range_max_propagation_s = n.getDouble("max_propagation_s", 0.0, 100.0);
     const auto m = n.child("T_B_U");
     m.requireOnlyKeys({"translation_m", "rpy_deg"});
     const auto t = m.getDoubleList("translation_m", 3);
@@ -95,14 +100,14 @@ SlidingWindowOptions SlidingWindowOptions::fromConfig(const ConfigNode& node) {
   {
     const auto n = node.child("standstill");
     n.requireOnlyKeys({"zero_velocity", "sigma_m_s", "window_s", "max_parallax_px",
-                       "max_gyro_std_rad_s", "max_accel_std_m_s2", "min_features",
+                       "max_mean_rate_rad_s", "max_gravity_error_m_s2", "min_features",
                        "keyframe_interval_s", "pose_sigma_m", "rotation_sigma_deg"});
     o.zero_velocity = n.getBool("zero_velocity");
     o.zero_velocity_sigma_m_s = n.getDouble("sigma_m_s", 1e-6, 10.0);
     o.standstill_window_s = n.getDouble("window_s", 0.01, 10.0);
     o.standstill_max_parallax_px = n.getDouble("max_parallax_px", 0.0, 100.0);
-    o.standstill_max_gyro_std_rad_s = n.getDouble("max_gyro_std_rad_s", 0.0, 10.0);
-    o.standstill_max_accel_std_m_s2 = n.getDouble("max_accel_std_m_s2", 0.0, 100.0);
+    o.standstill_max_mean_rate_rad_s = n.getDouble("max_mean_rate_rad_s", 0.0, 10.0);
+    o.standstill_max_gravity_error_m_s2 = n.getDouble("max_gravity_error_m_s2", 0.0, 10.0);
     o.standstill_min_features = static_cast<int>(n.getInt("min_features", 1, 100000));
     o.standstill_keyframe_interval_s = n.getDouble("keyframe_interval_s", 0.01, 100.0);
     o.standstill_pose_sigma_m = n.getDouble("pose_sigma_m", 0.0, 10.0);
@@ -110,14 +115,16 @@ SlidingWindowOptions SlidingWindowOptions::fromConfig(const ConfigNode& node) {
   }
   {
     const auto n = node.child("initialisation");
-    n.requireOnlyKeys({"window_s", "max_gyro_std_rad_s", "max_accel_std_m_s2",
-                       "max_gravity_error_m_s2", "sigma_position_m", "sigma_yaw_deg",
-                       "sigma_roll_pitch_deg", "sigma_velocity_m_s", "sigma_gyro_bias_rad_s",
-                       "sigma_accel_bias_m_s2"});
+    n.requireOnlyKeys({"window_s", "max_mean_rate_rad_s", "max_gravity_error_m_s2",
+                       "max_parallax_px", "min_features", "noise_inflation_ratio",
+                       "sigma_position_m", "sigma_yaw_deg", "sigma_roll_pitch_deg",
+                       "sigma_velocity_m_s", "sigma_gyro_bias_rad_s", "sigma_accel_bias_m_s2"});
     o.init_window_s = n.getDouble("window_s", 0.01, 60.0);
-    o.init_max_gyro_std_rad_s = n.getDouble("max_gyro_std_rad_s", 0.0, 10.0);
-    o.init_max_accel_std_m_s2 = n.getDouble("max_accel_std_m_s2", 0.0, 100.0);
+    o.init_max_mean_rate_rad_s = n.getDouble("max_mean_rate_rad_s", 0.0, 10.0);
     o.init_max_gravity_error_m_s2 = n.getDouble("max_gravity_error_m_s2", 0.0, 10.0);
+    o.init_max_parallax_px = n.getDouble("max_parallax_px", 0.0, 1000.0);
+    o.init_min_features = static_cast<int>(n.getInt("min_features", 0, 100000));
+    o.init_noise_inflation_ratio = n.getDouble("noise_inflation_ratio", 0.0, 1e6);
     o.init_sigma_position_m = n.getDouble("sigma_position_m", 1e-9, 1e3);
     o.init_sigma_yaw_rad = n.getDouble("sigma_yaw_deg", 1e-9, 180.0) * kDegToRad;
     o.init_sigma_roll_pitch_rad = n.getDouble("sigma_roll_pitch_deg", 1e-9, 180.0) * kDegToRad;
@@ -128,9 +135,11 @@ SlidingWindowOptions SlidingWindowOptions::fromConfig(const ConfigNode& node) {
   {
     const auto n = node.child("solver");
     n.requireOnlyKeys({"linear_solver", "max_iterations", "max_time_s", "covariance"});
-    o.solver = n.getChoice("linear_solver", {"dense_schur", "sparse_schur"}) == "sparse_schur"
-                   ? SchurSolver::kSparseSchur
-                   : SchurSolver::kDenseSchur;
+    const std::string ls =
+        n.getChoice("linear_solver", {"dense_schur", "sparse_schur", "iterative_schur"});
+    o.solver = ls == "sparse_schur"      ? SchurSolver::kSparseSchur
+               : ls == "iterative_schur" ? SchurSolver::kIterativeSchur
+                                         : SchurSolver::kDenseSchur;
     o.max_iterations = static_cast<int>(n.getInt("max_iterations", 1, 1000));
     o.max_solver_time_s = n.getDouble("max_time_s", 1e-4, 1e4);
     o.compute_covariance = n.getBool("covariance");
@@ -144,7 +153,10 @@ std::string SlidingWindowOptions::describe() const {
   os << "sliding_window:\n"
      << "  window: size " << window_size << ", keyframe when parallax > "
      << keyframe_min_parallax_px << " px or shared tracks < " << keyframe_min_tracks << " or after "
-     << keyframe_max_interval_s << " s\n"
+     << keyframe_max_interval_s << " s; landmarks seen by >= 2 states, at most "
+     << (max_landmarks > 0 ? std::to_string(max_landmarks) : std::string("all")) << "; "
+     << (full_batch ? "full batch (nothing marginalised)" : "oldest keyframe marginalised")
+     << (first_estimate_jacobians ? ", first-estimate Jacobians" : "") << "\n"
      << "  imu: gyro " << imu_noise.gyro_noise_density << " rad/s/sqrt(Hz), rw "
      << imu_noise.gyro_random_walk << "; accel " << imu_noise.accel_noise_density
      << " m/s^2/sqrt(Hz), rw " << imu_noise.accel_random_walk << "; g " << gravity_m_s2
@@ -155,25 +167,32 @@ std::string SlidingWindowOptions::describe() const {
      << "  ultrasonic: " << (use_range ? "on" : "off") << ", sigma " << range.sigma_m << " m, "
      << lossName(range.loss) << " at " << range.loss_scale << " sigma, [" << range.min_range_m
      << ", " << range.max_range_m << "] m, tilt <= " << range.max_tilt_rad / kDegToRad
-     << " deg, gate chi2 " << range.gate_chi2 << ", T_B_U t [" << T_B_U.translation().transpose()
-     << "] m rpy [" << rpy.transpose() << "] deg\n"
+     << " deg, gate chi2 " << range.gate_chi2
+     << ", tied to the state before over <= " << range_max_propagation_s << " s, T_B_U t ["
+     << T_B_U.translation().transpose() << "] m rpy [" << rpy.transpose() << "] deg\n"
      << "  standstill: zero velocity " << (zero_velocity ? "on" : "off") << " (sigma "
      << zero_velocity_sigma_m_s << " m/s) when over " << standstill_window_s
      << " s median parallax <= " << standstill_max_parallax_px
      << " px (>= " << standstill_min_features
-     << " features), gyro std <= " << standstill_max_gyro_std_rad_s
-     << " rad/s, accel std <= " << standstill_max_accel_std_m_s2 << " m/s^2; keyframes every "
-     << standstill_keyframe_interval_s << " s at rest; no-motion factor to the last keyframe sigma "
-     << standstill_pose_sigma_m << " m, " << standstill_rotation_sigma_rad / kDegToRad << " deg\n"
+     << " features), |mean gyro - b_g| <= " << standstill_max_mean_rate_rad_s
+     << " rad/s, | |mean accel - b_a| - g | <= " << standstill_max_gravity_error_m_s2
+     << " m/s^2; keyframes every " << standstill_keyframe_interval_s
+     << " s at rest; no-motion factor to the last keyframe sigma " << standstill_pose_sigma_m
+     << " m, " << standstill_rotation_sigma_rad / kDegToRad << " deg\n"
      << "  initialisation: static over " << init_window_s
-     << " s, gyro std <= " << init_max_gyro_std_rad_s
-     << " rad/s, accel std <= " << init_max_accel_std_m_s2
-     << " m/s^2, | |a| - g | <= " << init_max_gravity_error_m_s2 << " m/s^2; prior sigmas pos "
-     << init_sigma_position_m << " m, yaw " << init_sigma_yaw_rad / kDegToRad << " deg, roll/pitch "
+     << " s, |mean gyro| <= " << init_max_mean_rate_rad_s
+     << " rad/s, | |mean accel| - g | <= " << init_max_gravity_error_m_s2
+     << " m/s^2, median parallax <= " << init_max_parallax_px << " px (>= " << init_min_features
+     << " features); IMU densities raised to the measured vibration above "
+     << init_noise_inflation_ratio << " x; prior sigmas pos " << init_sigma_position_m << " m, yaw "
+     << init_sigma_yaw_rad / kDegToRad << " deg, roll/pitch "
      << init_sigma_roll_pitch_rad / kDegToRad << " deg, vel " << init_sigma_velocity_m_s
      << " m/s, bg " << init_sigma_gyro_bias_rad_s << " rad/s, ba " << init_sigma_accel_bias_m_s2
      << " m/s^2\n"
-     << "  solver: " << (solver == SchurSolver::kDenseSchur ? "dense_schur" : "sparse_schur")
+     << "  solver: "
+     << (solver == SchurSolver::kDenseSchur    ? "dense_schur"
+         : solver == SchurSolver::kSparseSchur ? "sparse_schur"
+                                               : "iterative_schur")
      << ", <= " << max_iterations << " iterations, <= " << max_solver_time_s << " s, covariance "
      << (compute_covariance ? "on" : "off") << "\n";
   return os.str();

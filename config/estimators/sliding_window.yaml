@@ -9,6 +9,9 @@ sliding_window:
     keyframe_min_parallax_px: 10.0  # mean left-pixel motion since the last keyframe
     keyframe_min_tracks: 40         # fewer features shared with the last keyframe: keyframe
     keyframe_max_interval_s: 1.0    # a keyframe at least this often
+    max_landmarks: 150              # landmarks (seen by >= 2 states) in the problem, longest tracks first; 0: all
+    full_batch: false               # true: nothing marginalised (the accuracy reference)
+    first_estimate_jacobians: true  # a state in the prior keeps its first linearisation point
   imu:                              # continuous-time densities (config/sensors/book.yaml values)
     gyroscope_noise_density: 1.6968e-04      # rad/s/sqrt(Hz)
     gyroscope_random_walk: 1.9393e-05        # rad/s^2/sqrt(Hz)
@@ -32,6 +35,7 @@ sliding_window:
     max_range_m: 4.0
     max_tilt_deg: 30.0
     gate_chi2: 6.63                 # 99 % of chi-square with 1 dof
+    max_propagation_s: 1.0          # readings tied to the state before through <= this much IMU
     T_B_U:                          # as config/sensors/book.yaml: 5 cm under the IMU, beam down
       translation_m: [0.0, 0.0, -0.05]
       rpy_deg: [180.0, 0.0, 0.0]
@@ -40,17 +44,19 @@ sliding_window:
     sigma_m_s: 0.002
     window_s: 0.3                   # frames and IMU samples the detector looks at
     max_parallax_px: 1.5            # median left-pixel motion over the window (0.5 px noise: 0.83)
-    max_gyro_std_rad_s: 0.02
-    max_accel_std_m_s2: 0.5
+    max_mean_rate_rad_s: 0.02       # |mean gyro - gyro bias| over window_s (vibration averages out)
+    max_gravity_error_m_s2: 0.3     # | |mean accel - accel bias| - g | over window_s
     min_features: 10
     keyframe_interval_s: 5.0        # at rest keyframes only this often (fewer marginalisations)
     pose_sigma_m: 0.0001            # no-motion factor newest frame -> last keyframe at rest (0: off)
     rotation_sigma_deg: 0.005
   initialisation:                   # static: gravity from the mean accel, gyro bias from the mean rate
-    window_s: 0.5
-    max_gyro_std_rad_s: 0.02
-    max_accel_std_m_s2: 0.5
-    max_gravity_error_m_s2: 0.5
+    window_s: 0.3                   # IMU (0.9 of it covered) and frames looked at
+    max_mean_rate_rad_s: 0.15       # |mean gyro| (bias unknown yet: EuRoC's is 0.08 rad/s)
+    max_gravity_error_m_s2: 0.5     # | |mean accel| - g |
+    max_parallax_px: 1.5            # median left-pixel motion over window_s
+    min_features: 10                # shared features needed for the parallax check
+    noise_inflation_ratio: 1.5      # measured vibration (std x sqrt(period)) above 1.5x a density: density raised to it (0: off)
     sigma_position_m: 0.001         # prior on the first keyframe (fixes the gauge)
     sigma_yaw_deg: 0.05
     sigma_roll_pitch_deg: 1.0
@@ -58,7 +64,7 @@ sliding_window:
     sigma_gyro_bias_rad_s: 0.005
     sigma_accel_bias_m_s2: 0.1
   solver:
-    linear_solver: dense_schur      # dense_schur | sparse_schur
-    max_iterations: 10
+    linear_solver: dense_schur      # dense_schur | sparse_schur | iterative_schur
+    max_iterations: 4               # the IMU-predicted start converges in 3-5 (docs/backend.md, Speed)
     max_time_s: 1.0                 # per update; runs are deterministic while no update hits it
-    covariance: true                # ceres::Covariance of the newest state after each update
+    covariance: true                # newest state's covariance after each update (landmark-eliminated Hessian)

@@ -1,12 +1,15 @@
-// Speed of one sliding-window update (one frame: IMU span, landmarks, solve, keyframe decision,
-// marginalisation when the window is full) for 5/10/20 keyframes x 100/200/400 features per frame,
-// on simulated streams recorded beforehand (sim::ReplaySimulator + sim::FeatureCamera in
-// sim::makeIndoorRoom, the book rig and sensors). Every frame is made a keyframe, so each update
-// in the loop marginalises. Covariance off (it is measured separately: BM_..._Covariance).
-//   build-sw/bench/bench_sliding_window
+// Speed of one sliding-window update (one frame: IMU span, landmarks, solve, covariance, keyframe
+// decision, marginalisation when the window is full) for 5/10/20 keyframes x 100/200/400
+// landmarks, on simulated streams recorded beforehand (sim::ReplaySimulator + sim::FeatureCamera
+// in sim::makeIndoorRoom, the book rig and sensors). The camera gives as many features per frame
+// as the landmark count and the window keeps at most that many landmarks (max_landmarks). Every
+// frame is made a keyframe, so each update in the loop marginalises (the worst case). Counters:
+// landmarks and residuals in the problem, mean ms of the update's parts (wall clock).
+//   build-sw2/bench/bench_sliding_window
 #include <benchmark/benchmark.h>
 
 #include <cmath>
+#include <map>
 #include <variant>
 #include <vector>
 
@@ -62,15 +65,21 @@ std::vector<Event> record(int max_features) {
   return rec.events;
 }
 
-void runUpdates(benchmark::State& state, bool covariance) {
+void runUpdates(benchmark::State& state, bool covariance, SchurSolver solver,
+                int max_iterations = 0) {
   const int keyframes = static_cast<int>(state.range(0));
   const int features = static_cast<int>(state.range(1));
-  const auto events = record(features);
+  static std::map<int, std::vector<Event>> recordings;
+  if (!recordings.count(features)) recordings[features] = record(features);
+  const auto& events = recordings.at(features);
   SlidingWindowOptions o =
       loadSlidingWindowOptions(sourcePath("config/estimators/sliding_window.yaml"));
   o.window_size = keyframes;
   o.keyframe_min_parallax_px = 0.0;  // every frame a keyframe: each update marginalises
   o.compute_covariance = covariance;
+  o.max_landmarks = features;
+  o.solver = solver;
+  if (max_iterations > 0) o.max_iterations = max_iterations;
   SlidingWindowEstimator est(o,
                              calib::loadStereoRig(sourcePath("config/rigs/book_uEye_stereo.yaml")));
   size_t i = 0;
@@ -95,34 +104,72 @@ void runUpdates(benchmark::State& state, bool covariance) {
   // Fill the window first.
   while (est.stats().num_keyframes < keyframes && feedFrame()) {
   }
-  double landmarks = 0, residuals = 0;
+  double landmarks = 0, residuals = 0, build = 0, solve = 0, cov = 0, marg = 0, iters = 0;
   int n = 0;
   for (auto _ : state) {
     if (!feedFrame()) {
       state.SkipWithError("recording exhausted");
       break;
     }
-    landmarks += est.stats().num_landmarks;
-    residuals += est.stats().num_reprojection_residuals;
+    const auto& st = est.stats();
+    landmarks += st.num_landmarks;
+    residuals += st.num_reprojection_residuals;
+    build += st.build_ms;
+    solve += st.solve_ms;
+    cov += st.covariance_ms;
+    marg += st.marginalisation_ms;
+    iters += st.solver_iterations;
     ++n;
   }
   state.counters["landmarks"] = n > 0 ? landmarks / n : 0;
   state.counters["reproj_residuals"] = n > 0 ? residuals / n : 0;
   state.counters["keyframes"] = est.stats().num_keyframes;
+  const double k = n > 0 ? 1.0 / n : 0.0;
+  state.counters["build_ms"] = build * k;
+  state.counters["solve_ms"] = solve * k;
+  state.counters["cov_ms"] = cov * k;
+  state.counters["marg_ms"] = marg * k;
+  state.counters["iterations"] = iters * k;
 }
 
+// The shipped configuration (covariance on, DENSE_SCHUR).
 void BM_SlidingWindowUpdate(benchmark::State& state) {
-  runUpdates(state, false);
+  runUpdates(state, true, SchurSolver::kDenseSchur);
 }
-void BM_SlidingWindowUpdate_Covariance(benchmark::State& state) {
-  runUpdates(state, true);
+void BM_SlidingWindowUpdate_NoCovariance(benchmark::State& state) {
+  runUpdates(state, false, SchurSolver::kDenseSchur);
+}
+void BM_SlidingWindowUpdate_SparseSchur(benchmark::State& state) {
+  runUpdates(state, true, SchurSolver::kSparseSchur);
+}
+void BM_SlidingWindowUpdate_IterativeSchur(benchmark::State& state) {
+  runUpdates(state, true, SchurSolver::kIterativeSchur);
 }
 
+// Fewer solver iterations than shipped (the accuracy cost: docs/backend.md).
+void BM_SlidingWindowUpdate_Iterations(benchmark::State& state) {
+  runUpdates(state, true, SchurSolver::kDenseSchur, static_cast<int>(state.range(2)));
+}
+
+BENCHMARK(BM_SlidingWindowUpdate_Iterations)
+    ->Args({10, 150, 3})
+    ->Args({10, 150, 5})
+    ->Iterations(40)
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SlidingWindowUpdate)
+    ->Args({10, 150})
     ->ArgsProduct({{5, 10, 20}, {100, 200, 400}})
     ->Iterations(40)
     ->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_SlidingWindowUpdate_Covariance)
+BENCHMARK(BM_SlidingWindowUpdate_NoCovariance)
+    ->Args({10, 150})
+    ->Iterations(40)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SlidingWindowUpdate_SparseSchur)
+    ->Args({10, 150})
+    ->Iterations(40)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SlidingWindowUpdate_IterativeSchur)
     ->Args({10, 150})
     ->Iterations(40)
     ->Unit(benchmark::kMillisecond);

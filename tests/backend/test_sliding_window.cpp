@@ -22,45 +22,13 @@
 #include "quadvio/sim/scene.hpp"
 #include "quadvio/sim/sensors.hpp"
 #include "quadvio/sim/trajectory_spline.hpp"
+#include "sliding_window_fixtures.hpp"
 #include "test_util.hpp"
 
 namespace quadvio::backend {
 namespace {
 
-constexpr double kRadToDeg = 180.0 / M_PI;
-
-// Rotation about z_W between two attitudes (deg): no Euler angles, which lock at EuRoC's IMU axes
-// (x up at rest).
-double yawDriftDeg(const SE3& T_W_a, const SE3& T_W_b) {
-  const Vec3 phi_W = logSO3(T_W_b.quaternion() * T_W_a.quaternion().conjugate());
-  return std::abs(phi_W.z()) * kRadToDeg;
-}
-
-std::string sourcePath(const std::string& rel) {
-  return std::string(QUADVIO_SOURCE_DIR) + "/" + rel;
-}
-
-SlidingWindowOptions shippedOptions() {
-  return loadSlidingWindowOptions(sourcePath("config/estimators/sliding_window.yaml"));
-}
-
-// Motion: at rest for rest_s, then a smooth excursion (position sinusoids, yaw and small roll /
-// pitch) faded in by a smoothstep, around a start 1 m above the floor facing +x.
-std::vector<StampedPose> makeTrajectory(double rest_s, double total_s, double amplitude) {
-  std::vector<StampedPose> poses;
-  for (double t = 0.0; t <= total_s + 1e-9; t += 0.01) {
-    const double u = std::clamp((t - rest_s) / 1.5, 0.0, 1.0);
-    const double fade = amplitude * u * u * (3.0 - 2.0 * u);
-    const double tm = std::max(0.0, t - rest_s);
-    const Vec3 p(0.5 * fade * std::sin(0.9 * tm), 0.4 * fade * (1.0 - std::cos(0.7 * tm)),
-                 1.0 + 0.2 * fade * std::sin(0.5 * tm));
-    const Mat3 R =
-        rotationFromRollPitchYaw(0.05 * fade * std::sin(1.1 * tm), 0.05 * fade * std::sin(0.8 * tm),
-                                 0.3 * fade * std::sin(0.4 * tm));
-    poses.push_back({fromSeconds(t), SE3(R, p)});
-  }
-  return poses;
-}
+using namespace test_fixtures;
 
 struct RunResult {
   bool initialised = false;
@@ -77,43 +45,6 @@ struct RunResult {
   int marginalisations = 0;
   double mean_nees_pose = 0.0;
 };
-
-// Feeds the simulator's streams into the estimator through a SensorSink.
-class Feeder final : public sim::SensorSink {
- public:
-  Feeder(SlidingWindowEstimator* est, sim::FeatureCamera* cam) : est_(est), cam_(cam) {}
-  void onImu(const ImuSample& s) override {
-    est_->addImu(s);
-    imu.push_back(s);
-  }
-  void onRange(const RangeSample& s) override { est_->addRange(s); }
-  void onCameraTrigger(const sim::TrueState& truth) override {
-    est_->addTracks(cam_->observe(truth));
-    frames.push_back(truth);
-  }
-  std::vector<ImuSample> imu;
-  std::vector<sim::TrueState> frames;
-
- private:
-  SlidingWindowEstimator* est_;
-  sim::FeatureCamera* cam_;
-};
-
-struct SimSetup {
-  sim::Scene scene;
-  calib::StereoRig rig;
-  sim::SensorSuiteParams sensors;
-};
-
-SimSetup makeSimSetup() {
-  sim::SceneOptions so;
-  so.seed = 7;
-  SimSetup s{sim::makeIndoorRoom(so),
-             calib::loadStereoRig(sourcePath("config/rigs/book_uEye_stereo.yaml")),
-             sim::loadSensorSuite(sourcePath("config/sensors/book.yaml"))};
-  s.sensors.ultrasonic.outlier_prob = 0.0;  // kept: the gate is tested separately below
-  return s;
-}
 
 RunResult runSim(const SimSetup& setup, const std::vector<StampedPose>& poses,
                  const SlidingWindowOptions& options, std::uint64_t seed, int max_features = 150) {
@@ -215,44 +146,68 @@ TEST(SlidingWindowOptions, ShippedFileLoadsAndIsStrict) {
   }
 }
 
+// A frame with the same 30 features at rest, or shifted by shift_px.
+FrameTracks restFrame(Timestamp t_ns, double shift_px = 0.0) {
+  FrameTracks f;
+  f.t_ns = t_ns;
+  for (int i = 0; i < 30; ++i) {
+    FeatureTrack ft;
+    ft.id = static_cast<std::uint64_t>(i + 1);
+    ft.left_px = Eigen::Vector2d(20.0 + 10.0 * i + shift_px, 40.0 + 5.0 * i);
+    f.features.push_back(ft);
+  }
+  return f;
+}
+
 TEST(SlidingWindow, InitialisationFailureSaysWhichCheckFailed) {
   const SimSetup setup = makeSimSetup();
   SlidingWindowEstimator est(shippedOptions(), setup.rig);
-  // Frame before any IMU: waits. Then 0.2 s of IMU only: too short.
-  for (int k = 0; k <= 40; ++k) {
-    ImuSample s;
-    s.t_ns = fromMilliseconds(5 * k);
-    s.accel_m_s2 = Vec3(0, 0, 9.81);
-    est.addImu(s);
-  }
-  FrameTracks f;
-  f.t_ns = fromMilliseconds(200);
-  est.addTracks(f);
+  int k = 0;
+  auto imuUntil = [&](int ms, const Vec3& gyro, double g_m_s2) {
+    for (; 5 * k <= ms; ++k) {
+      ImuSample s;
+      s.t_ns = fromMilliseconds(5 * k);
+      s.accel_m_s2 = Vec3(0, 0, g_m_s2);
+      s.gyro_rad_s = gyro;
+      est.addImu(s);
+    }
+  };
+  auto frames = [&](int from_ms, int to_ms, double px_per_frame) {
+    for (int t = from_ms; t <= to_ms; t += 50) {
+      est.addTracks(restFrame(fromMilliseconds(t), px_per_frame * t / 50.0));
+    }
+  };
+  // 0.2 s of IMU only: too short. Then each phase's frames come after the IMU window of the
+  // shipped 0.3 s lies inside that phase.
+  imuUntil(200, Vec3::Zero(), 9.81);
+  frames(0, 200, 0.0);
   EXPECT_FALSE(est.initialised());
-  EXPECT_NE(est.lastInitialisationFailure().find("init_window_s"), std::string::npos)
+  EXPECT_NE(est.lastInitialisationFailure().find("initialisation.window_s"), std::string::npos)
       << est.lastInitialisationFailure();
-  // Shaking: gyro std above the threshold; the next frames retry.
-  for (int k = 41; k <= 200; ++k) {
-    ImuSample s;
-    s.t_ns = fromMilliseconds(5 * k);
-    s.accel_m_s2 = Vec3(0, 0, 9.81);
-    s.gyro_rad_s = Vec3(k % 2 == 0 ? 0.3 : -0.3, 0, 0);
-    est.addImu(s);
-  }
-  f.t_ns = fromMilliseconds(1000);
-  est.addTracks(f);
+  // A constant rotation at 0.3 rad/s (no vibration: a standard-deviation test would pass it).
+  imuUntil(1000, Vec3(0, 0, 0.3), 9.81);
+  frames(700, 1000, 0.0);
   EXPECT_FALSE(est.initialised());
-  EXPECT_NE(est.lastInitialisationFailure().find("init_max_gyro_std_rad_s"), std::string::npos)
+  EXPECT_NE(est.lastInitialisationFailure().find("initialisation.max_mean_rate_rad_s 0.15"),
+            std::string::npos)
       << est.lastInitialisationFailure();
-  // At rest for 0.6 s: initialises.
-  for (int k = 201; k <= 320; ++k) {
-    ImuSample s;
-    s.t_ns = fromMilliseconds(5 * k);
-    s.accel_m_s2 = Vec3(0, 0, 9.81);
-    est.addImu(s);
-  }
-  f.t_ns = fromMilliseconds(1600);
-  est.addTracks(f);
+  // The mean specific force is not g (accelerating).
+  imuUntil(1500, Vec3::Zero(), 8.0);
+  frames(1200, 1500, 0.0);
+  EXPECT_FALSE(est.initialised());
+  EXPECT_NE(est.lastInitialisationFailure().find("initialisation.max_gravity_error_m_s2"),
+            std::string::npos)
+      << est.lastInitialisationFailure();
+  // The IMU at rest, but the view moves 1 px per frame.
+  imuUntil(2000, Vec3::Zero(), 9.81);
+  frames(1700, 2000, 1.0);
+  EXPECT_FALSE(est.initialised());
+  EXPECT_NE(est.lastInitialisationFailure().find("initialisation.max_parallax_px"),
+            std::string::npos)
+      << est.lastInitialisationFailure();
+  // At rest, still view: initialises at one of the next frames (retries).
+  imuUntil(2400, Vec3::Zero(), 9.81);
+  frames(2050, 2400, 0.0);
   EXPECT_TRUE(est.initialised()) << est.lastInitialisationFailure();
   EXPECT_EQ(est.frameEstimate().status, StateEstimate::Status::kTracking);
 }
@@ -327,6 +282,40 @@ TEST(SlidingWindow, WindowHessianHasTheGaugeNullSpace) {
   EXPECT_EQ(n_prior, 0);
 }
 
+// The newest state's covariance (landmarks eliminated block by block from the update's problem)
+// equals the newest block of the inverse of the whole window's J^T J (prior, ranges, zero
+// velocity, landmarks, all included), computed densely here.
+TEST(SlidingWindow, CovarianceIsTheNewestBlockOfTheInverseWindowHessian) {
+  const SimSetup setup = makeSimSetup();
+  const auto poses = makeTrajectory(0.6, 3.0, 1.0);
+  const sim::TrajectorySpline spline(poses, 0.05);
+  sim::ReplaySimulator replay(spline, setup.sensors, 14);
+  sim::FeatureCameraOptions fo;
+  fo.pixel_noise_px = 0.5;
+  fo.max_features = 60;
+  sim::FeatureCamera camera(setup.scene, setup.rig, fo, 114);
+  SlidingWindowOptions o = shippedOptions();
+  o.window_size = 100;  // nothing marginalised: the window Hessian is the problem's
+  SlidingWindowEstimator est(o, setup.rig);
+  Feeder feeder(&est, &camera);
+  while (!replay.done()) replay.step(&feeder);
+  ASSERT_TRUE(est.initialised()) << est.lastInitialisationFailure();
+  ASSERT_EQ(est.stats().num_marginalisations, 0);
+  const auto cov = est.frameEstimate().covariance;
+  ASSERT_TRUE(cov.has_value());
+  const Eigen::MatrixXd H = est.windowHessian({true, true, true});
+  const int n = est.stats().num_states;
+  ASSERT_GE(n, 3);
+  const Eigen::MatrixXd C = H.ldlt().solve(Eigen::MatrixXd::Identity(H.rows(), H.cols()));
+  const Eigen::MatrixXd ref = C.block(15 * (n - 1), 15 * (n - 1), 15, 15);
+  const double rel = (Eigen::MatrixXd(*cov) - ref).norm() / ref.norm();
+  std::printf(
+      "[sliding window] covariance vs dense inverse of the %d x %d window Hessian: "
+      "relative difference %.2e, position sigma %.4f m\n",
+      static_cast<int>(H.rows()), static_cast<int>(H.cols()), rel, std::sqrt((*cov)(0, 0)));
+  EXPECT_LT(rel, 1e-3);
+}
+
 // The real standing recording: 95 stereo pairs of the MAV on the floor, rotors spinning.
 TEST(SlidingWindow, EurocMicroStandstill) {
   const std::string dir = test::microDataset();
@@ -338,12 +327,7 @@ TEST(SlidingWindow, EurocMicroStandstill) {
   o.imu_noise = ds.imuCalibration()->noise;
   o.use_range = ds.hasRange();
   // The MAV stands with its rotors spinning: the gyro shows 0.02-0.11 rad/s of vibration (std
-  // over 0.5 s), far above the simulated IMU's 0.0024 rad/s; the shipped rest thresholds (0.02)
-  // hold off the static initialisation until 1.95 s. Thresholds for a vibrating vehicle:
-  o.init_max_gyro_std_rad_s = 0.15;
-  o.standstill_max_gyro_std_rad_s = 0.15;
-  o.init_max_accel_std_m_s2 = 2.0;
-  o.standstill_max_accel_std_m_s2 = 2.0;
+  // over 0.3 s); the shipped rest tests look at means and the parallax, not at deviations.
   frontend::StereoFrontend fe(rig, frontend::FrontendOptions{});
   SlidingWindowEstimator est(o, rig);
   const auto& imu = ds.imu();
@@ -353,6 +337,7 @@ TEST(SlidingWindow, EurocMicroStandstill) {
   Vec3 g_sum = Vec3::Zero();
   int g_n = 0;
   StateEstimate last;
+  std::vector<double> update_ms;  // backend CPU time per frame (reported, not asserted)
   for (size_t i = 0; i < ds.stereoPairs().size(); ++i) {
     const Timestamp t = ds.stereoPairs()[i].t_ns;
     while (k < imu.size() && imu[k].t_ns <= t) {
@@ -365,6 +350,7 @@ TEST(SlidingWindow, EurocMicroStandstill) {
     }
     est.addTracks(fe.process(ds.loadStereoFrame(i)).tracks);
     if (!est.initialised()) continue;
+    update_ms.push_back(est.stats().update_ms);
     const StateEstimate e = est.frameEstimate();
     if (!first) first = e;
     last = e;
@@ -383,7 +369,14 @@ TEST(SlidingWindow, EurocMicroStandstill) {
       "%.3f deg, %d standstill at the end, %d marginalisations\n",
       init_s, max_dev_m * 1e3, yaw_drift_deg, tilt_err_deg, est.stats().standstill ? 1 : 0,
       est.stats().num_marginalisations);
-  EXPECT_LT(init_s, 0.6);
+  std::sort(update_ms.begin(), update_ms.end());
+  std::printf(
+      "[sliding window] euroc_v1_01_micro: IMU densities in use gyro %.3g rad/s/sqrt(Hz), accel "
+      "%.3g m/s^2/sqrt(Hz) (file: %.3g, %.3g); update CPU median %.2f ms, max %.2f ms\n",
+      est.stats().gyro_noise_density, est.stats().accel_noise_density,
+      ds.imuCalibration()->noise.gyro_noise_density, ds.imuCalibration()->noise.accel_noise_density,
+      update_ms[update_ms.size() / 2], update_ms.back());
+  EXPECT_LT(init_s, 0.5);
   EXPECT_LT(max_dev_m, 0.003);
   EXPECT_LT(yaw_drift_deg, 0.1);
   EXPECT_LT(tilt_err_deg, 0.5);

@@ -26,7 +26,7 @@
 
 namespace quadvio::backend {
 
-enum class SchurSolver { kDenseSchur, kSparseSchur };
+enum class SchurSolver { kDenseSchur, kSparseSchur, kIterativeSchur };
 
 struct SlidingWindowOptions {
   // Window.
@@ -34,6 +34,15 @@ struct SlidingWindowOptions {
   double keyframe_min_parallax_px = 10.0;  ///< mean left-pixel motion since the last keyframe
   int keyframe_min_tracks = 40;            ///< fewer features shared with the last keyframe
   double keyframe_max_interval_s = 1.0;    ///< keyframe at least this often
+  /// Landmarks in the problem at most (those seen by the most states first; 0: no limit). Only
+  /// landmarks seen by two states or more enter: one state's stereo pair alone fixes the point
+  /// but adds no information on any state.
+  int max_landmarks = 0;
+  /// Full batch: nothing is marginalised, every keyframe stays (the accuracy reference, issue 6).
+  bool full_batch = false;
+  /// First-estimate Jacobians for the marginalisation: a state already in the prior keeps its
+  /// first linearisation point when the next prior is built (docs/backend.md).
+  bool first_estimate_jacobians = true;
   // IMU.
   ImuNoiseParams imu_noise;  ///< continuous-time densities (docs/conventions.md)
   double gravity_m_s2 = kGravity_m_s2;
@@ -49,13 +58,17 @@ struct SlidingWindowOptions {
   bool use_range = true;
   RangeFactorOptions range;
   SE3 T_B_U;  ///< sensor mounting; beam along +z_U
+  /// A reading is tied to the state before it through the IMU only over this span at most (the
+  /// IMU's drift over longer spans, left out of the factor's sqrt-information, would bias the
+  /// height: at rest the last keyframe can be seconds old). Later readings are not used.
+  double range_max_propagation_s = 1.0;
   // Standstill and zero velocity.
   bool zero_velocity = true;
   double zero_velocity_sigma_m_s = 0.002;
-  double standstill_window_s = 0.3;         ///< frames and IMU samples looked at
-  double standstill_max_parallax_px = 1.5;  ///< median left-pixel motion over the window
-  double standstill_max_gyro_std_rad_s = 0.02;
-  double standstill_max_accel_std_m_s2 = 0.5;
+  double standstill_window_s = 0.3;                ///< frames and IMU samples looked at
+  double standstill_max_parallax_px = 1.5;         ///< median left-pixel motion over the window
+  double standstill_max_mean_rate_rad_s = 0.02;    ///< |mean gyro - b_g| over the window
+  double standstill_max_gravity_error_m_s2 = 0.3;  ///< | |mean accel - b_a| - g |
   int standstill_min_features = 10;
   /// While standing still keyframes come only this often (the parallax and track criteria still
   /// apply): fewer marginalisations, less drift at rest.
@@ -64,12 +77,18 @@ struct SlidingWindowOptions {
   /// sigmas (0 for the position sigma: off).
   double standstill_pose_sigma_m = 1e-4;
   double standstill_rotation_sigma_rad = 8.7e-5;  // 0.005 deg
-  // Static initialisation.
-  double init_window_s = 0.5;
-  double init_max_gyro_std_rad_s = 0.02;
-  double init_max_accel_std_m_s2 = 0.5;
+  // Static initialisation (rest: IMU means over init_window_s and the visual parallax).
+  double init_window_s = 0.3;
+  double init_max_mean_rate_rad_s = 0.15;    ///< |mean gyro| (the gyro bias is still unknown)
   double init_max_gravity_error_m_s2 = 0.5;  ///< | |mean accel| - g |
-  double init_sigma_position_m = 1e-3;       ///< prior on the first keyframe (gauge)
+  double init_max_parallax_px = 1.5;         ///< median left-pixel motion over init_window_s
+  int init_min_features = 10;                ///< shared features for the parallax check
+  /// At the static start and at every detected standstill, when the samples' standard deviation
+  /// (times sqrt(sample period): the white-noise density it amounts to) exceeds this factor times
+  /// a configured IMU noise density, that density is raised to it (rotor vibration on a vehicle
+  /// at rest is not in the datasheet densities; 0: off).
+  double init_noise_inflation_ratio = 1.5;
+  double init_sigma_position_m = 1e-3;  ///< prior on the first keyframe (gauge)
   double init_sigma_yaw_rad = 1e-3;
   double init_sigma_roll_pitch_rad = 0.02;
   double init_sigma_velocity_m_s = 0.05;
@@ -80,7 +99,8 @@ struct SlidingWindowOptions {
   int max_iterations = 10;
   double max_solver_time_s = 1.0;  ///< time budget per update (a run is deterministic only while
                                    ///< no update hits it)
-  bool compute_covariance = true;  ///< ceres::Covariance on the newest state after each update
+  bool compute_covariance = true;  ///< newest state's covariance after each update (from the
+                                   ///< landmark-eliminated window Hessian)
 
   /// Reads a `sliding_window:` mapping; every key is required (docs/config.md).
   static SlidingWindowOptions fromConfig(const ConfigNode& node);
@@ -105,6 +125,16 @@ class SlidingWindowEstimator final : public Estimator {
     double final_cost = 0.0;
     bool standstill = false;  ///< detected at the newest frame
     int frames_processed = 0;
+    // Timing of the last update (ms of this thread's CPU time): problem building, solve (with
+    // the outlier removal), covariance, marginalisation, and the whole update.
+    double build_ms = 0.0;
+    double solve_ms = 0.0;
+    double covariance_ms = 0.0;
+    double marginalisation_ms = 0.0;
+    double update_ms = 0.0;
+    /// IMU white-noise densities in use (raised at the static start when vibration is measured).
+    double gyro_noise_density = 0.0;
+    double accel_noise_density = 0.0;
   };
 
   /// Throws quadvio::Error for inconsistent options (window_size < 2, non-positive sigmas,
@@ -135,7 +165,8 @@ class SlidingWindowEstimator final : public Estimator {
   bool initialised() const;
   /// Time of the first keyframe (0 before).
   Timestamp initialisationTime() const;
-  /// Why the last static initialisation attempt failed (empty once initialised).
+  /// Why the last static initialisation attempt failed (empty once initialised): the check, the
+  /// measured value and the threshold's key.
   const std::string& lastInitialisationFailure() const;
   const Stats& stats() const;
   const SlidingWindowOptions& options() const;

@@ -1,0 +1,317 @@
+#include "quadvio/backend/factors/marginalisation_prior.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "quadvio/backend/pose_manifold.hpp"
+#include "quadvio/core/error.hpp"
+
+namespace quadvio::backend {
+
+namespace {
+
+using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// Pseudo-inverse of a symmetric matrix over the eigenvalues above rel_eps of its largest.
+template <typename M>
+M pseudoInverse(const M& A, double rel_eps) {
+  Eigen::SelfAdjointEigenSolver<M> es(A);
+  const double top = std::max(0.0, es.eigenvalues().maxCoeff());
+  const double eps = rel_eps * top;
+  auto inv = es.eigenvalues();
+  for (int i = 0; i < inv.size(); ++i) inv[i] = es.eigenvalues()[i] > eps ? 1.0 / inv[i] : 0.0;
+  return es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
+}
+
+}  // namespace
+
+StateValues stateValues(const double* pose, const double* vel, const double* bias) {
+  StateValues v{};
+  std::copy(pose, pose + kPoseAmbientSize, v.begin());
+  std::copy(vel, vel + kVelocitySize, v.begin() + kPoseAmbientSize);
+  std::copy(bias, bias + kBiasSize, v.begin() + kPoseAmbientSize + kVelocitySize);
+  return v;
+}
+
+Eigen::Matrix<double, kStateTangentSize, 1> stateMinus(const double* pose, const double* vel,
+                                                       const double* bias, const StateValues& lin,
+                                                       Mat3* jr_inv) {
+  Eigen::Matrix<double, kStateTangentSize, 1> dx;
+  const Vec6 dpose = boxMinus(poseFromBlock(pose), poseFromBlock(lin.data()));
+  dx.head<6>() = dpose;
+  dx.segment<3>(6) = Eigen::Map<const Vec3>(vel) - Eigen::Map<const Vec3>(lin.data() + 7);
+  dx.tail<6>() = Eigen::Map<const Vec6>(bias) - Eigen::Map<const Vec6>(lin.data() + 10);
+  if (jr_inv != nullptr) *jr_inv = rightJacobianInvSO3(dpose.tail<3>());
+  return dx;
+}
+
+Eigen::VectorXd marginalisationPriorResidual(const MarginalisationPrior& prior,
+                                             const std::vector<const double*>& blocks,
+                                             Eigen::MatrixXd* d_r_d_x) {
+  const int n = prior.numStates();
+  if (static_cast<int>(blocks.size()) != 3 * n) {
+    throw Error("marginalisation prior: expected " + std::to_string(3 * n) + " blocks, got " +
+                std::to_string(blocks.size()));
+  }
+  Eigen::VectorXd dx(kStateTangentSize * n);
+  std::vector<Mat3> jr_inv(n);
+  for (int i = 0; i < n; ++i) {
+    dx.segment<kStateTangentSize>(kStateTangentSize * i) =
+        stateMinus(blocks[3 * i], blocks[3 * i + 1], blocks[3 * i + 2], prior.x_lin[i], &jr_inv[i]);
+  }
+  if (d_r_d_x != nullptr) {
+    // d(boxMinus)/d theta = Jr^-1 of the rotation difference; the rest is the identity.
+    *d_r_d_x = prior.J;
+    for (int i = 0; i < n; ++i) {
+      d_r_d_x->middleCols<3>(kStateTangentSize * i + 3) =
+          prior.J.middleCols<3>(kStateTangentSize * i + 3) * jr_inv[i];
+    }
+  }
+  return prior.r0 + prior.J * dx;
+}
+
+MarginalisationPriorFactor* MarginalisationPriorFactor::Create(const MarginalisationPrior& prior) {
+  if (prior.J.cols() != kStateTangentSize * prior.numStates() ||
+      prior.J.rows() != prior.r0.size() || prior.J.rows() == 0) {
+    throw Error("MarginalisationPriorFactor: J is " + std::to_string(prior.J.rows()) + " x " +
+                std::to_string(prior.J.cols()) + ", r0 has " + std::to_string(prior.r0.size()) +
+                " rows, for " + std::to_string(prior.numStates()) + " states");
+  }
+  if (!prior.J.allFinite() || !prior.r0.allFinite()) {
+    throw Error("MarginalisationPriorFactor: J or r0 is not finite");
+  }
+  return new MarginalisationPriorFactor(prior);
+}
+
+MarginalisationPriorFactor::MarginalisationPriorFactor(const MarginalisationPrior& prior)
+    : prior_(prior) {
+  set_num_residuals(static_cast<int>(prior_.r0.size()));
+  for (int i = 0; i < prior_.numStates(); ++i) {
+    mutable_parameter_block_sizes()->push_back(kPoseAmbientSize);
+    mutable_parameter_block_sizes()->push_back(kVelocitySize);
+    mutable_parameter_block_sizes()->push_back(kBiasSize);
+  }
+}
+
+bool MarginalisationPriorFactor::Evaluate(double const* const* parameters, double* residuals,
+                                          double** jacobians) const {
+  const int n = prior_.numStates();
+  const std::vector<const double*> blocks(parameters, parameters + 3 * n);
+  const int m = num_residuals();
+  Eigen::MatrixXd J;
+  Eigen::Map<Eigen::VectorXd>(residuals, m) =
+      marginalisationPriorResidual(prior_, blocks, jacobians != nullptr ? &J : nullptr);
+  if (jacobians == nullptr) return true;
+  for (int i = 0; i < n; ++i) {
+    const int c = kStateTangentSize * i;
+    if (jacobians[3 * i] != nullptr) {
+      Eigen::Map<RowMajor>(jacobians[3 * i], m, kPoseAmbientSize) =
+          J.middleCols<6>(c) * poseMinusJacobian(parameters[3 * i]);
+    }
+    if (jacobians[3 * i + 1] != nullptr) {
+      Eigen::Map<RowMajor>(jacobians[3 * i + 1], m, kVelocitySize) = J.middleCols<3>(c + 6);
+    }
+    if (jacobians[3 * i + 2] != nullptr) {
+      Eigen::Map<RowMajor>(jacobians[3 * i + 2], m, kBiasSize) = J.middleCols<6>(c + 9);
+    }
+  }
+  return true;
+}
+
+InformationSystem eliminatePointBlocks(const Eigen::SparseMatrix<double>& H,
+                                       const Eigen::VectorXd& g, int dense_size, double rel_eps) {
+  const int n = static_cast<int>(H.cols());
+  if (H.rows() != n || g.size() != n || dense_size < 0 || dense_size > n ||
+      (n - dense_size) % 3 != 0) {
+    throw Error("eliminatePointBlocks: H " + std::to_string(H.rows()) + " x " +
+                std::to_string(H.cols()) + ", g " + std::to_string(g.size()) + ", dense part " +
+                std::to_string(dense_size) + ": sizes do not match 3x3 point blocks");
+  }
+  InformationSystem out;
+  out.H = Eigen::MatrixXd::Zero(dense_size, dense_size);
+  out.g = g.head(dense_size);
+  for (int c = 0; c < dense_size; ++c) {
+    for (Eigen::SparseMatrix<double>::InnerIterator it(H, c); it; ++it) {
+      if (it.row() < dense_size) out.H(it.row(), c) += it.value();
+    }
+  }
+  std::vector<int> local(dense_size, -1);
+  std::vector<int> rows;
+  Eigen::MatrixXd B;
+  for (int p = dense_size; p < n; p += 3) {
+    Eigen::Matrix3d Hll = Eigen::Matrix3d::Zero();
+    rows.clear();
+    for (int k = 0; k < 3; ++k) {
+      for (Eigen::SparseMatrix<double>::InnerIterator it(H, p + k); it; ++it) {
+        const int r = static_cast<int>(it.row());
+        if (r < dense_size) {
+          if (local[r] < 0) {
+            local[r] = static_cast<int>(rows.size());
+            rows.push_back(r);
+          }
+        } else if (r >= p && r < p + 3) {
+          Hll(r - p, k) += it.value();
+        } else if (it.value() != 0.0) {
+          throw Error("eliminatePointBlocks: point blocks at columns " + std::to_string(p) +
+                      " and " + std::to_string(r - (r - dense_size) % 3) + " are coupled");
+        }
+      }
+    }
+    B = Eigen::MatrixXd::Zero(static_cast<int>(rows.size()), 3);
+    for (int k = 0; k < 3; ++k) {
+      for (Eigen::SparseMatrix<double>::InnerIterator it(H, p + k); it; ++it) {
+        if (it.row() < dense_size) B(local[it.row()], k) += it.value();
+      }
+    }
+    const Eigen::Matrix3d Hll_inv =
+        pseudoInverse<Eigen::Matrix3d>(0.5 * (Hll + Hll.transpose()), rel_eps);
+    const Eigen::MatrixXd BHinv = B * Hll_inv;
+    const Eigen::MatrixXd update = BHinv * B.transpose();
+    const Eigen::VectorXd gu = BHinv * g.segment<3>(p);
+    for (size_t i = 0; i < rows.size(); ++i) {
+      out.g[rows[i]] -= gu[static_cast<int>(i)];
+      for (size_t j = 0; j < rows.size(); ++j) {
+        out.H(rows[i], rows[j]) -= update(static_cast<int>(i), static_cast<int>(j));
+      }
+    }
+    for (int r : rows) local[r] = -1;
+  }
+  out.H = 0.5 * (out.H + out.H.transpose()).eval();
+  return out;
+}
+
+InformationSystem eliminatePointBlocksFromJacobian(int num_cols, const std::vector<int>& row_start,
+                                                   const std::vector<int>& cols,
+                                                   const std::vector<double>& values,
+                                                   const Eigen::VectorXd& r, int dense_size,
+                                                   double rel_eps) {
+  const int rows = static_cast<int>(row_start.size()) - 1;
+  if (rows < 0 || r.size() != rows || dense_size < 0 || dense_size > num_cols ||
+      (num_cols - dense_size) % 3 != 0) {
+    throw Error("eliminatePointBlocksFromJacobian: " + std::to_string(rows) + " rows, r " +
+                std::to_string(r.size()) + ", " + std::to_string(num_cols) +
+                " columns, dense part " + std::to_string(dense_size) +
+                ": sizes do not match 3-column points");
+  }
+  const int points = (num_cols - dense_size) / 3;
+  std::vector<std::vector<int>> point_rows(points);
+  std::vector<int> dense_rows;
+  for (int i = 0; i < rows; ++i) {
+    int point = -1;
+    for (int k = row_start[i]; k < row_start[i + 1]; ++k) {
+      if (cols[k] < dense_size) continue;
+      const int p = (cols[k] - dense_size) / 3;
+      if (point >= 0 && p != point) {
+        throw Error("eliminatePointBlocksFromJacobian: row " + std::to_string(i) +
+                    " touches points " + std::to_string(point) + " and " + std::to_string(p));
+      }
+      point = p;
+    }
+    if (point >= 0) {
+      point_rows[point].push_back(i);
+    } else {
+      dense_rows.push_back(i);
+    }
+  }
+  InformationSystem out;
+  // Rows touching no point: one dense product.
+  {
+    Eigen::MatrixXd Jd = Eigen::MatrixXd::Zero(static_cast<int>(dense_rows.size()), dense_size);
+    Eigen::VectorXd rd(static_cast<int>(dense_rows.size()));
+    for (size_t a = 0; a < dense_rows.size(); ++a) {
+      const int i = dense_rows[a];
+      for (int k = row_start[i]; k < row_start[i + 1]; ++k)
+        Jd(static_cast<int>(a), cols[k]) = values[k];
+      rd[static_cast<int>(a)] = r[i];
+    }
+    out.H = Eigen::MatrixXd::Zero(dense_size, dense_size);
+    out.H.selfadjointView<Eigen::Lower>().rankUpdate(Jd.transpose());
+    out.H = out.H.selfadjointView<Eigen::Lower>();
+    out.g = Jd.transpose() * rd;
+  }
+  // Each point: its rows' state columns Js and point columns Jl.
+  std::vector<int> local(dense_size, -1);
+  std::vector<int> used;
+  for (int p = 0; p < points; ++p) {
+    const auto& pr = point_rows[p];
+    if (pr.empty()) continue;
+    used.clear();
+    for (int i : pr) {
+      for (int k = row_start[i]; k < row_start[i + 1]; ++k) {
+        if (cols[k] < dense_size && local[cols[k]] < 0) {
+          local[cols[k]] = static_cast<int>(used.size());
+          used.push_back(cols[k]);
+        }
+      }
+    }
+    const int n_rows = static_cast<int>(pr.size());
+    Eigen::MatrixXd Js = Eigen::MatrixXd::Zero(n_rows, static_cast<int>(used.size()));
+    Eigen::MatrixXd Jl = Eigen::MatrixXd::Zero(n_rows, 3);
+    Eigen::VectorXd rp(n_rows);
+    for (int a = 0; a < n_rows; ++a) {
+      const int i = pr[a];
+      for (int k = row_start[i]; k < row_start[i + 1]; ++k) {
+        if (cols[k] < dense_size) {
+          Js(a, local[cols[k]]) = values[k];
+        } else {
+          Jl(a, cols[k] - dense_size - 3 * p) = values[k];
+        }
+      }
+      rp[a] = r[i];
+    }
+    const Eigen::Matrix3d Hll = Jl.transpose() * Jl;
+    const Eigen::MatrixXd B = Js.transpose() * Jl;
+    const Eigen::Matrix3d Hll_inv = pseudoInverse<Eigen::Matrix3d>(Hll, rel_eps);
+    const Eigen::MatrixXd BHinv = B * Hll_inv;
+    const Eigen::MatrixXd Hs = Js.transpose() * Js - BHinv * B.transpose();
+    const Eigen::VectorXd gs = Js.transpose() * rp - BHinv * (Jl.transpose() * rp);
+    for (size_t a = 0; a < used.size(); ++a) {
+      out.g[used[a]] += gs[static_cast<int>(a)];
+      for (size_t b = 0; b < used.size(); ++b) {
+        out.H(used[a], used[b]) += Hs(static_cast<int>(a), static_cast<int>(b));
+      }
+    }
+    for (int c : used) local[c] = -1;
+  }
+  out.H = 0.5 * (out.H + out.H.transpose()).eval();
+  return out;
+}
+
+InformationSystem eliminateLeading(const InformationSystem& s, int m, double rel_eps) {
+  const int n = static_cast<int>(s.H.rows());
+  if (m < 0 || m > n || s.H.cols() != n || s.g.size() != n) {
+    throw Error("eliminateLeading: cannot eliminate " + std::to_string(m) + " of " +
+                std::to_string(n) + " variables");
+  }
+  const int k = n - m;
+  const Eigen::MatrixXd Hmm_inv = pseudoInverse<Eigen::MatrixXd>(
+      0.5 * (s.H.topLeftCorner(m, m) + s.H.topLeftCorner(m, m).transpose()), rel_eps);
+  const Eigen::MatrixXd Hkm_Hinv = s.H.bottomLeftCorner(k, m) * Hmm_inv;
+  InformationSystem out;
+  out.H = s.H.bottomRightCorner(k, k) - Hkm_Hinv * s.H.topRightCorner(m, k);
+  out.H = 0.5 * (out.H + out.H.transpose()).eval();
+  out.g = s.g.tail(k) - Hkm_Hinv * s.g.head(m);
+  return out;
+}
+
+void factorInformation(const InformationSystem& s, double rel_eps, Eigen::MatrixXd* J,
+                       Eigen::VectorXd* r0) {
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(s.H);
+  const double eps = rel_eps * std::max(0.0, es.eigenvalues().maxCoeff());
+  std::vector<int> kept;
+  for (int i = 0; i < es.eigenvalues().size(); ++i) {
+    if (es.eigenvalues()[i] > eps) kept.push_back(i);
+  }
+  J->resize(static_cast<int>(kept.size()), s.H.cols());
+  r0->resize(static_cast<int>(kept.size()));
+  for (size_t i = 0; i < kept.size(); ++i) {
+    const double lambda = es.eigenvalues()[kept[i]];
+    const auto v = es.eigenvectors().col(kept[i]);
+    J->row(static_cast<int>(i)) = std::sqrt(lambda) * v.transpose();
+    (*r0)[static_cast<int>(i)] = v.dot(s.g) / std::sqrt(lambda);
+  }
+}
+
+}  // namespace quadvio::backend

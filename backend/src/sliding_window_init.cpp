@@ -1,0 +1,270 @@
+// Rest tests (IMU means and visual parallax), standstill detection and the static
+// initialisation of the sliding window (docs/backend.md, "Standstill detection",
+// "Initialisation").
+#include <algorithm>
+#include <cmath>
+
+#include "sliding_window_impl.hpp"
+
+namespace quadvio::backend {
+
+using namespace sliding_window_detail;
+
+namespace sliding_window_detail {
+
+RestCheck checkImuRest(const std::vector<ImuSample>& imu, Timestamp t0_ns, Timestamp t1_ns,
+                       const ImuBias& bias, double gravity_m_s2, const RestThresholds& th) {
+  RestCheck c;
+  Vec3 g = Vec3::Zero(), a = Vec3::Zero();
+  int n = 0;
+  for (const auto& s : imu) {
+    if (s.t_ns < t0_ns || s.t_ns > t1_ns) continue;
+    g += s.gyro_rad_s;
+    a += s.accel_m_s2;
+    ++n;
+  }
+  if (n < 3) {
+    c.reason = th.section + ": " + std::to_string(n) + " IMU samples in the rest window, need 3";
+    return c;
+  }
+  const double rate = (g / n - bias.gyro_rad_s).norm();
+  if (rate > th.max_mean_rate_rad_s) {
+    c.reason = th.section + ": mean rotation rate " + fmt(rate) + " rad/s above " + th.section +
+               ".max_mean_rate_rad_s " + fmt(th.max_mean_rate_rad_s) + " (rotating)";
+    return c;
+  }
+  const double g_err = std::abs((a / n - bias.accel_m_s2).norm() - gravity_m_s2);
+  if (g_err > th.max_gravity_error_m_s2) {
+    c.reason = th.section + ": | |mean accel| - g | = " + fmt(g_err) + " m/s^2 above " +
+               th.section + ".max_gravity_error_m_s2 " + fmt(th.max_gravity_error_m_s2) +
+               " (accelerating)";
+    return c;
+  }
+  c.at_rest = true;
+  return c;
+}
+
+RestCheck checkVisualRest(const FrameTracks& ref, const FrameTracks& cur,
+                          const RestThresholds& th) {
+  RestCheck c;
+  std::map<std::uint64_t, Eigen::Vector2d> ref_px;
+  for (const auto& ft : ref.features) {
+    if (ft.left_px.allFinite()) ref_px[ft.id] = ft.left_px;
+  }
+  std::vector<double> d;
+  for (const auto& ft : cur.features) {
+    auto it = ref_px.find(ft.id);
+    if (it != ref_px.end() && ft.left_px.allFinite()) d.push_back((ft.left_px - it->second).norm());
+  }
+  if (static_cast<int>(d.size()) < th.min_features) {
+    c.reason = th.section + ": " + std::to_string(d.size()) + " features shared with the frame " +
+               fmt(toSeconds(cur.t_ns - ref.t_ns)) + " s before, below " + th.section +
+               ".min_features " + std::to_string(th.min_features) + " (parallax not checkable)";
+    return c;
+  }
+  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+  const double median = d[d.size() / 2];
+  if (median > th.max_parallax_px) {
+    c.reason = th.section + ": median parallax " + fmt(median) + " px over " +
+               fmt(toSeconds(cur.t_ns - ref.t_ns)) + " s above " + th.section +
+               ".max_parallax_px " + fmt(th.max_parallax_px) + " (the view moves)";
+    return c;
+  }
+  c.at_rest = true;
+  return c;
+}
+
+}  // namespace sliding_window_detail
+
+RestThresholds SlidingWindowEstimator::Impl::initThresholds() const {
+  return {"initialisation", o.init_max_mean_rate_rad_s, o.init_max_gravity_error_m_s2,
+          o.init_max_parallax_px, o.init_min_features};
+}
+
+RestThresholds SlidingWindowEstimator::Impl::standstillThresholds() const {
+  return {"standstill", o.standstill_max_mean_rate_rad_s, o.standstill_max_gravity_error_m_s2,
+          o.standstill_max_parallax_px, o.standstill_min_features};
+}
+
+const FrameTracks* SlidingWindowEstimator::Impl::restReference(Timestamp t_ns,
+                                                               double window_s) const {
+  for (const auto& r : recent_frames) {
+    const Duration dt = t_ns - r.t_ns;
+    if (dt <= fromSeconds(window_s)) {
+      return dt >= fromSeconds(0.5 * window_s) ? &r : nullptr;
+    }
+  }
+  return nullptr;
+}
+
+// At rest when, over the last standstill.window_s (at least half of it covered by frames), the
+// features do not move in the image and the IMU's means show no rotation (against the current
+// gyro bias) and no acceleration.
+bool SlidingWindowEstimator::Impl::detectStandstill(const FrameTracks& f, const ImuBias& bias) {
+  const FrameTracks* ref = restReference(f.t_ns, o.standstill_window_s);
+  if (ref == nullptr) return false;
+  const RestThresholds th = standstillThresholds();
+  if (!checkVisualRest(*ref, f, th).at_rest) return false;
+  if (!checkImuRest(imu, ref->t_ns, f.t_ns, bias, o.gravity_m_s2, th).at_rest) return false;
+  raiseNoiseToVibration(ref->t_ns, f.t_ns, o.init_noise_inflation_ratio);
+  // The span since the previous frame on its own as well (vibration can start within the window):
+  // from ~10-16 samples, at twice the ratio so that white noise alone does not trigger it.
+  raiseNoiseToVibration(recent_frames.back().t_ns, f.t_ns, 2.0 * o.init_noise_inflation_ratio);
+  return true;
+}
+
+// At rest the IMU should read constant values plus white noise at its densities; rotor vibration
+// adds far more (EuRoC's MAV: gyro std 0.1 rad/s against the datasheet's 0.0024). The per-axis
+// noise over [t0, t1], as white-noise densities (std * sqrt(period)), raises the
+// densities when they exceed `ratio` times them, so that the IMU factors do not
+// trust a vibrating IMU as a quiet one. Raised only, never lowered; new preintegrations use them.
+void SlidingWindowEstimator::Impl::raiseNoiseToVibration(Timestamp t0, Timestamp t1, double ratio) {
+  if (!(ratio > 0.0)) return;
+  // From first differences, var(x_k+1 - x_k) / 2: white noise and vibration count in full, a slow
+  // motion that passed the rest test (a smooth signal) almost not.
+  Vec3 g_sq = Vec3::Zero(), a_sq = Vec3::Zero();
+  int n = 0;
+  const ImuSample* prev = nullptr;
+  Timestamp first = t1, last = t0;
+  for (const auto& s : imu) {
+    if (s.t_ns < t0 || s.t_ns > t1) continue;
+    if (prev != nullptr) {
+      g_sq += (s.gyro_rad_s - prev->gyro_rad_s).cwiseAbs2();
+      a_sq += (s.accel_m_s2 - prev->accel_m_s2).cwiseAbs2();
+      ++n;
+    }
+    prev = &s;
+    first = std::min(first, s.t_ns);
+    last = std::max(last, s.t_ns);
+  }
+  if (n < 9) return;
+  const double period_s = toSeconds(last - first) / n;
+  const double g_density = std::sqrt(g_sq.maxCoeff() / (2.0 * n) * period_s);
+  const double a_density = std::sqrt(a_sq.maxCoeff() / (2.0 * n) * period_s);
+  if (g_density > ratio * o.imu_noise.gyro_noise_density) {
+    o.imu_noise.gyro_noise_density = g_density;
+  }
+  if (a_density > ratio * o.imu_noise.accel_noise_density) {
+    o.imu_noise.accel_noise_density = a_density;
+  }
+}
+
+bool SlidingWindowEstimator::Impl::tryStaticInit(const FrameTracks& f, NavState* state,
+                                                 ImuBias* bias) {
+  const Timestamp t_ns = f.t_ns;
+  const Timestamp t0 = t_ns - fromSeconds(o.init_window_s);
+  Timestamp first = t_ns;
+  int n = 0;
+  Vec3 g_mean = Vec3::Zero(), a_mean = Vec3::Zero();
+  for (const auto& s : imu) {
+    if (s.t_ns >= t0 && s.t_ns <= t_ns) {
+      g_mean += s.gyro_rad_s;
+      a_mean += s.accel_m_s2;
+      first = std::min(first, s.t_ns);
+      ++n;
+    }
+  }
+  const double span_s = toSeconds(t_ns - first);
+  if (n < 10 || span_s < 0.9 * o.init_window_s) {
+    init_failure = "initialisation: IMU covers " + fmt(span_s) + " s before the frame, need " +
+                   fmt(0.9 * o.init_window_s) + " s (0.9 x initialisation.window_s)";
+    return false;
+  }
+  g_mean /= n;
+  a_mean /= n;
+  const RestThresholds th = initThresholds();
+  // The biases are unknown: the mean rate is tested as it is (a gyro bias below the threshold
+  // passes; the parallax test catches a slow rotation).
+  const RestCheck imu_rest = checkImuRest(imu, t0, t_ns, ImuBias{}, o.gravity_m_s2, th);
+  if (!imu_rest.at_rest) {
+    init_failure = imu_rest.reason;
+    return false;
+  }
+  const FrameTracks* ref = restReference(t_ns, o.init_window_s);
+  if (ref == nullptr) {
+    init_failure = "initialisation: no frame between " + fmt(0.5 * o.init_window_s) + " and " +
+                   fmt(o.init_window_s) +
+                   " s before this one (initialisation.window_s) for the parallax check";
+    return false;
+  }
+  const RestCheck vis = checkVisualRest(*ref, f, th);
+  if (!vis.at_rest) {
+    init_failure = vis.reason;
+    return false;
+  }
+  // R_W_B maps the measured specific force (up in B) onto +z_W; yaw is free (set to 0).
+  Quat q = Quat::FromTwoVectors(a_mean.normalized(), Vec3::UnitZ());
+  const Vec3 rpy = rollPitchYawFromRotation(q.toRotationMatrix());
+  q = Quat(rotationFromRollPitchYaw(rpy.x(), rpy.y(), 0.0));
+  state->T_W_B = SE3(q, Vec3::Zero());
+  state->v_W = Vec3::Zero();
+  bias->gyro_rad_s = g_mean;
+  bias->accel_m_s2 = Vec3::Zero();
+  raiseNoiseToVibration(t0, t_ns, o.init_noise_inflation_ratio);
+  // The mean specific force and its standard error per axis, for the static-gravity factor.
+  Vec3 a_var = Vec3::Zero();
+  for (const auto& s : imu) {
+    if (s.t_ns >= t0 && s.t_ns <= t_ns) a_var += (s.accel_m_s2 - a_mean).cwiseAbs2();
+  }
+  const Vec3 sigma_mean =
+      (a_var / std::max(1, n - 1) / n).cwiseSqrt().cwiseMax(Vec3::Constant(1e-4));
+  pending_static_gravity = StaticGravityResidual{a_mean, sigma_mean.cwiseInverse(), o.gravity_m_s2};
+  init_failure.clear();
+  return true;
+}
+
+// The static start puts W's origin under the body: the height is the median of the valid ranges
+// of the initialisation window seen along the beam (the floor is z = 0 in W); without one,
+// height 0.
+void SlidingWindowEstimator::Impl::initialHeightFromRange(Timestamp t_ns, NavState* x) const {
+  if (!o.use_range) return;
+  const Mat3 R = x->T_W_B.rotationMatrix();
+  const Vec3 d = R * (o.T_B_U.quaternion() * Vec3::UnitZ());
+  if (!(d.z() < -0.5)) return;
+  std::vector<double> z;
+  for (const auto& r : pending_ranges) {
+    if (r.t_ns > t_ns || r.t_ns < t_ns - fromSeconds(o.init_window_s) || !r.valid ||
+        r.range_m < o.range.min_range_m || r.range_m > o.range.max_range_m) {
+      continue;
+    }
+    z.push_back(-r.range_m * d.z() - (R * o.T_B_U.translation()).z());
+  }
+  if (z.empty()) return;
+  std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
+  x->T_W_B = SE3(x->T_W_B.quaternion(), Vec3(0.0, 0.0, z[z.size() / 2]));
+}
+
+void SlidingWindowEstimator::Impl::startWindow(Timestamp t_ns, const NavState& x, const ImuBias& b,
+                                               const FrameTracks& f) {
+  auto s = std::make_unique<State>();
+  s->uid = next_uid++;
+  s->t_ns = t_ns;
+  poseToBlock(x.T_W_B, s->pose);
+  Eigen::Map<Vec3>(s->vel) = x.v_W;
+  biasToBlock(b, s->bias);
+  s->keyframe = true;
+  // Gauge and initial-state prior on the first keyframe.
+  MarginalisationPrior p;
+  p.x_lin = {stateValues(s->pose, s->vel, s->bias)};
+  Eigen::VectorXd sigma(kStateTangentSize);
+  sigma << Vec3::Constant(o.init_sigma_position_m), o.init_sigma_roll_pitch_rad,
+      o.init_sigma_roll_pitch_rad, o.init_sigma_yaw_rad, Vec3::Constant(o.init_sigma_velocity_m_s),
+      Vec3::Constant(o.init_sigma_gyro_bias_rad_s), Vec3::Constant(o.init_sigma_accel_bias_m_s2);
+  // The rotation sigmas are about W's axes (yaw about z_W); the tangent is in B: rotate.
+  Eigen::MatrixXd info_sqrt = Eigen::MatrixXd::Zero(kStateTangentSize, kStateTangentSize);
+  info_sqrt.diagonal() = sigma.cwiseInverse();
+  const Mat3 R = x.T_W_B.rotationMatrix();
+  info_sqrt.block<3, 3>(3, 3) = info_sqrt.block<3, 3>(3, 3) * R;  // d theta_W = R d theta_B
+  p.J = info_sqrt;
+  p.r0 = Eigen::VectorXd::Zero(kStateTangentSize);
+  prior = p;
+  prior_uids = {s->uid};
+  if (pending_static_gravity) static_gravity.emplace(s->uid, *pending_static_gravity);
+  pending_static_gravity.reset();
+  addObservations(*s, f);
+  states.push_back(std::move(s));
+  initialised = true;
+  init_time_ns = t_ns;
+}
+
+}  // namespace quadvio::backend

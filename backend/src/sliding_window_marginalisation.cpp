@@ -1,0 +1,148 @@
+// Marginalisation of the oldest keyframe with first-estimate Jacobians, and the newest state's
+// covariance, both from the Jacobian of the update's own problem with the landmarks eliminated
+// block by block (docs/backend.md, "Marginalisation" and "Outputs").
+#include <ceres/crs_matrix.h>
+
+#include <algorithm>
+#include <set>
+
+#include "quadvio/core/error.hpp"
+#include "sliding_window_impl.hpp"
+
+namespace quadvio::backend {
+
+using namespace sliding_window_detail;
+
+// Schur complement of the oldest keyframe x0 and every landmark of the problem it observes (with
+// all their observations) into a dense linear prior on the states they connect to.
+//
+// First-estimate Jacobians: a state that is already in the previous prior keeps that prior's
+// linearisation point x_lin; the Jacobians of every factor folded into the new prior are taken
+// with such states at x_lin (residuals at the current estimate), so the old and the new prior
+// agree on the linearisation point of each state and the unobservable directions (global
+// position, yaw) gain no information from mixing linearisation points. The new prior is
+// r = r0 + J* (x [-] x_lin) with r0 shifted from the current estimate to x_lin.
+void SlidingWindowEstimator::Impl::marginaliseOldest(Built* b) {
+  State& x0 = *states.front();
+  std::set<std::uint64_t> marg_landmarks;
+  for (auto lid : b->landmark_ids) {
+    if (landmarks.at(lid).obs.count(x0.uid)) marg_landmarks.insert(lid);
+  }
+  std::vector<ceres::ResidualBlockId> F;
+  std::set<std::uint64_t> keep_uids;
+  for (const auto& r : b->records) {
+    if (r.removed) continue;
+    const bool touches_x0 =
+        std::find(r.state_uids.begin(), r.state_uids.end(), x0.uid) != r.state_uids.end();
+    const bool touches_lm = r.landmark && marg_landmarks.count(*r.landmark);
+    if (!(touches_x0 || touches_lm || r.is_prior)) continue;
+    F.push_back(r.id);
+    for (auto uid : r.state_uids) {
+      if (uid != x0.uid) keep_uids.insert(uid);
+    }
+  }
+  std::vector<State*> keep;
+  for (const auto& s : states) {
+    if (keep_uids.count(s->uid)) keep.push_back(s.get());
+  }
+  std::vector<State*> dense_states = {&x0};
+  dense_states.insert(dense_states.end(), keep.begin(), keep.end());
+  std::vector<double*> params;
+  for (State* s : dense_states) {
+    params.push_back(s->pose);
+    params.push_back(s->vel);
+    params.push_back(s->bias);
+  }
+  for (auto lid : marg_landmarks) params.push_back(landmarks.at(lid).p_W);
+  const int dense_size = kStateTangentSize * static_cast<int>(dense_states.size());
+
+  // The linearisation point of each state: the previous prior's, or the current estimate.
+  std::map<std::uint64_t, StateValues> old_lin;
+  if (prior && o.first_estimate_jacobians) {
+    for (size_t i = 0; i < prior_uids.size(); ++i) old_lin[prior_uids[i]] = prior->x_lin[i];
+  }
+  std::vector<StateValues> current, lin;
+  for (State* s : dense_states) {
+    current.push_back(stateValues(s->pose, s->vel, s->bias));
+    auto it = old_lin.find(s->uid);
+    lin.push_back(it != old_lin.end() ? it->second : current.back());
+  }
+  auto setValues = [&](const std::vector<StateValues>& v) {
+    for (size_t i = 0; i < dense_states.size(); ++i) {
+      std::copy(v[i].begin(), v[i].begin() + 7, dense_states[i]->pose);
+      std::copy(v[i].begin() + 7, v[i].begin() + 10, dense_states[i]->vel);
+      std::copy(v[i].begin() + 10, v[i].end(), dense_states[i]->bias);
+    }
+  };
+  ceres::Problem::EvaluateOptions eo;
+  eo.parameter_blocks = params;
+  eo.residual_blocks = F;
+  eo.num_threads = 1;
+  std::vector<double> residuals;
+  ceres::CRSMatrix crs;
+  if (!old_lin.empty()) {
+    setValues(lin);
+    b->problem->Evaluate(eo, nullptr, nullptr, nullptr, &crs);
+    setValues(current);
+    b->problem->Evaluate(eo, nullptr, &residuals, nullptr, nullptr);
+  } else {
+    b->problem->Evaluate(eo, nullptr, &residuals, nullptr, &crs);
+  }
+  const Eigen::Map<const Eigen::VectorXd> r(residuals.data(), static_cast<int>(residuals.size()));
+  if (crs.num_cols != dense_size + 3 * static_cast<int>(marg_landmarks.size())) {
+    throw Error("SlidingWindowEstimator: marginalisation size mismatch (" +
+                std::to_string(crs.num_cols) + " columns)");
+  }
+  const InformationSystem reduced =
+      eliminatePointBlocksFromJacobian(crs.num_cols, crs.rows, crs.cols, crs.values, r, dense_size);
+  const InformationSystem kept = eliminateLeading(reduced, kStateTangentSize);
+  MarginalisationPrior p;
+  factorInformation(kept, 1e-10, &p.J, &p.r0);
+  // From the current estimate to x_lin: r0 + J* (x [-] x_cur) = (r0 - J* (x_cur [-] x_lin)) +
+  // J* (x [-] x_lin) to first order.
+  Eigen::VectorXd dx(kStateTangentSize * static_cast<int>(keep.size()));
+  for (size_t i = 0; i < keep.size(); ++i) {
+    const StateValues& l = lin[i + 1];
+    dx.segment<kStateTangentSize>(kStateTangentSize * static_cast<int>(i)) =
+        stateMinus(keep[i]->pose, keep[i]->vel, keep[i]->bias, l);
+    p.x_lin.push_back(l);
+  }
+  p.r0 -= p.J * dx;
+  prior_uids.clear();
+  for (State* s : keep) prior_uids.push_back(s->uid);
+  b->problem.reset();  // it points at blocks that are about to go
+  prior = p;
+  for (auto lid : marg_landmarks) landmarks.erase(lid);
+  removeStateObservations(x0.uid);
+  if (static_gravity && static_gravity->first == x0.uid)
+    static_gravity.reset();  // in the prior now
+  states.pop_front();
+  ++stats.num_marginalisations;
+}
+
+// The newest state's 15x15 covariance: the landmarks of the update's problem eliminated block by
+// block from J^T J (robust losses applied, prior included), then the newest state's block of the
+// inverse of that reduced state system (equal to ceres::Covariance's on the same problem, checked
+// by a test, at a fraction of the cost).
+void SlidingWindowEstimator::Impl::updateCovariance(Built* b) {
+  covariance.reset();
+  if (!o.compute_covariance || states.empty()) return;
+  ceres::Problem::EvaluateOptions eo;
+  eo.parameter_blocks = parameterOrder(*b);
+  eo.num_threads = 1;
+  ceres::CRSMatrix crs;
+  if (!b->problem->Evaluate(eo, nullptr, nullptr, nullptr, &crs)) return;
+  const int n = kStateTangentSize * static_cast<int>(states.size());
+  const InformationSystem S = eliminatePointBlocksFromJacobian(
+      crs.num_cols, crs.rows, crs.cols, crs.values, Eigen::VectorXd::Zero(crs.num_rows), n);
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(S.H);
+  if (ldlt.info() != Eigen::Success) return;
+  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(n, kStateTangentSize);
+  E.bottomRows<kStateTangentSize>().setIdentity();
+  const Eigen::MatrixXd X = ldlt.solve(E);
+  const StateEstimate::Covariance C = X.bottomRows<kStateTangentSize>();
+  if (!C.allFinite() || (C.diagonal().array() <= 0.0).any()) return;
+  covariance = 0.5 * (C + C.transpose());
+}
+
+}  // namespace quadvio::backend

@@ -1,0 +1,270 @@
+// The Ceres problem of the sliding window: built once per update from the states and landmarks
+// (the blocks are the one state; no parallel copies), solved, cleaned of outliers, then used by
+// the covariance and the marginalisation of the same update (docs/backend.md, "Window").
+#include <ceres/crs_matrix.h>
+
+#include <algorithm>
+
+#include "quadvio/backend/factors/bias_random_walk_factor.hpp"
+#include "quadvio/backend/factors/imu_factor.hpp"
+#include "quadvio/backend/factors/propagated_range_factor.hpp"
+#include "quadvio/backend/factors/reprojection_factor.hpp"
+#include "quadvio/backend/factors/zero_velocity_factor.hpp"
+#include "quadvio/core/error.hpp"
+#include "sliding_window_impl.hpp"
+
+namespace quadvio::backend {
+
+using namespace sliding_window_detail;
+
+bool SlidingWindowEstimator::Impl::inFront(const State& s, const Landmark& l, int cam) const {
+  const SE3 T_B_C = cam == 0 ? rig.T_B_C0 : rig.T_B_C1();
+  const Vec3 p_C = (poseFromBlock(s.pose) * T_B_C).inverse() * Eigen::Map<const Vec3>(l.p_W);
+  return p_C.z() > o.min_depth_m * 0.5;
+}
+
+// A landmark enters the problem once two states observe it: a single state's stereo pair fixes
+// the point relative to that state and adds no information on any state (its one redundant
+// coordinate is the epipolar constraint of the fixed rig), so it would only cost time.
+bool SlidingWindowEstimator::Impl::constrained(const Landmark& l) const {
+  return l.obs.size() >= 2;
+}
+
+SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const BuildSelection& sel) {
+  Built b;
+  ceres::Problem::Options po;
+  po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  po.enable_fast_removal = true;  // outlier observations leave the problem after the solve
+  b.problem = std::make_unique<ceres::Problem>(po);
+  static_assert(kPoseAmbientSize == 7);
+  for (auto& s : states) {
+    b.problem->AddParameterBlock(s->pose, kPoseAmbientSize, &manifold);
+    b.problem->AddParameterBlock(s->vel, kVelocitySize);
+    b.problem->AddParameterBlock(s->bias, kBiasSize);
+  }
+  // IMU and bias random walk.
+  for (size_t k = 0; k + 1 < states.size(); ++k) {
+    State& a = *states[k];
+    State& c = *states[k + 1];
+    auto id = b.problem->AddResidualBlock(ImuFactor::Create(*a.to_next), nullptr, a.pose, a.vel,
+                                          a.bias, c.pose, c.vel);
+    b.records.push_back({id, {a.uid, c.uid}, std::nullopt, -1, false, false});
+    auto id2 = b.problem->AddResidualBlock(
+        BiasRandomWalkFactor::Create(o.imu_noise, toSeconds(c.t_ns - a.t_ns)), nullptr, a.bias,
+        c.bias);
+    b.records.push_back({id2, {a.uid, c.uid}, std::nullopt, -1, false, false});
+  }
+  // Ranges and zero velocity.
+  stats.num_range_factors = 0;
+  for (auto& s : states) {
+    if (sel.range && o.use_range) {
+      for (const auto& ra : s->ranges) {
+        ceres::ResidualBlockId id;
+        if (ra.to_range) {
+          id = b.problem->AddResidualBlock(
+              PropagatedRangeFactor::Create(ra.sample, 1.0 / o.range.sigma_m, o.T_B_U,
+                                            *ra.to_range),
+              range_loss.get(), s->pose, s->vel, s->bias);
+        } else {
+          id = b.problem->AddResidualBlock(
+              RangeFactor::Create(ra.sample, 1.0 / o.range.sigma_m, o.T_B_U), range_loss.get(),
+              s->pose);
+        }
+        b.records.push_back({id, {s->uid}, std::nullopt, -1, false, false});
+        ++stats.num_range_factors;
+      }
+    }
+    if (sel.zero_velocity && o.zero_velocity && s->zero_velocity) {
+      auto id = b.problem->AddResidualBlock(ZeroVelocityFactor::Create(o.zero_velocity_sigma_m_s),
+                                            nullptr, s->vel);
+      b.records.push_back({id, {s->uid}, std::nullopt, -1, false, false});
+      State* ref = s->still_since_uid ? stateByUid(*s->still_since_uid) : nullptr;
+      if (ref != nullptr && o.standstill_pose_sigma_m > 0.0) {
+        auto id2 = b.problem->AddResidualBlock(
+            new ceres::AutoDiffCostFunction<NoMotionResidual, 6, 7, 7>(new NoMotionResidual{
+                1.0 / o.standstill_pose_sigma_m, 1.0 / o.standstill_rotation_sigma_rad}),
+            nullptr, ref->pose, s->pose);
+        b.records.push_back({id2, {ref->uid, s->uid}, std::nullopt, -1, false, false});
+      }
+    }
+  }
+  // The static start's gravity measurement (part of the start prior).
+  if (sel.prior && static_gravity) {
+    if (State* s0 = stateByUid(static_gravity->first)) {
+      auto id = b.problem->AddResidualBlock(
+          new ceres::AutoDiffCostFunction<StaticGravityResidual, 3, 7, 6>(
+              new StaticGravityResidual(static_gravity->second)),
+          nullptr, s0->pose, s0->bias);
+      b.records.push_back({id, {s0->uid}, std::nullopt, -1, false, false});
+    }
+  }
+  // Prior.
+  if (sel.prior && prior) {
+    std::vector<double*> blocks;
+    for (auto uid : prior_uids) {
+      State* s = stateByUid(uid);
+      if (s == nullptr) {
+        throw Error("SlidingWindowEstimator: the prior holds state " + std::to_string(uid) +
+                    ", which has left the window");
+      }
+      blocks.push_back(s->pose);
+      blocks.push_back(s->vel);
+      blocks.push_back(s->bias);
+    }
+    auto id =
+        b.problem->AddResidualBlock(MarginalisationPriorFactor::Create(*prior), nullptr, blocks);
+    b.records.push_back({id, prior_uids, std::nullopt, -1, true, false});
+  }
+  // Reprojections: landmarks seen by two states or more, at most max_landmarks of them (the
+  // longest tracks first, ties by id: deterministic).
+  std::vector<std::pair<int, std::uint64_t>> candidates;
+  for (const auto& [lid, l] : landmarks) {
+    if (constrained(l)) candidates.emplace_back(-static_cast<int>(l.obs.size()), lid);
+  }
+  if (o.max_landmarks > 0 && static_cast<int>(candidates.size()) > o.max_landmarks) {
+    std::nth_element(candidates.begin(), candidates.begin() + o.max_landmarks, candidates.end());
+    candidates.resize(o.max_landmarks);
+  }
+  std::sort(candidates.begin(), candidates.end(),
+            [](const auto& a, const auto& c) { return a.second < c.second; });
+  const Eigen::Matrix2d S = reprojectionSqrtInformation(o.pixel_sigma_px);
+  const SE3 T_B_C[2] = {rig.T_B_C0, rig.T_B_C1()};
+  stats.num_reprojection_residuals = 0;
+  for (const auto& cand : candidates) {
+    const std::uint64_t lid = cand.second;
+    Landmark& l = landmarks.at(lid);
+    bool added = false;
+    for (const auto& [uid, ob] : l.obs) {
+      State* s = stateByUid(uid);
+      for (int cam = 0; cam < 2; ++cam) {
+        const auto& px = cam == 0 ? ob.left : ob.right;
+        if (!px || !inFront(*s, l, cam)) continue;
+        if (!added) b.problem->AddParameterBlock(l.p_W, 3);
+        added = true;
+        auto id = b.problem->AddResidualBlock(
+            ReprojectionFactor::Create(cam == 0 ? rig.cam0 : rig.cam1, T_B_C[cam], *px, S),
+            visual_loss.get(), s->pose, l.p_W);
+        b.records.push_back({id, {uid}, lid, cam, false, false});
+        ++stats.num_reprojection_residuals;
+      }
+    }
+    if (added) b.landmark_ids.push_back(lid);
+  }
+  stats.num_landmarks = static_cast<int>(b.landmark_ids.size());
+  return b;
+}
+
+void SlidingWindowEstimator::Impl::configureSolver(ceres::Solver::Options* so, const Built& b) {
+  switch (o.solver) {
+    case SchurSolver::kDenseSchur:
+      so->linear_solver_type = ceres::DENSE_SCHUR;
+      break;
+    case SchurSolver::kSparseSchur:
+      so->linear_solver_type = ceres::SPARSE_SCHUR;
+      break;
+    case SchurSolver::kIterativeSchur:
+      so->linear_solver_type = ceres::ITERATIVE_SCHUR;
+      so->preconditioner_type = ceres::SCHUR_JACOBI;
+      break;
+  }
+  so->max_num_iterations = o.max_iterations;
+  so->max_solver_time_in_seconds = o.max_solver_time_s;
+  so->num_threads = 1;
+  so->logging_type = ceres::SILENT;
+  so->minimizer_progress_to_stdout = false;
+  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+  for (auto lid : b.landmark_ids) ordering->AddElementToGroup(landmarks.at(lid).p_W, 0);
+  for (const auto& s : states) {
+    ordering->AddElementToGroup(s->pose, 1);
+    ordering->AddElementToGroup(s->vel, 1);
+    ordering->AddElementToGroup(s->bias, 1);
+  }
+  so->linear_solver_ordering = ordering;
+}
+
+void SlidingWindowEstimator::Impl::solve(Built* b) {
+  ceres::Solver::Options so;
+  configureSolver(&so, *b);
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, b->problem.get(), &summary);
+  stats.solver_iterations = static_cast<int>(summary.iterations.size());
+  stats.final_cost = summary.final_cost;
+  // Re-normalise quaternions, re-integrate where the bias moved far (the problem's IMU factors
+  // keep their first-order corrected copies for the rest of this update).
+  for (auto& s : states) {
+    Eigen::Map<Quat>(s->pose + kPoseQuaternionOffset).normalize();
+    if (s->to_next && s->to_next->needsReintegration(biasOf(*s))) {
+      s->to_next->reintegrate(biasOf(*s));
+    }
+  }
+}
+
+// Observations whose reprojection error exceeds max_reprojection_error_px leave the landmarks and
+// the problem (so the covariance and the marginalisation of this update do not see them).
+void SlidingWindowEstimator::Impl::removeOutliers(Built* b) {
+  const SE3 T_B_C[2] = {rig.T_B_C0, rig.T_B_C1()};
+  std::map<std::uint64_t, int> remaining;
+  for (auto& r : b->records) {
+    if (!r.landmark || r.removed) continue;
+    Landmark& l = landmarks.at(*r.landmark);
+    auto ob = l.obs.find(r.state_uids.front());
+    auto& px = r.cam == 0 ? ob->second.left : ob->second.right;
+    const State* s = stateByUid(ob->first);
+    Eigen::Vector2d res;
+    const bool ok = px && reprojectionResidual(r.cam == 0 ? rig.cam0 : rig.cam1, T_B_C[r.cam],
+                                               poseFromBlock(s->pose),
+                                               Eigen::Map<const Vec3>(l.p_W), *px, &res);
+    if (ok && res.norm() <= o.max_reprojection_error_px) {
+      ++remaining[*r.landmark];
+      continue;
+    }
+    b->problem->RemoveResidualBlock(r.id);
+    r.removed = true;
+    px.reset();
+    if (!ob->second.left && !ob->second.right) l.obs.erase(ob);
+    remaining.emplace(*r.landmark, 0);
+  }
+  std::vector<std::uint64_t> kept_ids;
+  for (auto lid : b->landmark_ids) {
+    auto it = remaining.find(lid);
+    if (it != remaining.end() && it->second == 0) {
+      b->problem->RemoveParameterBlock(landmarks.at(lid).p_W);
+      if (landmarks.at(lid).obs.empty()) landmarks.erase(lid);
+      continue;
+    }
+    kept_ids.push_back(lid);
+  }
+  b->landmark_ids = kept_ids;
+  stats.num_landmarks = static_cast<int>(kept_ids.size());
+}
+
+std::vector<double*> SlidingWindowEstimator::Impl::parameterOrder(const Built& b) {
+  std::vector<double*> params;
+  for (const auto& s : states) {
+    params.push_back(s->pose);
+    params.push_back(s->vel);
+    params.push_back(s->bias);
+  }
+  for (auto lid : b.landmark_ids) params.push_back(landmarks.at(lid).p_W);
+  return params;
+}
+
+Eigen::MatrixXd SlidingWindowEstimator::windowHessian(const HessianSelection& sel) const {
+  auto& im = *impl_;
+  auto b = im.build({sel.prior, sel.range, sel.zero_velocity});
+  ceres::Problem::EvaluateOptions eo;
+  eo.parameter_blocks = im.parameterOrder(b);
+  eo.num_threads = 1;
+  ceres::CRSMatrix crs;
+  b.problem->Evaluate(eo, nullptr, nullptr, nullptr, &crs);
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
+  for (int row = 0; row < crs.num_rows; ++row) {
+    for (int idx = crs.rows[row]; idx < crs.rows[row + 1]; ++idx) {
+      J(row, crs.cols[idx]) = crs.values[idx];
+    }
+  }
+  return J.transpose() * J;
+}
+
+}  // namespace quadvio::backend

@@ -1,0 +1,91 @@
+#pragma once
+// Simulated streams for the sliding-window tests: the test trajectory, the sim setup (room, book
+// rig and sensors) and a SensorSink feeding an estimator.
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "quadvio/backend/sliding_window.hpp"
+#include "quadvio/calib/rig_io.hpp"
+#include "quadvio/sim/feature_camera.hpp"
+#include "quadvio/sim/replay.hpp"
+#include "quadvio/sim/scene.hpp"
+#include "quadvio/sim/sensors.hpp"
+#include "quadvio/sim/trajectory_spline.hpp"
+
+namespace quadvio::backend::test_fixtures {
+
+constexpr double kRadToDeg = 180.0 / M_PI;
+
+// Rotation about z_W between two attitudes (deg): no Euler angles, which lock at EuRoC's IMU axes
+// (x up at rest).
+inline double yawDriftDeg(const SE3& T_W_a, const SE3& T_W_b) {
+  const Vec3 phi_W = logSO3(T_W_b.quaternion() * T_W_a.quaternion().conjugate());
+  return std::abs(phi_W.z()) * kRadToDeg;
+}
+
+inline std::string sourcePath(const std::string& rel) {
+  return std::string(QUADVIO_SOURCE_DIR) + "/" + rel;
+}
+
+inline SlidingWindowOptions shippedOptions() {
+  return loadSlidingWindowOptions(sourcePath("config/estimators/sliding_window.yaml"));
+}
+
+// Motion: at rest for rest_s, then a smooth excursion (position sinusoids, yaw and small roll /
+// pitch) faded in by a smoothstep, around a start 1 m above the floor facing +x.
+inline std::vector<StampedPose> makeTrajectory(double rest_s, double total_s, double amplitude) {
+  std::vector<StampedPose> poses;
+  for (double t = 0.0; t <= total_s + 1e-9; t += 0.01) {
+    const double u = std::clamp((t - rest_s) / 1.5, 0.0, 1.0);
+    const double fade = amplitude * u * u * (3.0 - 2.0 * u);
+    const double tm = std::max(0.0, t - rest_s);
+    const Vec3 p(0.5 * fade * std::sin(0.9 * tm), 0.4 * fade * (1.0 - std::cos(0.7 * tm)),
+                 1.0 + 0.2 * fade * std::sin(0.5 * tm));
+    const Mat3 R =
+        rotationFromRollPitchYaw(0.05 * fade * std::sin(1.1 * tm), 0.05 * fade * std::sin(0.8 * tm),
+                                 0.3 * fade * std::sin(0.4 * tm));
+    poses.push_back({fromSeconds(t), SE3(R, p)});
+  }
+  return poses;
+}
+
+// Feeds the simulator's streams into the estimator through a SensorSink.
+class Feeder final : public sim::SensorSink {
+ public:
+  Feeder(SlidingWindowEstimator* est, sim::FeatureCamera* cam) : est_(est), cam_(cam) {}
+  void onImu(const ImuSample& s) override {
+    est_->addImu(s);
+    imu.push_back(s);
+  }
+  void onRange(const RangeSample& s) override { est_->addRange(s); }
+  void onCameraTrigger(const sim::TrueState& truth) override {
+    est_->addTracks(cam_->observe(truth));
+    frames.push_back(truth);
+  }
+  std::vector<ImuSample> imu;
+  std::vector<sim::TrueState> frames;
+
+ private:
+  SlidingWindowEstimator* est_;
+  sim::FeatureCamera* cam_;
+};
+
+struct SimSetup {
+  sim::Scene scene;
+  calib::StereoRig rig;
+  sim::SensorSuiteParams sensors;
+};
+
+inline SimSetup makeSimSetup() {
+  sim::SceneOptions so;
+  so.seed = 7;
+  SimSetup s{sim::makeIndoorRoom(so),
+             calib::loadStereoRig(sourcePath("config/rigs/book_uEye_stereo.yaml")),
+             sim::loadSensorSuite(sourcePath("config/sensors/book.yaml"))};
+  s.sensors.ultrasonic.outlier_prob = 0.0;  // kept: the gate is tested separately below
+  return s;
+}
+
+}  // namespace quadvio::backend::test_fixtures
