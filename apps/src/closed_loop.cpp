@@ -25,13 +25,15 @@ class LoopSink : public sim::SensorSink {
  public:
   LoopSink(const ClosedLoopOptions& o, AslWriter* writer, sim::FeatureCamera* features,
            const sim::StereoRenderer* renderer, EstimatorStack* stack,
-           std::vector<EstimatePair>* pairs)
+           std::vector<EstimatePair>* pairs, const sim::Renderer* down, const SE3& T_B_down)
       : o_(o),
         writer_(writer),
         features_(features),
         renderer_(renderer),
         stack_(stack),
-        pairs_(pairs) {}
+        pairs_(pairs),
+        down_(down),
+        T_B_down_(T_B_down) {}
 
   void onImu(const ImuSample& s) override {
     if (writer_) writer_->writeImu(s);
@@ -77,6 +79,10 @@ class LoopSink : public sim::SensorSink {
     }
     collect();
   }
+  // The downward camera (§5.4) is only recorded: no estimator uses it yet.
+  void onDownCameraTrigger(const sim::TrueState& s) override {
+    if (down_ && writer_) writer_->writeCamera("cam2", s.t_ns, down_->render(s.T_W_B * T_B_down_));
+  }
 
   // Estimates the stack has finished reach the controller `latency` after their frame.
   void collect() {
@@ -107,6 +113,8 @@ class LoopSink : public sim::SensorSink {
   const sim::StereoRenderer* renderer_;
   EstimatorStack* stack_;
   std::vector<EstimatePair>* pairs_;
+  const sim::Renderer* down_;
+  SE3 T_B_down_;
   int frames_ = 0;
   double feature_sum_ = 0.0;
   control::AttitudeState attitude_;
@@ -200,6 +208,15 @@ void runLoop(const ClosedLoopOptions& o, Plant& plant, LoopSink& sink, AslWriter
 
 }  // namespace
 
+frontend::FrontendOptions frontendOptionsFor(const ClosedLoopOptions& o,
+                                             const std::string& camera_mode) {
+  if (!o.frontend_config.empty()) return frontend::FrontendOptions::loadFile(o.frontend_config);
+  // Features carry the sensor file's pixel noise (0.5 px), rendered images KLT's ~0.05 px: each
+  // mode has its own file (docs/frontend.md, "Settings per input").
+  const std::string file = camera_mode == "images" ? "book_376x240.yaml" : "sim_features.yaml";
+  return frontend::FrontendOptions::loadFile(o.config_dir + "/frontend/" + file);
+}
+
 ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   if (o.camera_mode == "none" && o.estimator != "truth") {
     throw Error("estimator '" + o.estimator + "' needs camera data: use features or images mode");
@@ -225,6 +242,7 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   }
 
   std::unique_ptr<AslWriter> writer;
+  std::unique_ptr<sim::Renderer> down;  // rendered only to be saved
   if (!o.save_dataset_dir.empty()) {
     AslWriterOptions wo;
     AslImuCalibration imu;
@@ -249,11 +267,17 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
       wo.cam0 = camCalib(rig.cam0, rig.T_B_C0);
       wo.cam1 = camCalib(rig.cam1, rig.T_B_C1());
     }
+    if (sc.sensors.down_camera.enabled) {
+      down = std::make_unique<sim::Renderer>(scene, sc.sensors.down_camera.camera);
+      wo.extra_cameras.push_back({"cam2", sim::aslCalibration(sc.sensors.down_camera)});
+    }
     writer = std::make_unique<AslWriter>(o.save_dataset_dir, wo);
   }
-  EstimatorStack stack(o.estimator, rig, sc.initial_T_W_B, o.config_dir);
+  EstimatorStack stack(o.estimator, rig, sc.initial_T_W_B, o.config_dir,
+                       frontendOptionsFor(o, o.camera_mode));
   ClosedLoopResult r;
-  LoopSink sink(o, writer.get(), features.get(), renderer.get(), &stack, &r.estimate_vs_truth);
+  LoopSink sink(o, writer.get(), features.get(), renderer.get(), &stack, &r.estimate_vs_truth,
+                down.get(), sc.sensors.down_camera.T_B_C);
 
   double duration = o.duration_s > 0 ? o.duration_s : o.scenario.duration_s;
   if (o.scenario.kind == "replay") {

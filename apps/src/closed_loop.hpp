@@ -10,6 +10,7 @@
 #include "quadvio/control/metrics.hpp"
 #include "quadvio/core/measurements.hpp"
 #include "quadvio/core/trajectory_io.hpp"
+#include "quadvio/frontend/stereo_frontend.hpp"
 #include "quadvio/sim/scenario.hpp"
 
 namespace quadvio::apps {
@@ -20,7 +21,10 @@ struct ClosedLoopOptions {
   double duration_s = 0.0;  ///< 0: the scenario's
   control::FlightControllerConfig controller;
   std::string estimator = "truth";  ///< a name of estimatorNames() (estimator_stack.hpp)
-  std::string config_dir;           ///< holds estimators/*.yaml
+  std::string config_dir;           ///< holds estimators/*.yaml and frontend/*.yaml
+  /// Frontend options file (a `frontend:` mapping); empty: config_dir/frontend/sim_features.yaml
+  /// in features mode, config_dir/frontend/book_376x240.yaml in images mode.
+  std::string frontend_config;
   /// "features" (landmark projection), "images" (rendering) or "none" (triggers only: enough
   /// for the truth estimator)
   std::string camera_mode = "features";
@@ -45,6 +49,10 @@ struct GroundTruthRow {
   Vec3 bias_gyro_rad_s = Vec3::Zero();
   Vec3 bias_accel_m_s2 = Vec3::Zero();
 };
+
+/// The frontend options a closed loop uses (see ClosedLoopOptions::frontend_config).
+frontend::FrontendOptions frontendOptionsFor(const ClosedLoopOptions& o,
+                                             const std::string& camera_mode);
 
 struct ClosedLoopResult {
   std::vector<GroundTruthRow> ground_truth;     ///< every log period

@@ -42,7 +42,8 @@ struct Options {
   double settle_s = 10.0;
   double latency_ms = -1.0;
   bool open_loop = false;
-  std::string cell;  // SCENARIO:SEED:ESTIMATOR
+  std::string frontend_config;  // empty: the camera mode's file in config/frontend/
+  std::string cell;             // SCENARIO:SEED:ESTIMATOR
   std::string json_path;
   std::string report_dir;
 };
@@ -95,6 +96,7 @@ struct Setup {
   double latency_s = 0.0;
   double settle_s = 10.0;
   bool open_loop = false;
+  std::string frontend_config;
 };
 
 Setup makeSetup(const std::string& scenario, const Options& o) {
@@ -111,6 +113,7 @@ Setup makeSetup(const std::string& scenario, const Options& o) {
   s.latency_s = o.latency_ms >= 0 ? o.latency_ms * 1e-3 : 1.0 / s.scenario.sensors.camera.rate_hz;
   s.settle_s = o.settle_s;
   s.open_loop = o.open_loop;
+  s.frontend_config = o.frontend_config;
   return s;
 }
 
@@ -121,6 +124,7 @@ Json setupJson(const Setup& s) {
   j["latency_s"] = s.latency_s;
   j["settle_s"] = s.settle_s;
   j["open_loop"] = s.open_loop;
+  j["frontend_config"] = s.frontend_config;
   return j;
 }
 
@@ -142,6 +146,7 @@ Json runCell(const Setup& s, const std::string& estimator, std::uint64_t seed) {
   lo.estimator = estimator;
   lo.config_dir = configDir();
   lo.camera_mode = "features";
+  lo.frontend_config = s.frontend_config;
   lo.estimate_latency_ns = fromSeconds(s.latency_s);
   const ClosedLoopResult r = runClosedLoop(lo);
 
@@ -705,6 +710,10 @@ Command addCompare(CLI::App& app) {
   sub->add_option("--settle", o->settle_s, "Seconds of take-off left out of the figures")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  sub->add_option("--frontend-config", o->frontend_config,
+                  "Frontend options file for the book VO (default: config/frontend/"
+                  "sim_features.yaml)")
+      ->check(CLI::ExistingFile);
   sub->add_option("--latency-ms", o->latency_ms,
                   "Delay of each estimate before the controller sees it (default: one camera "
                   "period)");

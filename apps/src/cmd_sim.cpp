@@ -21,6 +21,8 @@ struct SimOptions {
   double latency_ms = -1.0;
   std::string out_dir;
   std::string save_dataset;
+  std::string frontend_config;
+  bool down_camera = false;
   bool quiet = false;
 };
 
@@ -38,6 +40,8 @@ int run(const SimOptions& o) {
   lo.estimate_latency_ns = fromSeconds(latency_s);
   lo.save_dataset_dir = o.save_dataset;
   lo.camera_mode = o.mode;
+  lo.frontend_config = o.frontend_config;
+  if (o.down_camera) lo.scenario.sensors.down_camera.enabled = true;
   if (!o.quiet) {
     lo.progress = [](double t, double d) {
       std::fprintf(stderr, "\rsim: %6.1f / %.1f s", t, d);
@@ -108,6 +112,13 @@ Command addSim(CLI::App& app) {
   sub->add_option("--save-dataset", o->save_dataset,
                   "Also write the sensor streams as an EuRoC/ASL folder (must not exist or be "
                   "empty)");
+  sub->add_option("--frontend-config", o->frontend_config,
+                  "Frontend options file (default: config/frontend/sim_features.yaml in features "
+                  "mode, book_376x240.yaml in images mode)")
+      ->check(CLI::ExistingFile);
+  sub->add_flag("--down-camera", o->down_camera,
+                "Also render the downward camera (640x480, K of (5.19)) into the saved dataset "
+                "as cam2");
   sub->add_flag("-q,--quiet", o->quiet, "No progress line");
   return [o] { return run(*o); };
 }

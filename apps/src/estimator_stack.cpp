@@ -22,8 +22,9 @@ std::vector<std::string> estimatorNames() {
 }
 
 EstimatorStack::EstimatorStack(const std::string& name, const calib::StereoRig& rig,
-                               const SE3& T_W_B0, const std::string& config_dir)
-    : name_(name), rig_(rig), T_W_B0_(T_W_B0) {
+                               const SE3& T_W_B0, const std::string& config_dir,
+                               const frontend::FrontendOptions& frontend)
+    : name_(name), rig_(rig), T_W_B0_(T_W_B0), frontend_options_(frontend) {
   const auto names = estimatorNames();
   if (std::find(names.begin(), names.end(), name) == names.end()) {
     std::string list;
@@ -140,7 +141,10 @@ FrameEstimate EstimatorStack::afterVo(const FrameTracks& tracks, const VoMeasure
     e = estimator_->estimate();
   }
   last_vo_ = vo;
-  update_ms_.push_back(vo_ms + msSince(t0) + pending_ms_);
+  // The book VO runs for every estimator (the report plots it), but only the book's filters and
+  // "vo" consume it: the sliding window, fed the raw tracks, is not charged for it.
+  const double vo_cost_ms = name_ == "sliding_window" ? 0.0 : vo_ms;
+  update_ms_.push_back(vo_cost_ms + msSince(t0) + pending_ms_);
   pending_ms_ = 0.0;
   FrameEstimate f{e, truth, std::nullopt};
   if (name_ != "truth") f.vo = vo;
@@ -149,7 +153,7 @@ FrameEstimate EstimatorStack::afterVo(const FrameTracks& tracks, const VoMeasure
 
 FrameEstimate EstimatorStack::onTracks(const FrameTracks& tracks, const StateEstimate& truth) {
   if (name_ == "truth") return afterVo(tracks, VoMeasurement{}, truth, 0.0);
-  if (!vo_) vo_ = std::make_unique<frontend::StereoVo>(rig_, frontend::StereoVoOptions{}, T_W_B0_);
+  if (!vo_) vo_ = std::make_unique<frontend::StereoVo>(rig_, frontend_options_.vo, T_W_B0_);
   const auto t0 = std::chrono::steady_clock::now();
   const frontend::StereoVoResult r = vo_->process(tracks);
   return afterVo(tracks, r.measurement, truth, msSince(t0));
@@ -157,8 +161,7 @@ FrameEstimate EstimatorStack::onTracks(const FrameTracks& tracks, const StateEst
 
 FrameEstimate EstimatorStack::onImages(const StereoFrame& frame, const StateEstimate& truth) {
   if (!frontend_) {
-    frontend_ =
-        std::make_unique<frontend::StereoFrontend>(rig_, frontend::FrontendOptions{}, T_W_B0_);
+    frontend_ = std::make_unique<frontend::StereoFrontend>(rig_, frontend_options_, T_W_B0_);
   }
   const auto t0 = std::chrono::steady_clock::now();
   const frontend::FrontendOutput out = frontend_->process(frame);

@@ -34,8 +34,9 @@ class EstimatorStack {
  public:
   /// `config_dir` holds estimators/<name>.yaml. `T_W_B0`: the body pose at the first frame (the
   /// book's VO and filters start from the take-off point, §7.2.4).
+  /// `frontend`: the tracker (images) and book-VO settings (both modes).
   EstimatorStack(const std::string& name, const calib::StereoRig& rig, const SE3& T_W_B0,
-                 const std::string& config_dir);
+                 const std::string& config_dir, const frontend::FrontendOptions& frontend);
   ~EstimatorStack();
 
   const std::string& name() const { return name_; }
@@ -52,8 +53,9 @@ class EstimatorStack {
   void addImages(const StereoFrame& frame, const StateEstimate& truth);
   /// Every frame processed since the last call.
   std::vector<FrameEstimate> takeReady();
-  /// Wall time of each frame's estimator update (VO and estimator calls since the previous frame;
-  /// image frontend excluded), milliseconds.
+  /// Wall time of each frame's estimator update (estimator calls since the previous frame, plus
+  /// the book VO for the estimators that consume it, not for sliding_window; image frontend
+  /// excluded), milliseconds.
   const std::vector<double>& updateMs() const { return update_ms_; }
   const std::vector<double>& frontendMs() const { return frontend_ms_; }
 
@@ -85,6 +87,7 @@ class EstimatorStack {
   std::unique_ptr<frontend::StereoFrontend> frontend_;  // image mode
   calib::StereoRig rig_;
   SE3 T_W_B0_;
+  frontend::FrontendOptions frontend_options_;
   std::optional<VoMeasurement> last_vo_;
   std::vector<double> update_ms_, frontend_ms_;
   double pending_ms_ = 0.0;  // estimator time spent since the last frame

@@ -352,7 +352,9 @@ TEST(RunEvalCli, SimulatedSquareFlightThroughSimRunAndEval) {
     if (est != "sliding_window") {
       EXPECT_LT(ej["ate_rmse_m"].get<double>(), 0.03);
     }
-    EXPECT_GT(ej["gt_length_m"].get<double>(), 0.5);
+    // The sliding window's static start waits for rest; the square takes off at t = 0, so it
+    // starts after 2.2 s (0.47 m of the flight) until a moving start exists.
+    EXPECT_GT(ej["gt_length_m"].get<double>(), est == "sliding_window" ? 0.3 : 0.5);
   }
 }
 
