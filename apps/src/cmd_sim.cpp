@@ -73,7 +73,7 @@ int run(const SimOptions& o) {
               m.effort_torque_N_m);
   if (!o.out_dir.empty()) {
     writeRunOutputs(o.out_dir, r);
-    std::printf("wrote %s/{groundtruth.tum,groundtruth.csv,estimate.tum,stats.json}\n",
+    std::printf("wrote %s/{groundtruth.tum,groundtruth.csv,estimate.tum,frames.csv,stats.json}\n",
                 o.out_dir.c_str());
   }
   if (!o.save_dataset.empty()) std::printf("dataset: %s\n", o.save_dataset.c_str());

@@ -5,12 +5,16 @@
 #include <CLI/CLI.hpp>
 #include <iostream>
 #include <map>
+#include <opencv2/core/utility.hpp>
 
 #include "commands.hpp"
 #include "quadvio/core/error.hpp"
 #include "quadvio/version.hpp"
 
 int main(int argc, char** argv) {
+  // One core per run: OpenCV's own thread pool off (speed figures are single-core, and
+  // `compare --jobs J` runs J threads of its own).
+  cv::setNumThreads(1);
   CLI::App app{
       "quadvio " QUADVIO_VERSION
       " - stereo visual-inertial-ultrasonic state estimation and control for quad-rotors.\n"
