@@ -32,8 +32,10 @@ EstimatorStack::EstimatorStack(const std::string& name, const calib::StereoRig& 
     throw Error("estimator '" + name + "' is not available (choose one of: " + list + ")");
   }
   if (name == "sliding_window") {
-    estimator_ = std::make_unique<backend::SlidingWindowEstimator>(
+    auto sw = std::make_unique<backend::SlidingWindowEstimator>(
         backend::loadSlidingWindowOptions(config_dir + "/estimators/sliding_window.yaml"), rig);
+    sw->setStartGauge(T_W_B0);  // the same take-off pose the book's VO and filters start from
+    estimator_ = std::move(sw);
   } else if (name != "truth" && name != "vo") {
     estimator_ = backend::loadBookFilter(config_dir + "/estimators/" + name + ".yaml");
   }

@@ -1,6 +1,7 @@
 #include "quadvio/backend/sliding_window.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include "quadvio/calib/triangulation.hpp"
 #include "quadvio/core/error.hpp"
@@ -158,6 +159,12 @@ void SlidingWindowEstimator::Impl::processFrame(const FrameTracks& f) {
       stats.update_ms = threadCpuMs() - t_update;
       return;
     } else {
+      if (start_gauge) {
+        const Vec3 rpy = rollPitchYawFromRotation(x.T_W_B.rotationMatrix());
+        const double yaw0 = rollPitchYawFromRotation(start_gauge->rotationMatrix()).z();
+        x.T_W_B =
+            SE3(Quat(rotationFromRollPitchYaw(rpy.x(), rpy.y(), yaw0)), start_gauge->translation());
+      }
       initialHeightFromRange(f.t_ns, &x);
     }
     startWindow(f.t_ns, x, b, f);
@@ -302,6 +309,13 @@ void SlidingWindowEstimator::addImu(const ImuSample& sample) {
 }
 
 void SlidingWindowEstimator::addRange(const RangeSample& sample) {
+  // Kept for the standstill detector's airborne gate whether or not range factors are used.
+  if (sample.valid && std::isfinite(sample.range_m)) {
+    auto& recent = impl_->recent_ranges;
+    recent.push_back(sample);
+    const Timestamp keep_ns = fromSeconds(impl_->o.standstill_window_s + 1.0);
+    while (!recent.empty() && recent.front().t_ns < sample.t_ns - keep_ns) recent.pop_front();
+  }
   if (!impl_->o.use_range) return;
   impl_->pending_ranges.push_back(sample);
 }
@@ -358,6 +372,10 @@ void SlidingWindowEstimator::initialiseWith(Timestamp t_ns, const SE3& T_W_B, co
   impl_->init_state = NavState{T_W_B, v_W};
   impl_->init_bias = bias;
   impl_->init_time_ns = t_ns;
+}
+
+void SlidingWindowEstimator::setStartGauge(const SE3& T_W_B0) {
+  impl_->start_gauge = T_W_B0;
 }
 
 bool SlidingWindowEstimator::initialised() const {

@@ -148,12 +148,14 @@ struct SlidingWindowEstimator::Impl {
 
   std::vector<ImuSample> imu;
   std::deque<RangeSample> pending_ranges;
+  std::deque<RangeSample> recent_ranges;  // valid readings of the last seconds (airborne gate)
   std::deque<FrameTracks> pending_frames;
   std::deque<FrameTracks> recent_frames;  // for the rest tests
 
   bool initialised = false;
   std::optional<NavState> init_state;  // initialiseWith() before the first frame
   std::optional<ImuBias> init_bias;
+  std::optional<SE3> start_gauge;  // setStartGauge()
   Timestamp init_time_ns = 0;
   std::string init_failure = "no frame yet";
 

@@ -103,6 +103,13 @@ const FrameTracks* SlidingWindowEstimator::Impl::restReference(Timestamp t_ns,
 bool SlidingWindowEstimator::Impl::detectStandstill(const FrameTracks& f, const ImuBias& bias) {
   const FrameTracks* ref = restReference(f.t_ns, o.standstill_window_s);
   if (ref == nullptr) return false;
+  if (o.standstill_max_range_m > 0.0) {
+    for (const RangeSample& r : recent_ranges) {
+      if (r.t_ns >= ref->t_ns && r.t_ns <= f.t_ns && r.range_m > o.standstill_max_range_m) {
+        return false;  // airborne
+      }
+    }
+  }
   const RestThresholds th = standstillThresholds();
   if (!checkVisualRest(*ref, f, th).at_rest) return false;
   if (!checkImuRest(imu, ref->t_ns, f.t_ns, bias, o.gravity_m_s2, th).at_rest) return false;
@@ -213,9 +220,9 @@ bool SlidingWindowEstimator::Impl::tryStaticInit(const FrameTracks& f, NavState*
   return true;
 }
 
-// The static start puts W's origin under the body: the height is the median of the valid ranges
-// of the initialisation window seen along the beam (the floor is z = 0 in W); without one,
-// height 0.
+// The height of the static start is the median of the valid ranges of the initialisation window
+// seen along the beam (the floor is z = 0 in W); without one it stays as given (0, or the start
+// gauge's height). x and y are kept.
 void SlidingWindowEstimator::Impl::initialHeightFromRange(Timestamp t_ns, NavState* x) const {
   if (!o.use_range) return;
   const Mat3 R = x->T_W_B.rotationMatrix();
@@ -231,7 +238,8 @@ void SlidingWindowEstimator::Impl::initialHeightFromRange(Timestamp t_ns, NavSta
   }
   if (z.empty()) return;
   std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
-  x->T_W_B = SE3(x->T_W_B.quaternion(), Vec3(0.0, 0.0, z[z.size() / 2]));
+  const Vec3 p = x->T_W_B.translation();
+  x->T_W_B = SE3(x->T_W_B.quaternion(), Vec3(p.x(), p.y(), z[z.size() / 2]));
 }
 
 void SlidingWindowEstimator::Impl::startWindow(Timestamp t_ns, const NavState& x, const ImuBias& b,

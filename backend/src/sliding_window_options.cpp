@@ -101,7 +101,7 @@ SlidingWindowOptions SlidingWindowOptions::fromConfig(const ConfigNode& node) {
     const auto n = node.child("standstill");
     n.requireOnlyKeys({"zero_velocity", "sigma_m_s", "window_s", "max_parallax_px",
                        "max_mean_rate_rad_s", "max_gravity_error_m_s2", "min_features",
-                       "keyframe_interval_s", "pose_sigma_m", "rotation_sigma_deg"});
+                       "keyframe_interval_s", "pose_sigma_m", "rotation_sigma_deg", "max_range_m"});
     o.zero_velocity = n.getBool("zero_velocity");
     o.zero_velocity_sigma_m_s = n.getDouble("sigma_m_s", 1e-6, 10.0);
     o.standstill_window_s = n.getDouble("window_s", 0.01, 10.0);
@@ -109,6 +109,7 @@ SlidingWindowOptions SlidingWindowOptions::fromConfig(const ConfigNode& node) {
     o.standstill_max_mean_rate_rad_s = n.getDouble("max_mean_rate_rad_s", 0.0, 10.0);
     o.standstill_max_gravity_error_m_s2 = n.getDouble("max_gravity_error_m_s2", 0.0, 10.0);
     o.standstill_min_features = static_cast<int>(n.getInt("min_features", 1, 100000));
+    o.standstill_max_range_m = n.getDouble("max_range_m", 0.0, 100.0);
     o.standstill_keyframe_interval_s = n.getDouble("keyframe_interval_s", 0.01, 100.0);
     o.standstill_pose_sigma_m = n.getDouble("pose_sigma_m", 0.0, 10.0);
     o.standstill_rotation_sigma_rad = n.getDouble("rotation_sigma_deg", 1e-9, 180.0) * kDegToRad;
@@ -176,9 +177,9 @@ std::string SlidingWindowOptions::describe() const {
      << " px (>= " << standstill_min_features
      << " features), |mean gyro - b_g| <= " << standstill_max_mean_rate_rad_s
      << " rad/s, | |mean accel - b_a| - g | <= " << standstill_max_gravity_error_m_s2
-     << " m/s^2; keyframes every " << standstill_keyframe_interval_s
-     << " s at rest; no-motion factor to the last keyframe sigma " << standstill_pose_sigma_m
-     << " m, " << standstill_rotation_sigma_rad / kDegToRad << " deg\n"
+     << " m/s^2, no valid range above " << standstill_max_range_m << " m (0: off); keyframes every "
+     << standstill_keyframe_interval_s << " s at rest; no-motion factor to the last keyframe sigma "
+     << standstill_pose_sigma_m << " m, " << standstill_rotation_sigma_rad / kDegToRad << " deg\n"
      << "  initialisation: static over " << init_window_s
      << " s, |mean gyro| <= " << init_max_mean_rate_rad_s
      << " rad/s, | |mean accel| - g | <= " << init_max_gravity_error_m_s2

@@ -47,6 +47,7 @@ sliding_window:
     max_mean_rate_rad_s: 0.02       # |mean gyro - gyro bias| over window_s (vibration averages out)
     max_gravity_error_m_s2: 0.3     # | |mean accel - accel bias| - g | over window_s
     min_features: 10
+    max_range_m: 0.3                # a valid ultrasonic range above this: airborne, never at rest (0: off)
     keyframe_interval_s: 5.0        # at rest keyframes only this often (fewer marginalisations)
     pose_sigma_m: 0.0001            # no-motion factor newest frame -> last keyframe at rest (0: off)
     rotation_sigma_deg: 0.005

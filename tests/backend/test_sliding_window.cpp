@@ -233,7 +233,8 @@ TEST(SlidingWindow, DriftsLittleAtASimulatedStandstill) {
   const SimSetup setup = makeSimSetup();
   const auto poses = makeTrajectory(1e9, 60.0, 0.0);  // never moves
   SlidingWindowOptions o = shippedOptions();
-  o.compute_covariance = false;  // speed; not needed here
+  o.compute_covariance = false;    // speed; not needed here
+  o.standstill_max_range_m = 0.0;  // the rig is held still 1 m above the floor: no airborne gate
   const RunResult r = runSim(setup, poses, o, 12, 100);
   print("simulated standstill 60 s", r);
   ASSERT_TRUE(r.initialised) << r.init_failure;
@@ -317,6 +318,50 @@ TEST(SlidingWindow, CovarianceIsTheNewestBlockOfTheInverseWindowHessian) {
 }
 
 // The real standing recording: 95 stereo pairs of the MAV on the floor, rotors spinning.
+TEST(SlidingWindow, AirborneGateKeepsAHoveringRigOutOfStandstill) {
+  // Held still 1 m above the floor, the ultrasonic reads ~1 m: with the shipped 0.3 m gate that is
+  // flight, so no frame may be declared at rest (a hovering quad drifts slowly enough to pass the
+  // parallax and IMU tests, and the zero-velocity factor then claims rest it does not have).
+  const SimSetup setup = makeSimSetup();
+  const auto poses = makeTrajectory(1e9, 8.0, 0.0);
+  SlidingWindowOptions o = shippedOptions();
+  o.compute_covariance = false;
+  ASSERT_GT(o.standstill_max_range_m, 0.0);
+  const RunResult gated = runSim(setup, poses, o, 12, 100);
+  ASSERT_TRUE(gated.initialised) << gated.init_failure;
+  EXPECT_EQ(gated.standstill_frames, 0);
+  o.standstill_max_range_m = 0.0;
+  const RunResult open = runSim(setup, poses, o, 12, 100);
+  EXPECT_GT(open.standstill_frames, open.frames / 2);  // the gate is what stopped it
+}
+
+TEST(SlidingWindow, StaticStartTakesXYAndYawFromTheGaugeAndHeightFromTheRanges) {
+  // Held still 1 m above the floor facing +x; the gauge says (2, -1, 5) m with yaw 30 deg. The
+  // first estimate must put the body at the gauge's x, y and yaw, at the ranges' height (not 5 m),
+  // with roll and pitch from gravity (true: 0).
+  const SimSetup setup = makeSimSetup();
+  const sim::TrajectorySpline spline(makeTrajectory(1e9, 2.0, 0.0), 0.05);
+  sim::ReplaySimulator replay(spline, setup.sensors, 5);
+  sim::FeatureCameraOptions fo;
+  fo.pixel_noise_px = setup.sensors.camera.pixel_noise_px;
+  sim::FeatureCamera camera(setup.scene, setup.rig, fo, 105);
+  SlidingWindowEstimator est(shippedOptions(), setup.rig);
+  constexpr double kDegToRad = M_PI / 180.0;
+  const double yaw0 = 30.0 * kDegToRad;
+  est.setStartGauge(SE3(Quat(rotationFromRollPitchYaw(0.0, 0.0, yaw0)), Vec3(2.0, -1.0, 5.0)));
+  Feeder feeder(&est, &camera);
+  while (!replay.done() && !est.initialised()) replay.step(&feeder);
+  ASSERT_TRUE(est.initialised()) << est.lastInitialisationFailure();
+  const StateEstimate e = est.frameEstimate();
+  const Vec3 p = e.T_W_B.translation();
+  const Vec3 rpy = rollPitchYawFromRotation(e.T_W_B.rotationMatrix());
+  EXPECT_NEAR(p.x(), 2.0, 1e-3);
+  EXPECT_NEAR(p.y(), -1.0, 1e-3);
+  EXPECT_NEAR(p.z(), 1.0, 0.02);  // the ultrasonic's 1 cm noise, median of the window
+  EXPECT_NEAR(rpy.z(), yaw0, 1e-3);
+  EXPECT_LT(std::abs(rpy.x()) + std::abs(rpy.y()), 0.5 * kDegToRad);
+}
+
 TEST(SlidingWindow, EurocMicroStandstill) {
   const std::string dir = test::microDataset();
   QUADVIO_REQUIRE_DATA(dir);

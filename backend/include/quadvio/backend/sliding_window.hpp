@@ -70,6 +70,10 @@ struct SlidingWindowOptions {
   double standstill_max_mean_rate_rad_s = 0.02;    ///< |mean gyro - b_g| over the window
   double standstill_max_gravity_error_m_s2 = 0.3;  ///< | |mean accel - b_a| - g |
   int standstill_min_features = 10;
+  /// Airborne gate: a valid ultrasonic range above this within the window means flying, and a
+  /// hovering quad-rotor is never at rest (its slow drift passes the other tests). 0: off, e.g. for
+  /// a rig held still above the floor. Without range readings the gate never fires.
+  double standstill_max_range_m = 0.3;
   /// While standing still keyframes come only this often (the parallax and track criteria still
   /// apply): fewer marginalisations, less drift at rest.
   double standstill_keyframe_interval_s = 5.0;
@@ -162,6 +166,11 @@ class SlidingWindowEstimator final : public Estimator {
   /// Starts from a known state instead of the static initialisation (known start in simulation,
   /// or a moving start given by another module). The next frame becomes the first keyframe.
   void initialiseWith(Timestamp t_ns, const SE3& T_W_B, const Vec3& v_W, const ImuBias& bias);
+  /// The gauge of the static start: W's origin and heading given by the take-off pose, as the
+  /// book's filters get them (§7.2.4). The static start then takes x, y and yaw from it, the height
+  /// from the ultrasonic when a valid range is seen, else from it; roll and pitch always from
+  /// gravity. Without it the start is at (0, 0, range height or 0) with yaw 0.
+  void setStartGauge(const SE3& T_W_B0);
   bool initialised() const;
   /// Time of the first keyframe (0 before).
   Timestamp initialisationTime() const;
