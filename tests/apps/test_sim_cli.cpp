@@ -3,12 +3,14 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
 #include "cli_runner.hpp"
 #include "quadvio/core/asl_dataset.hpp"
+#include "quadvio/core/image_io.hpp"
 #include "quadvio/core/trajectory_io.hpp"
 #include "test_util.hpp"
 
@@ -123,6 +125,34 @@ TEST(SimCli, ReplaysTheV1_02Flight) {
   const AslDataset ds = AslDataset::open((out / "ds").string(), ro);
   EXPECT_TRUE(ds.report().problems.empty());
   EXPECT_EQ(ds.imu().size(), 1000u);
+}
+
+TEST(SimCli, DownCameraIsSavedAsCam2) {
+  // --down-camera: the downward camera (640x480, K of (5.19), 15 Hz) is rendered into the saved
+  // dataset as cam2 with its sensor.yaml; the stereo dataset still reads back cleanly.
+  const fs::path out = scratchDir("down");
+  std::string log;
+  ASSERT_EQ(runQuadvio("sim --scenario hover --mode images --duration 1 -q --down-camera "
+                       "--save-dataset " +
+                           (out / "ds").string(),
+                       &log),
+            0)
+      << log;
+  const fs::path cam2 = out / "ds/mav0/cam2";
+  const std::string csv = readFile(cam2 / "data.csv");
+  const auto rows = std::count(csv.begin(), csv.end(), '\n') - 1;  // minus the header
+  EXPECT_EQ(rows, 16);                                             // 15 Hz for 1 s, t = 0 included
+  const size_t row1 = csv.find('\n') + 1;                          // first data row: "t,t.png"
+  const std::string first = csv.substr(row1, csv.find(',', row1) - row1);
+  const GrayImage img = readPngGray((cam2 / "data" / (first + ".png")).string());
+  EXPECT_EQ(img.width, 640);
+  EXPECT_EQ(img.height, 480);
+  const std::string yaml = readFile(cam2 / "sensor.yaml");
+  EXPECT_NE(yaml.find("resolution: [640, 480]"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("615.33303"), std::string::npos) << yaml;  // f_x of (5.19)
+  AslReadOptions ro;
+  ro.strict = true;
+  EXPECT_TRUE(AslDataset::open((out / "ds").string(), ro).report().problems.empty());
 }
 
 TEST(SimCli, BadArgumentsFailClearly) {

@@ -127,16 +127,16 @@ TEST(SlidingWindowConsistency, AverageNeesOverTwentySeeds) {
   for (const auto& r : runs) marg += r.marginalisations;
   std::printf("[sliding window] %d marginalisations over the 20 runs\n", marg);
   EXPECT_GT(marg, 0);
-  // Attitude is inside the 95 % bounds. Position and velocity are not (docs/backend.md,
-  // "Consistency": the velocity average is dominated by the few frames where the motion starts
-  // and the rest test still says "at rest"; position grows over-confident along the flight).
-  // Asserted for them: regression guards at about 1.5x the measured 5.5 and 15.6.
+  // Attitude and velocity are inside the 95 % bounds (measured 2.42 and 3.09; velocity was 15.5
+  // before the standstill detector's airborne gate stopped false rests at the start of motion).
+  // Position is not (5.18: it grows over-confident along the flight, docs/backend.md
+  // "Consistency"): asserted for it, a regression guard at about 1.6x the measured value.
   EXPECT_GT(att, lo);
   EXPECT_LT(att, hi);
+  EXPECT_GT(vel, lo);
+  EXPECT_LT(vel, hi);
   EXPECT_GT(pos, lo);
   EXPECT_LT(pos, 2.0 * hi);
-  EXPECT_GT(vel, lo);
-  EXPECT_LT(vel, 6.0 * hi);
 }
 
 // The full batch keeps every keyframe; the window marginalises. Both on the same streams (3
