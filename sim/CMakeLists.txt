@@ -12,4 +12,4 @@ quadvio_module(sim
     src/sensors.cpp
     src/simulator.cpp
   PUBLIC_DEPS quadvio::core quadvio::calib
-  PRIVATE_DEPS PkgConfig::BULLET opencv_core opencv_imgproc opencv_imgcodecs)
+  PRIVATE_DEPS PkgConfig::BULLET opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads)

@@ -28,6 +28,8 @@ struct ClosedLoopOptions {
   /// "features" (landmark projection), "images" (rendering) or "none" (triggers only: enough
   /// for the truth estimator)
   std::string camera_mode = "features";
+  /// Images mode: 2 renders the right image on a second thread (same bytes as 1).
+  int render_threads = 1;
   Duration estimate_latency_ns = 0;  ///< estimate reaches the controller this much later
   Duration log_period_ns = fromMilliseconds(10);
   std::string save_dataset_dir;                                   ///< empty: none

@@ -23,6 +23,7 @@ struct SimOptions {
   std::string save_dataset;
   std::string frontend_config;
   bool down_camera = false;
+  int render_threads = 1;
   bool quiet = false;
 };
 
@@ -41,6 +42,7 @@ int run(const SimOptions& o) {
   lo.save_dataset_dir = o.save_dataset;
   lo.camera_mode = o.mode;
   lo.frontend_config = o.frontend_config;
+  lo.render_threads = o.render_threads;
   if (o.down_camera) lo.scenario.sensors.down_camera.enabled = true;
   if (!o.quiet) {
     lo.progress = [](double t, double d) {
@@ -119,6 +121,11 @@ Command addSim(CLI::App& app) {
   sub->add_flag("--down-camera", o->down_camera,
                 "Also render the downward camera (640x480, K of (5.19)) into the saved dataset "
                 "as cam2");
+  sub->add_option("--render-threads", o->render_threads,
+                  "Images mode: 2 renders the right camera on a second thread (same images, "
+                  "about twice the rendering speed on two free cores)")
+      ->check(CLI::Range(1, 2))
+      ->capture_default_str();
   sub->add_flag("-q,--quiet", o->quiet, "No progress line");
   return [o] { return run(*o); };
 }

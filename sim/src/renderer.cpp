@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <exception>
 #include <limits>
+#include <thread>
 
 #include "quadvio/core/error.hpp"
 
@@ -488,15 +490,44 @@ GrayImage Renderer::render(const SE3& T_W_C, DepthImage* depth) const {
 }
 
 StereoRenderer::StereoRenderer(const Scene& scene, const calib::StereoRig& rig,
-                               RenderOptions options)
-    : rig_(rig), left_(scene, rig.cam0, options), right_(scene, rig.cam1, options) {}
+                               RenderOptions options, int threads)
+    : rig_(rig),
+      left_(scene, rig.cam0, options),
+      right_(scene, rig.cam1, options),
+      threads_(threads) {
+  if (threads != 1 && threads != 2) {
+    throw Error("StereoRenderer: threads must be 1 or 2, got " + std::to_string(threads));
+  }
+}
 
 StereoFrame StereoRenderer::render(Timestamp t_ns, const SE3& T_W_B) const {
   const SE3 T_W_C0 = T_W_B * rig_.T_B_C0;
+  const SE3 T_W_C1 = T_W_C0 * rig_.T_C0_C1;
   StereoFrame frame;
   frame.t_ns = t_ns;
-  frame.left = left_.render(T_W_C0);
-  frame.right = right_.render(T_W_C0 * rig_.T_C0_C1);
+  if (threads_ == 2) {
+    // Renderer::render is const and reads only the scene and its own tables. An exception on
+    // either thread is rethrown here, after the join.
+    std::exception_ptr right_error;
+    std::thread right([&] {
+      try {
+        frame.right = right_.render(T_W_C1);
+      } catch (...) {
+        right_error = std::current_exception();
+      }
+    });
+    try {
+      frame.left = left_.render(T_W_C0);
+    } catch (...) {
+      right.join();
+      throw;
+    }
+    right.join();
+    if (right_error) std::rethrow_exception(right_error);
+  } else {
+    frame.left = left_.render(T_W_C0);
+    frame.right = right_.render(T_W_C1);
+  }
   return frame;
 }
 

@@ -349,6 +349,25 @@ TEST(Renderer, StereoPairUsesTheRigExtrinsics) {
   EXPECT_NE(*f.left.pixels, *f.right.pixels);
 }
 
+TEST(Renderer, TwoThreadsRenderTheSameBytes) {
+  const Scene scene = makeIndoorRoom(SceneOptions{});
+  const calib::StereoRig rig = bookRig();
+  const StereoRenderer one(scene, rig, RenderOptions{}, 1);
+  const StereoRenderer two(scene, rig, RenderOptions{}, 2);
+  EXPECT_EQ(two.threads(), 2);
+  for (const Vec3& p : {Vec3(0.0, 0.0, 1.5), Vec3(1.0, -2.0, 0.5)}) {
+    const SE3 T_W_B = forwardCamera(p);
+    const StereoFrame a = one.render(7, T_W_B);
+    const StereoFrame b = two.render(7, T_W_B);
+    EXPECT_EQ(b.t_ns, 7);
+    EXPECT_EQ(*a.left.pixels, *b.left.pixels);
+    EXPECT_EQ(*a.right.pixels, *b.right.pixels);
+    EXPECT_NE(*b.left.pixels, *b.right.pixels);
+  }
+  EXPECT_THROW(StereoRenderer(scene, rig, RenderOptions{}, 3), Error);
+  EXPECT_THROW(StereoRenderer(scene, rig, RenderOptions{}, 0), Error);
+}
+
 TEST(Renderer, RejectsBadInput) {
   const Scene scene;
   calib::PinholeRadtan cam;

@@ -61,9 +61,13 @@ class Renderer {
 /// Both cameras of a rig, rendered at the same instant from the body pose.
 class StereoRenderer {
  public:
-  StereoRenderer(const Scene& scene, const calib::StereoRig& rig, RenderOptions options = {});
+  /// threads = 2 renders the right image on a second thread while this one renders the left
+  /// (each image is computed exactly as with 1: the bytes are the same).
+  StereoRenderer(const Scene& scene, const calib::StereoRig& rig, RenderOptions options = {},
+                 int threads = 1);
   /// T_W_C0 = T_W_B * T_B_C0, T_W_C1 = T_W_C0 * T_C0_C1.
   StereoFrame render(Timestamp t_ns, const SE3& T_W_B) const;
+  int threads() const { return threads_; }
   const Renderer& left() const { return left_; }
   const Renderer& right() const { return right_; }
 
@@ -71,6 +75,7 @@ class StereoRenderer {
   calib::StereoRig rig_;
   Renderer left_;
   Renderer right_;
+  int threads_ = 1;
 };
 
 }  // namespace quadvio::sim
