@@ -121,6 +121,10 @@ int run(const RunCliOptions& o) {
     j["realtime_factor"] = rtf;
     j["frontend_ms"] = stageJson(r.frontend_ms);
     j["backend_ms"] = stageJson(r.backend_ms);
+    j["decode_ms"] = stageJson(r.decode_ms);
+    nlohmann::ordered_json stages = nlohmann::ordered_json::object();
+    for (const auto& [name, v] : r.backend_stage_ms) stages[name] = stageJson(v);
+    j["backend_stage_ms"] = stages;
     j["init_t_s"] = r.init_t_s ? nlohmann::ordered_json(*r.init_t_s) : nlohmann::ordered_json();
     j["status_counts"] = r.status_counts;
     j["estimator"] = r.estimator;

@@ -122,6 +122,9 @@ DatasetRunResult runDataset(const AslDataset& ds, const calib::StereoRig& rig,
   if (pairs.empty()) throw Error(ds.root() + ": no stereo pairs to run on");
   std::unique_ptr<backend::Estimator> est = makeEstimator(o, ds, rig);
   const bool feed_attitude = isBookFilter(o.estimator);
+  // The sliding window uses the raw tracks: the book VO runs only for the estimators that consume
+  // it (its time is wall time of the run, issue 9's realtime factor).
+  const bool with_vo = o.estimator != "sliding_window";
 
   DatasetRunResult r;
   r.estimator = o.estimator;
@@ -199,6 +202,7 @@ DatasetRunResult runDataset(const AslDataset& ds, const calib::StereoRig& rig,
     }
 
     StereoFrame frame;
+    const Clock::time_point d0 = Clock::now();
     try {
       frame = ds.loadStereoFrame(i);
     } catch (const DatasetError& e) {
@@ -207,11 +211,12 @@ DatasetRunResult runDataset(const AslDataset& ds, const calib::StereoRig& rig,
       if (o.progress) o.progress(i + 1, pairs.size(), toSeconds(t - t_first));
       continue;
     }
+    r.decode_ms.push_back(msSince(d0));
     const Clock::time_point f0 = Clock::now();
-    const frontend::FrontendOutput out = fe->process(frame);
+    const frontend::FrontendOutput out = fe->process(frame, with_vo);
     r.frontend_ms.push_back(msSince(f0));
     ++r.frames;
-    ++r.vo_status_counts[frontend::toString(out.vo.measurement.status)];
+    if (with_vo) ++r.vo_status_counts[frontend::toString(out.vo.measurement.status)];
 
     const Clock::time_point b1 = Clock::now();
     const VoMeasurement& vo = out.vo.measurement;
@@ -225,7 +230,7 @@ DatasetRunResult runDataset(const AslDataset& ds, const calib::StereoRig& rig,
       est->addAttitude(a);
     }
     est->addTracks(out.tracks);
-    est->addVo(vo);
+    if (with_vo) est->addVo(vo);
     const StateEstimate e = est->estimate();
     backend_ms += msSince(b1);
     r.backend_ms.push_back(backend_ms);
@@ -241,6 +246,14 @@ DatasetRunResult runDataset(const AslDataset& ds, const calib::StereoRig& rig,
         }
         return k;
       };
+      if (sw->initialised()) {
+        const auto& st = sw->stats();
+        r.backend_stage_ms["build"].push_back(st.build_ms);
+        r.backend_stage_ms["solve"].push_back(st.solve_ms);
+        r.backend_stage_ms["covariance"].push_back(st.covariance_ms);
+        r.backend_stage_ms["marginalisation"].push_back(st.marginalisation_ms);
+        r.backend_stage_ms["update"].push_back(st.update_ms);
+      }
       if (!sw->initialised() && !why.empty() && kind(why) != last_init_kind) {
         last_init_kind = kind(why);
         r.init_failures.push_back(formatSeconds(t) + " s: " + why);

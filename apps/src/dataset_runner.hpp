@@ -55,7 +55,12 @@ struct DatasetRunResult {
   std::vector<double> backend_ms;  ///< per processed frame: every estimator call since the last
   std::optional<double> init_t_s;  ///< first initialised estimate, from the first pair
   std::map<std::string, int> status_counts;     ///< estimator status after each processed frame
-  std::map<std::string, int> vo_status_counts;  ///< the book VO's status per processed frame
+  /// The book VO's status per processed frame (empty for sliding_window, which does not run it).
+  std::map<std::string, int> vo_status_counts;
+  std::vector<double> decode_ms;  ///< per processed frame: reading and decoding both images
+  /// Sliding window only, per processed frame once initialised: the update's parts (thread CPU
+  /// ms) by name: build, solve, covariance, marginalisation.
+  std::map<std::string, std::vector<double>> backend_stage_ms;
   /// Why the estimator was not initialised yet, each new reason once (sliding window only).
   std::vector<std::string> init_failures;
   bool gravity_aligned = false;

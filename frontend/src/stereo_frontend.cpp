@@ -24,11 +24,11 @@ StereoFrontend::StereoFrontend(const calib::StereoRig& rig, const FrontendOption
                                const SE3& T_W_B0)
     : options_(options), tracker_(rig, options.tracker), vo_(rig, options.vo, T_W_B0) {}
 
-FrontendOutput StereoFrontend::process(const StereoFrame& frame) {
+FrontendOutput StereoFrontend::process(const StereoFrame& frame, bool with_vo) {
   FrontendOutput out;
   out.tracks = tracker_.process(frame);
   out.tracker = tracker_.lastStats();
-  out.vo = vo_.process(out.tracks);
+  if (with_vo) out.vo = vo_.process(out.tracks);
   out.timing = tracker_.lastTiming();
   out.timing.vo_ms = out.vo.vo_ms;
   return out;

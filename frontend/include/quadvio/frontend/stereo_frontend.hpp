@@ -33,7 +33,9 @@ class StereoFrontend {
   StereoFrontend(const calib::StereoRig& rig, const FrontendOptions& options,
                  const SE3& T_W_B0 = SE3::Identity());
   /// Throws what StereoTracker::process throws; never for black, flat or missing images.
-  FrontendOutput process(const StereoFrame& frame);
+  /// with_vo = false runs the tracker only (for consumers of the raw tracks, such as the sliding
+  /// window): `vo` stays default-constructed and its time 0.
+  FrontendOutput process(const StereoFrame& frame, bool with_vo = true);
   const FrontendOptions& options() const { return options_; }
 
  private:
