@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "quadvio/calib/triangulation.hpp"
+#include "quadvio/backend/visual_inertial_alignment.hpp"
 #include "quadvio/core/error.hpp"
 #include "sliding_window_impl.hpp"
 
@@ -43,24 +43,9 @@ void SlidingWindowEstimator::Impl::attachRange(State& s, const RangeSample& r) {
 std::optional<Vec3> SlidingWindowEstimator::Impl::triangulate(const State& s,
                                                               const Eigen::Vector2d& left,
                                                               const Eigen::Vector2d& right) const {
-  const auto b0 = rig.cam0.unproject(left);
-  const auto b1 = rig.cam1.unproject(right);
-  if (!b0 || !b1) return std::nullopt;
-  calib::ProjectionMatrix P0 = calib::ProjectionMatrix::Zero();
-  P0.leftCols<3>().setIdentity();
-  const SE3 T_C1_C0 = rig.T_C0_C1.inverse();
-  calib::ProjectionMatrix P1;
-  P1.leftCols<3>() = T_C1_C0.rotationMatrix();
-  P1.col(3) = T_C1_C0.translation();
-  const auto X = calib::triangulateLinear(P0, P1, b0->head<2>(), b1->head<2>());
+  const auto X = triangulateStereoPoint(rig, left, right, o.min_depth_m, o.max_depth_m,
+                                        o.max_reprojection_error_px);
   if (!X) return std::nullopt;
-  if (X->z() < o.min_depth_m || X->z() > o.max_depth_m) return std::nullopt;
-  const Vec3 p_C1 = T_C1_C0 * *X;
-  if (p_C1.z() < o.min_depth_m) return std::nullopt;
-  if ((rig.cam0.project(*X) - left).norm() > o.max_reprojection_error_px ||
-      (rig.cam1.project(p_C1) - right).norm() > o.max_reprojection_error_px) {
-    return std::nullopt;
-  }
   return poseFromBlock(s.pose) * (rig.T_B_C0 * *X);
 }
 
@@ -97,8 +82,10 @@ void SlidingWindowEstimator::Impl::removeStateObservations(std::uint64_t uid) {
 
 void SlidingWindowEstimator::Impl::rememberFrame(const FrameTracks& f) {
   recent_frames.push_back(f);
-  while (!recent_frames.empty() &&
-         recent_frames.front().t_ns < f.t_ns - fromSeconds(o.standstill_window_s + 1.0)) {
+  // The rest tests look back standstill_window_s, the moving start moving_window_s.
+  double keep_s = o.standstill_window_s + 1.0;
+  if (o.moving_start) keep_s = std::max(keep_s, o.moving_window_s + 0.5);
+  while (!recent_frames.empty() && recent_frames.front().t_ns < f.t_ns - fromSeconds(keep_s)) {
     recent_frames.pop_front();
   }
   // IMU samples older than the oldest state (minus a margin) are no longer needed.
@@ -147,6 +134,7 @@ void SlidingWindowEstimator::Impl::processFrame(const FrameTracks& f) {
   if (!initialised) {
     NavState x;
     ImuBias b;
+    bool moving = false;
     if (init_state) {
       x = *init_state;
       b = *init_bias;
@@ -154,11 +142,7 @@ void SlidingWindowEstimator::Impl::processFrame(const FrameTracks& f) {
         const auto pre = preintegrate(init_time_ns, f.t_ns, b);
         x = pre.predict(x.T_W_B, x.v_W, b);
       }
-    } else if (!tryStaticInit(f, &x, &b)) {
-      rememberFrame(f);
-      stats.update_ms = threadCpuMs() - t_update;
-      return;
-    } else {
+    } else if (tryStaticInit(f, &x, &b)) {
       if (start_gauge) {
         const Vec3 rpy = rollPitchYawFromRotation(x.T_W_B.rotationMatrix());
         const double yaw0 = rollPitchYawFromRotation(start_gauge->rotationMatrix()).z();
@@ -166,8 +150,19 @@ void SlidingWindowEstimator::Impl::processFrame(const FrameTracks& f) {
             SE3(Quat(rotationFromRollPitchYaw(rpy.x(), rpy.y(), yaw0)), start_gauge->translation());
       }
       initialHeightFromRange(f.t_ns, &x);
+    } else {
+      // Not at rest: the moving start, if on; the failure reports both reasons.
+      std::string moving_failure;
+      if (!o.moving_start || !tryMovingInit(f, &x, &b, &moving_failure)) {
+        if (o.moving_start) init_failure += "; " + moving_failure;
+        rememberFrame(f);
+        stats.update_ms = threadCpuMs() - t_update;
+        return;
+      }
+      moving = true;
+      init_failure.clear();
     }
-    startWindow(f.t_ns, x, b, f);
+    startWindow(f.t_ns, x, b, f, startSigmas(moving));
     rememberFrame(f);
     Built built = build({});
     updateCovariance(&built);

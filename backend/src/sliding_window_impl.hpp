@@ -208,9 +208,16 @@ struct SlidingWindowEstimator::Impl {
   const FrameTracks* restReference(Timestamp t_ns, double window_s) const;
   bool detectStandstill(const FrameTracks& f, const ImuBias& bias);
   bool tryStaticInit(const FrameTracks& f, NavState* state, ImuBias* bias);
+  /// The moving start over the buffered frames of the last moving_window_s and f: on success
+  /// the state at f (gauge applied) and the gyro bias; else the reason.
+  bool tryMovingInit(const FrameTracks& f, NavState* state, ImuBias* bias, std::string* reason);
   void raiseNoiseToVibration(Timestamp t0, Timestamp t1, double ratio);
   void initialHeightFromRange(Timestamp t_ns, NavState* x) const;
-  void startWindow(Timestamp t_ns, const NavState& x, const ImuBias& b, const FrameTracks& f);
+  /// Prior sigmas of the first keyframe, W-axis rotations (startWindow's order: position,
+  /// roll/pitch, yaw, velocity, gyro bias, accelerometer bias).
+  Eigen::VectorXd startSigmas(bool moving) const;
+  void startWindow(Timestamp t_ns, const NavState& x, const ImuBias& b, const FrameTracks& f,
+                   const Eigen::VectorXd& sigma);
 
   // --- the update (sliding_window.cpp) ---------------------------------------------------------
   State* stateByUid(std::uint64_t uid) const;

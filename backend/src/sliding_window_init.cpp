@@ -1,9 +1,10 @@
-// Rest tests (IMU means and visual parallax), standstill detection and the static
+// Rest tests (IMU means and visual parallax), standstill detection, the static and the moving
 // initialisation of the sliding window (docs/backend.md, "Standstill detection",
 // "Initialisation").
 #include <algorithm>
 #include <cmath>
 
+#include "quadvio/backend/visual_inertial_alignment.hpp"
 #include "sliding_window_impl.hpp"
 
 namespace quadvio::backend {
@@ -242,8 +243,74 @@ void SlidingWindowEstimator::Impl::initialHeightFromRange(Timestamp t_ns, NavSta
   x->T_W_B = SE3(x->T_W_B.quaternion(), Vec3(p.x(), p.y(), z[z.size() / 2]));
 }
 
+// The moving start (VINS-Mono §V with stereo, visual_inertial_alignment.hpp) over the frames of
+// the last moving_window_s. Gauge: with setStartGauge() the span's first frame takes the gauge's
+// x, y, z and yaw (an approximation: the motion from take-off to that frame is unknown) and the
+// rest is chained from it; the height of f then comes from the ultrasonic when a valid range is
+// seen, as at the static start.
+bool SlidingWindowEstimator::Impl::tryMovingInit(const FrameTracks& f, NavState* x, ImuBias* b,
+                                                 std::string* reason) {
+  const Timestamp from = f.t_ns - fromSeconds(o.moving_window_s);
+  std::vector<FrameTracks> span;
+  for (const auto& r : recent_frames) {
+    if (r.t_ns >= from && r.t_ns < f.t_ns) span.push_back(r);
+  }
+  span.push_back(f);
+  const double covered_s = toSeconds(f.t_ns - span.front().t_ns);
+  if (covered_s < 0.9 * o.moving_window_s) {
+    *reason = "initialisation: moving start: frames cover " + fmt(covered_s) + " s, need " +
+              fmt(0.9 * o.moving_window_s) + " s (0.9 x initialisation.moving_window_s)";
+    return false;
+  }
+  VisualInertialAlignmentOptions ao;
+  ao.min_frames = o.moving_min_frames;
+  ao.min_stereo_features = o.moving_min_features;
+  ao.min_inliers = o.moving_min_inliers;
+  ao.ransac_threshold_m = o.moving_ransac_threshold_m;
+  ao.max_gravity_error_m_s2 = o.moving_max_gravity_error_m_s2;
+  ao.min_depth_m = o.min_depth_m;
+  ao.max_depth_m = o.max_depth_m;
+  ao.max_reprojection_error_px = o.max_reprojection_error_px;
+  ao.pixel_sigma_px = o.pixel_sigma_px;
+  ao.imu_noise = o.imu_noise;
+  ao.gravity_m_s2 = o.gravity_m_s2;
+  ao.integration = o.integration;
+  const VisualInertialAlignmentResult a = alignVisualInertial(span, rig, imu, ao);
+  if (!a.ok) {
+    *reason = a.failure;
+    return false;
+  }
+  // The alignment's W has the first frame at the origin with yaw 0: map it onto the gauge.
+  SE3 T_W_Wa;
+  if (start_gauge) {
+    const double yaw0 = rollPitchYawFromRotation(start_gauge->rotationMatrix()).z();
+    T_W_Wa = SE3(Quat(rotationFromRollPitchYaw(0.0, 0.0, yaw0)), start_gauge->translation());
+  }
+  x->T_W_B = T_W_Wa * a.frames.back().T_W_B;
+  x->v_W = T_W_Wa.quaternion() * a.frames.back().v_W;
+  *b = a.bias;
+  initialHeightFromRange(f.t_ns, x);
+  stats.moving_start = true;
+  stats.moving_gravity_norm_m_s2 = a.gravity_norm_before_refinement_m_s2;
+  stats.moving_min_inliers = a.frames.back().inliers;
+  for (size_t k = 1; k < a.frames.size(); ++k) {
+    stats.moving_min_inliers = std::min(stats.moving_min_inliers, a.frames[k].inliers);
+  }
+  stats.moving_residual_rms = a.residual_rms;
+  return true;
+}
+
+Eigen::VectorXd SlidingWindowEstimator::Impl::startSigmas(bool moving) const {
+  Eigen::VectorXd sigma(kStateTangentSize);
+  const double rp = moving ? o.moving_sigma_roll_pitch_rad : o.init_sigma_roll_pitch_rad;
+  const double v = moving ? o.moving_sigma_velocity_m_s : o.init_sigma_velocity_m_s;
+  sigma << Vec3::Constant(o.init_sigma_position_m), rp, rp, o.init_sigma_yaw_rad, Vec3::Constant(v),
+      Vec3::Constant(o.init_sigma_gyro_bias_rad_s), Vec3::Constant(o.init_sigma_accel_bias_m_s2);
+  return sigma;
+}
+
 void SlidingWindowEstimator::Impl::startWindow(Timestamp t_ns, const NavState& x, const ImuBias& b,
-                                               const FrameTracks& f) {
+                                               const FrameTracks& f, const Eigen::VectorXd& sigma) {
   auto s = std::make_unique<State>();
   s->uid = next_uid++;
   s->t_ns = t_ns;
@@ -254,10 +321,6 @@ void SlidingWindowEstimator::Impl::startWindow(Timestamp t_ns, const NavState& x
   // Gauge and initial-state prior on the first keyframe.
   MarginalisationPrior p;
   p.x_lin = {stateValues(s->pose, s->vel, s->bias)};
-  Eigen::VectorXd sigma(kStateTangentSize);
-  sigma << Vec3::Constant(o.init_sigma_position_m), o.init_sigma_roll_pitch_rad,
-      o.init_sigma_roll_pitch_rad, o.init_sigma_yaw_rad, Vec3::Constant(o.init_sigma_velocity_m_s),
-      Vec3::Constant(o.init_sigma_gyro_bias_rad_s), Vec3::Constant(o.init_sigma_accel_bias_m_s2);
   // The rotation sigmas are about W's axes (yaw about z_W); the tangent is in B: rotate.
   Eigen::MatrixXd info_sqrt = Eigen::MatrixXd::Zero(kStateTangentSize, kStateTangentSize);
   info_sqrt.diagonal() = sigma.cwiseInverse();

@@ -1,6 +1,8 @@
 // SlidingWindowOptions from YAML (docs/config.md, "Estimator files (sliding window)").
 #include <cmath>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "quadvio/backend/sliding_window.hpp"
 #include "quadvio/core/error.hpp"
@@ -116,10 +118,19 @@ SlidingWindowOptions SlidingWindowOptions::fromConfig(const ConfigNode& node) {
   }
   {
     const auto n = node.child("initialisation");
-    n.requireOnlyKeys({"window_s", "max_mean_rate_rad_s", "max_gravity_error_m_s2",
-                       "max_parallax_px", "min_features", "noise_inflation_ratio",
-                       "sigma_position_m", "sigma_yaw_deg", "sigma_roll_pitch_deg",
-                       "sigma_velocity_m_s", "sigma_gyro_bias_rad_s", "sigma_accel_bias_m_s2"});
+    // The static start's keys, then the moving start's.
+    std::vector<std::string> keys{
+        "window_s",           "max_mean_rate_rad_s",   "max_gravity_error_m_s2",
+        "max_parallax_px",    "min_features",          "noise_inflation_ratio",
+        "sigma_position_m",   "sigma_yaw_deg",         "sigma_roll_pitch_deg",
+        "sigma_velocity_m_s", "sigma_gyro_bias_rad_s", "sigma_accel_bias_m_s2"};
+    for (const char* k :
+         {"moving_start", "moving_window_s", "moving_min_frames", "moving_min_features",
+          "moving_min_inliers", "moving_ransac_threshold_m", "moving_max_gravity_error_m_s2",
+          "moving_sigma_velocity_m_s", "moving_sigma_roll_pitch_deg"}) {
+      keys.emplace_back(k);
+    }
+    n.requireOnlyKeys(keys);
     o.init_window_s = n.getDouble("window_s", 0.01, 60.0);
     o.init_max_mean_rate_rad_s = n.getDouble("max_mean_rate_rad_s", 0.0, 10.0);
     o.init_max_gravity_error_m_s2 = n.getDouble("max_gravity_error_m_s2", 0.0, 10.0);
@@ -132,6 +143,16 @@ SlidingWindowOptions SlidingWindowOptions::fromConfig(const ConfigNode& node) {
     o.init_sigma_velocity_m_s = n.getDouble("sigma_velocity_m_s", 1e-9, 1e3);
     o.init_sigma_gyro_bias_rad_s = n.getDouble("sigma_gyro_bias_rad_s", 1e-9, 10.0);
     o.init_sigma_accel_bias_m_s2 = n.getDouble("sigma_accel_bias_m_s2", 1e-9, 100.0);
+    o.moving_start = n.getBool("moving_start");
+    o.moving_window_s = n.getDouble("moving_window_s", 0.05, 60.0);
+    o.moving_min_frames = static_cast<int>(n.getInt("moving_min_frames", 3, 100000));
+    o.moving_min_features = static_cast<int>(n.getInt("moving_min_features", 3, 100000));
+    o.moving_min_inliers = static_cast<int>(n.getInt("moving_min_inliers", 3, 100000));
+    o.moving_ransac_threshold_m = n.getDouble("moving_ransac_threshold_m", 1e-6, 100.0);
+    o.moving_max_gravity_error_m_s2 = n.getDouble("moving_max_gravity_error_m_s2", 0.0, 10.0);
+    o.moving_sigma_velocity_m_s = n.getDouble("moving_sigma_velocity_m_s", 1e-9, 1e3);
+    o.moving_sigma_roll_pitch_rad =
+        n.getDouble("moving_sigma_roll_pitch_deg", 1e-9, 180.0) * kDegToRad;
   }
   {
     const auto n = node.child("solver");
@@ -189,7 +210,13 @@ std::string SlidingWindowOptions::describe() const {
      << init_sigma_yaw_rad / kDegToRad << " deg, roll/pitch "
      << init_sigma_roll_pitch_rad / kDegToRad << " deg, vel " << init_sigma_velocity_m_s
      << " m/s, bg " << init_sigma_gyro_bias_rad_s << " rad/s, ba " << init_sigma_accel_bias_m_s2
-     << " m/s^2\n"
+     << " m/s^2; moving start " << (moving_start ? "on" : "off") << " over " << moving_window_s
+     << " s (>= " << moving_min_frames << " frames, >= " << moving_min_features
+     << " stereo points each, >= " << moving_min_inliers << " RANSAC inliers at "
+     << moving_ransac_threshold_m
+     << " m x depth^2, | |g| - g | <= " << moving_max_gravity_error_m_s2
+     << " m/s^2), prior sigmas vel " << moving_sigma_velocity_m_s << " m/s, roll/pitch "
+     << moving_sigma_roll_pitch_rad / kDegToRad << " deg\n"
      << "  solver: "
      << (solver == SchurSolver::kDenseSchur    ? "dense_schur"
          : solver == SchurSolver::kSparseSchur ? "sparse_schur"

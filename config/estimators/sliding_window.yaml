@@ -64,6 +64,16 @@ sliding_window:
     sigma_velocity_m_s: 0.05
     sigma_gyro_bias_rad_s: 0.005
     sigma_accel_bias_m_s2: 0.1
+    # Moving start (static start failed): stereo structure + IMU alignment over the last frames
+    moving_start: true
+    moving_window_s: 1.5            # span of frames aligned (0.9 of it buffered; 1.0 s: 0.65 deg of tilt)
+    moving_min_frames: 6
+    moving_min_features: 20         # stereo points per frame
+    moving_min_inliers: 20          # RANSAC inliers of each frame against the span's first
+    moving_ransac_threshold_m: 0.05 # inlier 3-D distance at 1 m depth (grows with depth^2)
+    moving_max_gravity_error_m_s2: 0.3  # | |g| of the free linear solve - gravity_m_s2 |
+    moving_sigma_velocity_m_s: 0.1  # start prior at a moving start
+    moving_sigma_roll_pitch_deg: 1.0
   solver:
     linear_solver: dense_schur      # dense_schur | sparse_schur | iterative_schur
     max_iterations: 4               # the IMU-predicted start converges in 3-5 (docs/backend.md, Speed)

@@ -9,6 +9,8 @@ quadvio_test(test_reprojection_factor SOURCES test_reprojection_factor.cpp LIBS 
 quadvio_test(test_marginalisation_prior SOURCES test_marginalisation_prior.cpp LIBS quadvio::backend)
 quadvio_test(test_sliding_window SOURCES test_sliding_window.cpp
   LIBS quadvio::backend quadvio::sim quadvio::frontend)
+quadvio_test(test_visual_inertial_alignment SOURCES test_visual_inertial_alignment.cpp
+  LIBS quadvio::backend quadvio::sim)
 quadvio_test(test_sliding_window_consistency SOURCES test_sliding_window_consistency.cpp
   LIBS quadvio::backend quadvio::sim)
 quadvio_benchmark(bench_sliding_window SOURCES bench_sliding_window.cpp LIBS quadvio::backend quadvio::sim)

@@ -51,6 +51,20 @@ inline std::vector<StampedPose> makeTrajectory(double rest_s, double total_s, do
   return poses;
 }
 
+// Motion that is already under way at t = 0 (the moving start): the excursion of makeTrajectory at
+// full amplitude from its start, 0.46 m/s forward and 0.1 m/s up at t = 0, yawing at 0.12 rad/s.
+inline std::vector<StampedPose> makeMovingTrajectory(double total_s) {
+  std::vector<StampedPose> poses;
+  for (double t = 0.0; t <= total_s + 1e-9; t += 0.01) {
+    const Vec3 p(0.5 * std::sin(0.9 * t), 0.4 * (1.0 - std::cos(0.7 * t)),
+                 1.0 + 0.2 * std::sin(0.5 * t));
+    const Mat3 R = rotationFromRollPitchYaw(0.05 * std::sin(1.1 * t), 0.05 * std::sin(0.8 * t),
+                                            0.3 * std::sin(0.4 * t));
+    poses.push_back({fromSeconds(t), SE3(R, p)});
+  }
+  return poses;
+}
+
 // Feeds the simulator's streams into the estimator through a SensorSink.
 class Feeder final : public sim::SensorSink {
  public:

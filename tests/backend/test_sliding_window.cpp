@@ -362,6 +362,149 @@ TEST(SlidingWindow, StaticStartTakesXYAndYawFromTheGaugeAndHeightFromTheRanges) 
   EXPECT_LT(std::abs(rpy.x()) + std::abs(rpy.y()), 0.5 * kDegToRad);
 }
 
+// Moving from t = 0 (no rest at all): the static start fails at every frame (the view moves)
+// and the moving start (stereo structure + IMU alignment over initialisation.moving_window_s)
+// starts the window. The take-off pose is given as the start gauge, as the closed loop does; the
+// span starts at the first frame, so the gauge's approximation (span start = take-off) is exact
+// here and the estimate is compared with the truth in W directly.
+struct MovingStartErr {
+  double pos_m = 0.0, roll_pitch_deg = 0.0, yaw_deg = 0.0, vel_m_s = 0.0;
+  void maxWith(const MovingStartErr& o) {
+    pos_m = std::max(pos_m, o.pos_m);
+    roll_pitch_deg = std::max(roll_pitch_deg, o.roll_pitch_deg);
+    yaw_deg = std::max(yaw_deg, o.yaw_deg);
+    vel_m_s = std::max(vel_m_s, o.vel_m_s);
+  }
+};
+
+struct MovingStartRun {
+  bool initialised = false, moving = false;
+  double init_s = 0.0;
+  double init_update_ms = 0.0;  // CPU time of the update that initialised (the alignment)
+  std::string failure_before;
+  MovingStartErr at_init, after, final;  // after: max from 1 s past initialisation
+};
+
+MovingStartRun runMovingStart(const SimSetup& setup, const SlidingWindowOptions& o,
+                              std::uint64_t seed) {
+  const sim::TrajectorySpline spline(makeMovingTrajectory(8.0), 0.05);
+  sim::ReplaySimulator replay(spline, setup.sensors, seed);
+  sim::FeatureCameraOptions fo;
+  fo.pixel_noise_px = setup.sensors.camera.pixel_noise_px;
+  fo.max_features = 150;
+  sim::FeatureCamera camera(setup.scene, setup.rig, fo, seed + 100);
+  SlidingWindowEstimator est(o, setup.rig);
+  est.setStartGauge(spline.pose(0));
+  Feeder feeder(&est, &camera);
+  auto errorOf = [](const StateEstimate& e, const sim::TrueState& t) {
+    MovingStartErr r;
+    r.pos_m = (e.T_W_B.translation() - t.T_W_B.translation()).norm();
+    const Vec3 up_est = e.T_W_B.quaternion().conjugate() * Vec3::UnitZ();
+    const Vec3 up_true = t.T_W_B.quaternion().conjugate() * Vec3::UnitZ();
+    r.roll_pitch_deg = std::acos(std::clamp(up_est.dot(up_true), -1.0, 1.0)) * kRadToDeg;
+    r.yaw_deg = yawDriftDeg(t.T_W_B, e.T_W_B);
+    r.vel_m_s = (e.v_W_m_s - t.v_W_m_s).norm();
+    return r;
+  };
+  MovingStartRun run;
+  Timestamp last_t = -1, init_t = 0;
+  while (!replay.done()) {
+    replay.step(&feeder);
+    if (!est.initialised()) {
+      run.failure_before = est.lastInitialisationFailure();
+      continue;
+    }
+    const StateEstimate e = est.frameEstimate();
+    if (e.t_ns == last_t) continue;
+    last_t = e.t_ns;
+    const auto it = std::find_if(feeder.frames.begin(), feeder.frames.end(),
+                                 [&](const sim::TrueState& x) { return x.t_ns == e.t_ns; });
+    if (it == feeder.frames.end()) continue;
+    const MovingStartErr r = errorOf(e, *it);
+    run.final = r;
+    if (!run.initialised) {
+      run.initialised = true;
+      run.at_init = r;
+      init_t = e.t_ns;
+      run.init_s = toSeconds(init_t);
+      run.init_update_ms = est.stats().update_ms;
+      continue;
+    }
+    if (e.t_ns - init_t >= fromSeconds(1.0)) run.after.maxWith(r);
+  }
+  run.moving = est.stats().moving_start;
+  const auto& st = est.stats();
+  std::printf(
+      "[sliding window] moving start, seed %d: init at %.3f s (update %.1f ms CPU; |g| before "
+      "refinement %.3f m/s^2, "
+      "min inliers %d, residual RMS %.2f), %d marginalisations; at init: position %.4f m, "
+      "roll/pitch %.3f deg, yaw %.3f deg, velocity %.4f m/s; max from 1 s after init: position "
+      "%.4f m, roll/pitch %.3f deg, yaw %.3f deg, velocity %.4f m/s; final: position %.4f m, "
+      "roll/pitch %.3f deg, velocity %.4f m/s\n",
+      static_cast<int>(seed), run.init_s, run.init_update_ms, st.moving_gravity_norm_m_s2,
+      st.moving_min_inliers, st.moving_residual_rms, st.num_marginalisations, run.at_init.pos_m,
+      run.at_init.roll_pitch_deg, run.at_init.yaw_deg, run.at_init.vel_m_s, run.after.pos_m,
+      run.after.roll_pitch_deg, run.after.yaw_deg, run.after.vel_m_s, run.final.pos_m,
+      run.final.roll_pitch_deg, run.final.vel_m_s);
+  return run;
+}
+
+TEST(SlidingWindow, MovingStartInitialisesAndTracks) {
+  const SimSetup setup = makeSimSetup();
+  const SlidingWindowOptions o = shippedOptions();
+  ASSERT_TRUE(o.moving_start);
+  MovingStartErr at_init, after;
+  double init_s = 0.0;
+  for (std::uint64_t seed : {21, 22, 23}) {
+    const MovingStartRun r = runMovingStart(setup, o, seed);
+    ASSERT_TRUE(r.initialised) << r.failure_before;
+    EXPECT_TRUE(r.moving);
+    // Before it both starts had failed, each naming its key.
+    EXPECT_NE(r.failure_before.find("initialisation.max_parallax_px"), std::string::npos)
+        << r.failure_before;
+    EXPECT_NE(r.failure_before.find("initialisation: moving start: frames cover"),
+              std::string::npos)
+        << r.failure_before;
+    init_s = std::max(init_s, r.init_s);
+    at_init.maxWith(r.at_init);
+    after.maxWith(r.after);
+  }
+  std::printf(
+      "[sliding window] moving start, worst of 3: init at %.3f s; at init: position %.4f m, "
+      "roll/pitch %.3f deg, yaw %.3f deg, velocity %.4f m/s; from 1 s after: position %.4f m, "
+      "roll/pitch %.3f deg, yaw %.3f deg, velocity %.4f m/s\n",
+      init_s, at_init.pos_m, at_init.roll_pitch_deg, at_init.yaw_deg, at_init.vel_m_s, after.pos_m,
+      after.roll_pitch_deg, after.yaw_deg, after.vel_m_s);
+  EXPECT_LT(init_s, o.moving_window_s + 0.2);
+  EXPECT_LT(at_init.pos_m, 0.05);
+  EXPECT_LT(at_init.roll_pitch_deg, 0.6);
+  EXPECT_LT(at_init.yaw_deg, 0.5);
+  EXPECT_LT(at_init.vel_m_s, 0.08);
+  EXPECT_LT(after.pos_m, 0.1);
+  EXPECT_LT(after.roll_pitch_deg, 1.0);
+  EXPECT_LT(after.yaw_deg, 1.0);
+  EXPECT_LT(after.vel_m_s, 0.05);
+}
+
+// At rest the static start still wins (it is tried first; the moving start needs
+// initialisation.moving_window_s of frames).
+TEST(SlidingWindow, StaticStartStillWinsAtRest) {
+  const SimSetup setup = makeSimSetup();
+  const sim::TrajectorySpline spline(makeTrajectory(2.0, 3.0, 1.0), 0.05);
+  sim::ReplaySimulator replay(spline, setup.sensors, 22);
+  sim::FeatureCameraOptions fo;
+  fo.pixel_noise_px = setup.sensors.camera.pixel_noise_px;
+  fo.max_features = 150;
+  sim::FeatureCamera camera(setup.scene, setup.rig, fo, 122);
+  SlidingWindowEstimator est(shippedOptions(), setup.rig);
+  Feeder feeder(&est, &camera);
+  while (!replay.done() && !est.initialised()) replay.step(&feeder);
+  ASSERT_TRUE(est.initialised()) << est.lastInitialisationFailure();
+  EXPECT_FALSE(est.stats().moving_start);
+  EXPECT_LT(toSeconds(est.initialisationTime()), 0.5);
+  EXPECT_TRUE(est.lastInitialisationFailure().empty());
+}
+
 TEST(SlidingWindow, EurocMicroStandstill) {
   const std::string dir = test::microDataset();
   QUADVIO_REQUIRE_DATA(dir);

@@ -98,6 +98,17 @@ struct SlidingWindowOptions {
   double init_sigma_velocity_m_s = 0.05;
   double init_sigma_gyro_bias_rad_s = 0.005;
   double init_sigma_accel_bias_m_s2 = 0.1;
+  // Moving start (visual_inertial_alignment.hpp), tried when the static start fails: stereo
+  // structure + IMU over the last moving_window_s of frames.
+  bool moving_start = true;
+  double moving_window_s = 1.5;  ///< span of frames aligned (0.9 of it must be buffered)
+  int moving_min_frames = 6;
+  int moving_min_features = 20;                 ///< stereo points per frame
+  int moving_min_inliers = 20;                  ///< RANSAC inliers per pair (first frame, frame i)
+  double moving_ransac_threshold_m = 0.05;      ///< inlier 3-D distance at 1 m depth (x depth^2)
+  double moving_max_gravity_error_m_s2 = 0.3;   ///< | |g| of the free solve - gravity_m_s2 |
+  double moving_sigma_velocity_m_s = 0.1;       ///< start prior at a moving start
+  double moving_sigma_roll_pitch_rad = 0.0175;  // 1 deg
   // Solver.
   SchurSolver solver = SchurSolver::kDenseSchur;
   int max_iterations = 10;
@@ -139,6 +150,13 @@ class SlidingWindowEstimator final : public Estimator {
     /// IMU white-noise densities in use (raised at the static start when vibration is measured).
     double gyro_noise_density = 0.0;
     double accel_noise_density = 0.0;
+    /// The window was started by the moving start (visual-inertial alignment), not at rest.
+    bool moving_start = false;
+    /// Figures of the moving start's alignment (0 otherwise): |g| before its norm was fixed,
+    /// fewest RANSAC inliers of a pair, whitened residual RMS.
+    double moving_gravity_norm_m_s2 = 0.0;
+    int moving_min_inliers = 0;
+    double moving_residual_rms = 0.0;
   };
 
   /// Throws quadvio::Error for inconsistent options (window_size < 2, non-positive sigmas,
@@ -174,8 +192,8 @@ class SlidingWindowEstimator final : public Estimator {
   bool initialised() const;
   /// Time of the first keyframe (0 before).
   Timestamp initialisationTime() const;
-  /// Why the last static initialisation attempt failed (empty once initialised): the check, the
-  /// measured value and the threshold's key.
+  /// Why the last initialisation attempt failed (empty once initialised): the check, the
+  /// measured value and the threshold's key, for the static start and then the moving start.
   const std::string& lastInitialisationFailure() const;
   const Stats& stats() const;
   const SlidingWindowOptions& options() const;
