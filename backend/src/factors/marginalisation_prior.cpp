@@ -1,9 +1,11 @@
 #include "quadvio/backend/factors/marginalisation_prior.hpp"
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "quadvio/backend/pose_manifold.hpp"
 #include "quadvio/core/error.hpp"
@@ -216,20 +218,40 @@ InformationSystem eliminatePointBlocksFromJacobian(int num_cols, const std::vect
     }
   }
   InformationSystem out;
-  // Rows touching no point: one dense product.
-  {
-    Eigen::MatrixXd Jd = Eigen::MatrixXd::Zero(static_cast<int>(dense_rows.size()), dense_size);
-    Eigen::VectorXd rd(static_cast<int>(dense_rows.size()));
-    for (size_t a = 0; a < dense_rows.size(); ++a) {
-      const int i = dense_rows[a];
-      for (int k = row_start[i]; k < row_start[i + 1]; ++k)
-        Jd(static_cast<int>(a), cols[k]) = values[k];
-      rd[static_cast<int>(a)] = r[i];
+  // Rows touching no point (IMU, bias, range, prior factors): consecutive rows with the same
+  // columns (one residual block's rows) form a small dense block whose J^T J is scattered into H,
+  // so the cost follows the blocks' sizes, not rows x dense_size^2.
+  out.H = Eigen::MatrixXd::Zero(dense_size, dense_size);
+  out.g = Eigen::VectorXd::Zero(dense_size);
+  for (size_t a = 0; a < dense_rows.size();) {
+    const int i0 = dense_rows[a];
+    const auto pattern_begin = cols.begin() + row_start[i0];
+    const int c = row_start[i0 + 1] - row_start[i0];
+    size_t b = a + 1;
+    while (b < dense_rows.size()) {
+      const int i = dense_rows[b];
+      if (row_start[i + 1] - row_start[i] != c ||
+          !std::equal(pattern_begin, pattern_begin + c, cols.begin() + row_start[i])) {
+        break;
+      }
+      ++b;
     }
-    out.H = Eigen::MatrixXd::Zero(dense_size, dense_size);
-    out.H.selfadjointView<Eigen::Lower>().rankUpdate(Jd.transpose());
-    out.H = out.H.selfadjointView<Eigen::Lower>();
-    out.g = Jd.transpose() * rd;
+    const int m = static_cast<int>(b - a);
+    Eigen::MatrixXd Jb(m, c);
+    Eigen::VectorXd rb(m);
+    for (int k = 0; k < m; ++k) {
+      const int i = dense_rows[a + static_cast<size_t>(k)];
+      for (int j = 0; j < c; ++j) Jb(k, j) = values[row_start[i] + j];
+      rb[k] = r[i];
+    }
+    const Eigen::MatrixXd Hb = Jb.transpose() * Jb;
+    const Eigen::VectorXd gb = Jb.transpose() * rb;
+    for (int j1 = 0; j1 < c; ++j1) {
+      const int col1 = pattern_begin[j1];
+      out.g[col1] += gb[j1];
+      for (int j2 = 0; j2 < c; ++j2) out.H(col1, pattern_begin[j2]) += Hb(j1, j2);
+    }
+    a = b;
   }
   // Each point: its rows' state columns Js and point columns Jl.
   std::vector<int> local(dense_size, -1);
@@ -298,13 +320,40 @@ InformationSystem eliminateLeading(const InformationSystem& s, int m, double rel
 
 void factorInformation(const InformationSystem& s, double rel_eps, Eigen::MatrixXd* J,
                        Eigen::VectorXd* r0) {
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(s.H);
+  // Pivoted LDLT, H = P^T L D L^T P: J = D^1/2 L^T P and r0 = D^-1/2 L^-1 P g give J^T J = H and
+  // J^T r0 = g at about a sixth of an eigen-decomposition's cost (the window marginalises at most
+  // keyframes). Pivots at or below rel_eps of the largest carry no information (the gauge) and are
+  // dropped; diagonal pivoting puts them last for a positive semi-definite H.
+  const Eigen::MatrixXd H = 0.5 * (s.H + s.H.transpose());
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(H);
+  if (ldlt.info() == Eigen::Success) {
+    const Eigen::VectorXd D = ldlt.vectorD();
+    const double eps = rel_eps * std::max(0.0, D.maxCoeff());
+    const Eigen::MatrixXd L = ldlt.matrixL();
+    const Eigen::MatrixXd PtL = ldlt.transpositionsP().transpose() * L;
+    const Eigen::VectorXd Pg = ldlt.transpositionsP() * s.g;
+    const Eigen::VectorXd w = ldlt.matrixL().solve(Pg);
+    std::vector<int> kept;
+    for (int i = 0; i < D.size(); ++i) {
+      if (D[i] > eps) kept.push_back(i);
+    }
+    J->resize(static_cast<int>(kept.size()), H.cols());
+    r0->resize(static_cast<int>(kept.size()));
+    for (size_t k = 0; k < kept.size(); ++k) {
+      const double sd = std::sqrt(D[kept[k]]);
+      J->row(static_cast<int>(k)) = sd * PtL.col(kept[k]).transpose();
+      (*r0)[static_cast<int>(k)] = w[kept[k]] / sd;
+    }
+    if (J->allFinite() && r0->allFinite()) return;
+  }
+  // Fallback (not expected for a J^T J): the eigen-directions above rel_eps of the largest.
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H);
   const double eps = rel_eps * std::max(0.0, es.eigenvalues().maxCoeff());
   std::vector<int> kept;
   for (int i = 0; i < es.eigenvalues().size(); ++i) {
     if (es.eigenvalues()[i] > eps) kept.push_back(i);
   }
-  J->resize(static_cast<int>(kept.size()), s.H.cols());
+  J->resize(static_cast<int>(kept.size()), H.cols());
   r0->resize(static_cast<int>(kept.size()));
   for (size_t i = 0; i < kept.size(); ++i) {
     const double lambda = es.eigenvalues()[kept[i]];

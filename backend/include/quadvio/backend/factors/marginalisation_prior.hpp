@@ -6,7 +6,7 @@
 // build it, as pure functions on Eigen matrices (no Ceres types):
 //   eliminatePointBlocks  - landmarks (3x3 blocks, not coupled to each other) out of a sparse
 //   system eliminateLeading      - the leading variables (the oldest state) out of a dense system
-//   factorInformation     - H, g into J, r0 with J^T J = H and J^T r0 = g (rank-revealing)
+//   factorInformation     - H, g into J, r0 with J^T J = H and J^T r0 = g (pivoted LDLT)
 // Blocks of the cost: (pose [7], vel [3], bias [6]) per state, in the prior's state order.
 #include <ceres/cost_function.h>
 
@@ -90,8 +90,9 @@ InformationSystem eliminatePointBlocksFromJacobian(int num_cols, const std::vect
 /// pseudo-inverse of H_mm (eigenvalues above rel_eps of its largest).
 InformationSystem eliminateLeading(const InformationSystem& s, int m, double rel_eps = 1e-12);
 
-/// J, r0 with J^T J = H and J^T r0 = g over the eigen-directions of H above rel_eps of its largest
-/// eigenvalue (directions below, e.g. the gauge, carry no information and are dropped).
+/// J, r0 with J^T J = H and J^T r0 = g from a pivoted LDLT of H, keeping the pivots above rel_eps
+/// of the largest (directions below, e.g. the gauge, carry no information and are dropped); the
+/// eigen-decomposition is the fallback if the LDLT fails.
 void factorInformation(const InformationSystem& s, double rel_eps, Eigen::MatrixXd* J,
                        Eigen::VectorXd* r0);
 
