@@ -273,7 +273,23 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
     }
     writer = std::make_unique<AslWriter>(o.save_dataset_dir, wo);
   }
-  EstimatorStack stack(o.estimator, rig, sc.initial_T_W_B, o.config_dir,
+  // A replay's motion, fitted before the estimators start: its first pose is their gauge.
+  std::unique_ptr<sim::TrajectorySpline> replay_spline;
+  if (o.scenario.kind == "replay") {
+    std::vector<StampedPose> poses = sim::readTrajectoryFile(o.scenario.trajectory_file);
+    if (o.scenario.start_at_origin && !poses.empty()) {
+      const Vec3 shift(-poses.front().T_W_B.translation().x(),
+                       -poses.front().T_W_B.translation().y(), 0.0);
+      for (auto& p : poses) p.T_W_B = SE3(p.T_W_B.quaternion(), p.T_W_B.translation() + shift);
+    }
+    for (auto& p : poses) p.T_W_B = p.T_W_B * o.scenario.T_Btraj_B;
+    replay_spline = std::make_unique<sim::TrajectorySpline>(poses, o.scenario.knot_spacing_s);
+  }
+  // Every estimator starts from the same gauge, the pose at the first frame (§7.2.4): the take-off
+  // pose, or the replay's first pose (its heading is the recording's, not 0).
+  const SE3 T_W_B0 =
+      replay_spline ? replay_spline->pose(replay_spline->startNs()) : sc.initial_T_W_B;
+  EstimatorStack stack(o.estimator, rig, T_W_B0, o.config_dir,
                        frontendOptionsFor(o, o.camera_mode));
   ClosedLoopResult r;
   LoopSink sink(o, writer.get(), features.get(), renderer.get(), &stack, &r.estimate_vs_truth,
@@ -282,14 +298,7 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   double duration = o.duration_s > 0 ? o.duration_s : o.scenario.duration_s;
   if (o.scenario.kind == "replay") {
     ReplayPlant plant;
-    std::vector<StampedPose> poses = sim::readTrajectoryFile(o.scenario.trajectory_file);
-    if (o.scenario.start_at_origin && !poses.empty()) {
-      const Vec3 shift(-poses.front().T_W_B.translation().x(),
-                       -poses.front().T_W_B.translation().y(), 0.0);
-      for (auto& p : poses) p.T_W_B = SE3(p.T_W_B.quaternion(), p.T_W_B.translation() + shift);
-    }
-    for (auto& p : poses) p.T_W_B = p.T_W_B * o.scenario.T_Btraj_B;
-    plant.spline = std::make_unique<sim::TrajectorySpline>(poses, o.scenario.knot_spacing_s);
+    plant.spline = std::move(replay_spline);
     plant.sim = std::make_unique<sim::ReplaySimulator>(
         *plant.spline, sc.sensors, o.seed,
         [&scene](const Vec3& from, const Vec3& dir, double max_m) {

@@ -6,6 +6,10 @@
 #include <algorithm>
 #include <array>
 #include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
 #include <nlohmann/json.hpp>
 
 #include "cli_runner.hpp"
@@ -125,6 +129,45 @@ TEST(SimCli, ReplaysTheV1_02Flight) {
   const AslDataset ds = AslDataset::open((out / "ds").string(), ro);
   EXPECT_TRUE(ds.report().problems.empty());
   EXPECT_EQ(ds.imu().size(), 1000u);
+}
+
+TEST(SimCli, ReplayEstimatesStartFromTheReplaysFirstPose) {
+  // The replay's heading is the recording's: an estimator given the scenario's default take-off
+  // pose (yaw 0) instead of the replay's first pose flies in a frame turned by that heading (the
+  // positions were metres apart after 10 s).
+  QUADVIO_REQUIRE_DATA(imuGtDataset());
+  const fs::path out = scratchDir("replay_est");
+  std::string log;
+  ASSERT_EQ(runQuadvio("sim --scenario replay_v1_02 --estimator vo --duration 12 -q --out " +
+                           (out / "out").string(),
+                       &log),
+            0)
+      << log;
+  std::ifstream f(out / "out/frames.csv");
+  std::string line;
+  ASSERT_TRUE(std::getline(f, line));
+  ASSERT_EQ(line.rfind("t_s,status,p_x_m,p_y_m,p_z_m,v_x_m_s,v_y_m_s,v_z_m_s,true_p_x_m", 0), 0u)
+      << line;
+  double worst = 0.0, moved = 0.0;
+  int rows = 0;
+  while (std::getline(f, line)) {
+    std::vector<std::string> c;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) c.push_back(x);
+    ASSERT_GE(c.size(), 11u) << line;
+    if (c[1] != "tracking") continue;
+    const Vec3 p(std::stod(c[2]), std::stod(c[3]), std::stod(c[4]));
+    const Vec3 t(std::stod(c[8]), std::stod(c[9]), std::stod(c[10]));
+    worst = std::max(worst, (p - t).head<2>().norm());
+    moved = std::max(moved, t.head<2>().norm());
+    ++rows;
+  }
+  EXPECT_GT(rows, 100);
+  EXPECT_GT(moved, 1.0);   // the flight leaves the start
+  EXPECT_LT(worst, 0.25);  // the book VO alone, in the truth's frame
+  std::printf("replay, book VO over 12 s: %d frames, largest horizontal error %.3f m, flown %.2f m "
+              "from the start\n",
+              rows, worst, moved);
 }
 
 TEST(SimCli, DownCameraIsSavedAsCam2) {
