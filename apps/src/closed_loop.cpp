@@ -96,7 +96,12 @@ class LoopSink : public sim::SensorSink {
   const StateEstimate& estimateAt(Timestamp t_ns, std::vector<StampedPose>* log) {
     while (!pending_.empty() && pending_.front().first <= t_ns) {
       current_ = pending_.front().second;
-      log->push_back({current_.t_ns, current_.T_W_B});
+      // estimate.tum: initialised estimates only, each once, in time order (evo and
+      // `quadvio eval` read it as a trajectory).
+      if (current_.status != StateEstimate::Status::kNotInitialised &&
+          (log->empty() || current_.t_ns > log->back().t_ns)) {
+        log->push_back({current_.t_ns, current_.T_W_B});
+      }
       pending_.pop_front();
     }
     return current_;

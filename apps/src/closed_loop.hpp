@@ -58,7 +58,7 @@ frontend::FrontendOptions frontendOptionsFor(const ClosedLoopOptions& o,
 
 struct ClosedLoopResult {
   std::vector<GroundTruthRow> ground_truth;     ///< every log period
-  std::vector<StampedPose> estimate;            ///< each estimate the controller received
+  std::vector<StampedPose> estimate;  ///< each initialised estimate the controller received, once
   std::vector<control::FlightSample> samples;   ///< every log period, for the metrics
   std::vector<EstimatePair> estimate_vs_truth;  ///< every camera frame
   std::vector<double> update_ms;                ///< estimator update wall time per frame

@@ -346,15 +346,12 @@ TEST(RunEvalCli, SimulatedSquareFlightThroughSimRunAndEval) {
         est.c_str(), ej["pairs"].get<int>(), ej["ate_rmse_m"].get<double>(),
         ej["ate_max_m"].get<double>(), ej["rot_rmse_deg"].get<double>(),
         ej["gt_length_m"].get<double>(), j["realtime_factor"].get<double>());
-    // Measured 3.8 mm (vo) and 10.6 mm (kalman) over this 0.87 m flight; a broken frame, time base
-    // or alignment gives decimetres. The sliding window (6.7 mm, then 22 mm after a backend change
-    // the same day) is in the table only: its accuracy is asserted by the backend's own tests.
-    if (est != "sliding_window") {
-      EXPECT_LT(ej["ate_rmse_m"].get<double>(), 0.03);
-    }
-    // The sliding window's static start waits for rest; the square takes off at t = 0, so it
-    // starts after 2.2 s (0.47 m of the flight) until a moving start exists.
-    EXPECT_GT(ej["gt_length_m"].get<double>(), est == "sliding_window" ? 0.3 : 0.5);
+    // Measured 1.9 mm (vo), 10.6 mm (kalman) and 1.4 mm (sliding_window) over this 0.87 m
+    // flight (2026-12-16); a broken frame, time base or alignment gives decimetres.
+    EXPECT_LT(ej["ate_rmse_m"].get<double>(), 0.03);
+    // The square takes off at t = 0: the sliding window's static start cannot happen, its moving
+    // start initialises in flight after 1.5 s (0.51 m of ground truth left of 0.87 m).
+    EXPECT_GT(ej["gt_length_m"].get<double>(), est == "sliding_window" ? 0.45 : 0.5);
   }
 }
 

@@ -168,6 +168,16 @@ TEST(SimCli, ReplayEstimatesStartFromTheReplaysFirstPose) {
   std::printf("replay, book VO over 12 s: %d frames, largest horizontal error %.3f m, flown %.2f m "
               "from the start\n",
               rows, worst, moved);
+  // estimate.tum is a trajectory `quadvio eval` reads (initialised estimates, each once).
+  ASSERT_EQ(runQuadvio("eval --gt " + (out / "out/groundtruth.tum").string() + " --est " +
+                           (out / "out/estimate.tum").string() + " --align none --json " +
+                           (out / "eval.json").string(),
+                       &log),
+            0)
+      << log;
+  const auto ej = nlohmann::json::parse(readFile(out / "eval.json"));
+  EXPECT_GT(ej["pairs"].get<int>(), 100);
+  EXPECT_LT(ej["ate_max_m"].get<double>(), 0.3);
 }
 
 TEST(SimCli, DownCameraIsSavedAsCam2) {
