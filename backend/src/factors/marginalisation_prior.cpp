@@ -255,7 +255,8 @@ InformationSystem eliminatePointBlocksFromJacobian(int num_cols, const std::vect
   }
   // Each point: its rows' state columns Js and point columns Jl.
   std::vector<int> local(dense_size, -1);
-  std::vector<int> used;
+  std::vector<int> used, row_idx;
+  std::vector<double> row_val;
   for (int p = 0; p < points; ++p) {
     const auto& pr = point_rows[p];
     if (pr.empty()) continue;
@@ -268,27 +269,39 @@ InformationSystem eliminatePointBlocksFromJacobian(int num_cols, const std::vect
         }
       }
     }
-    const int n_rows = static_cast<int>(pr.size());
-    Eigen::MatrixXd Js = Eigen::MatrixXd::Zero(n_rows, static_cast<int>(used.size()));
-    Eigen::MatrixXd Jl = Eigen::MatrixXd::Zero(n_rows, 3);
-    Eigen::VectorXd rp(n_rows);
-    for (int a = 0; a < n_rows; ++a) {
-      const int i = pr[a];
+    // Row by row: each row touches few state columns (a reprojection: one pose), so Js^T Js is
+    // summed from the rows' own nonzeros instead of a dense product over all the point's states.
+    const int n_used = static_cast<int>(used.size());
+    Eigen::MatrixXd Hs = Eigen::MatrixXd::Zero(n_used, n_used);
+    Eigen::MatrixXd B = Eigen::MatrixXd::Zero(n_used, 3);
+    Eigen::VectorXd gs = Eigen::VectorXd::Zero(n_used);
+    Eigen::Matrix3d Hll = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d gl = Eigen::Vector3d::Zero();
+    for (int i : pr) {
+      row_idx.clear();
+      row_val.clear();
+      Eigen::Vector3d jl = Eigen::Vector3d::Zero();
       for (int k = row_start[i]; k < row_start[i + 1]; ++k) {
         if (cols[k] < dense_size) {
-          Js(a, local[cols[k]]) = values[k];
+          row_idx.push_back(local[cols[k]]);
+          row_val.push_back(values[k]);
         } else {
-          Jl(a, cols[k] - dense_size - 3 * p) = values[k];
+          jl[cols[k] - dense_size - 3 * p] = values[k];
         }
       }
-      rp[a] = r[i];
+      for (size_t u = 0; u < row_idx.size(); ++u) {
+        gs[row_idx[u]] += row_val[u] * r[i];
+        B.row(row_idx[u]) += row_val[u] * jl.transpose();
+        for (size_t v = 0; v < row_idx.size(); ++v)
+          Hs(row_idx[u], row_idx[v]) += row_val[u] * row_val[v];
+      }
+      Hll += jl * jl.transpose();
+      gl += jl * r[i];
     }
-    const Eigen::Matrix3d Hll = Jl.transpose() * Jl;
-    const Eigen::MatrixXd B = Js.transpose() * Jl;
     const Eigen::Matrix3d Hll_inv = pseudoInverse<Eigen::Matrix3d>(Hll, rel_eps);
     const Eigen::MatrixXd BHinv = B * Hll_inv;
-    const Eigen::MatrixXd Hs = Js.transpose() * Js - BHinv * B.transpose();
-    const Eigen::VectorXd gs = Js.transpose() * rp - BHinv * (Jl.transpose() * rp);
+    Hs -= BHinv * B.transpose();
+    gs -= BHinv * gl;
     for (size_t a = 0; a < used.size(); ++a) {
       out.g[used[a]] += gs[static_cast<int>(a)];
       for (size_t b = 0; b < used.size(); ++b) {
