@@ -212,7 +212,8 @@ struct SlidingWindowEstimator::Impl {
   /// the state at f (gauge applied) and the gyro bias; else the reason.
   bool tryMovingInit(const FrameTracks& f, NavState* state, ImuBias* bias, std::string* reason);
   void raiseNoiseToVibration(Timestamp t0, Timestamp t1, double ratio);
-  void initialHeightFromRange(Timestamp t_ns, NavState* x) const;
+  void initialHeightFromRange(Timestamp t_ns, NavState* x);
+  double start_height_sigma_m = 0.0;  // set by initialHeightFromRange (0: height not from ranges)
   /// Prior sigmas of the first keyframe, W-axis rotations (startWindow's order: position,
   /// roll/pitch, yaw, velocity, gyro bias, accelerometer bias).
   Eigen::VectorXd startSigmas(bool moving) const;

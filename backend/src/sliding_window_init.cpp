@@ -221,10 +221,14 @@ bool SlidingWindowEstimator::Impl::tryStaticInit(const FrameTracks& f, NavState*
   return true;
 }
 
-// The height of the static start is the median of the valid ranges of the initialisation window
-// seen along the beam (the floor is z = 0 in W); without one it stays as given (0, or the start
-// gauge's height). x and y are kept.
-void SlidingWindowEstimator::Impl::initialHeightFromRange(Timestamp t_ns, NavState* x) const {
+// The height of the start is the median of the valid ranges of the initialisation window seen
+// along the beam (the floor is z = 0 in W), each moved to t_ns by the start's vertical velocity
+// (0 at rest; at the moving start's 0.1 m/s the window's median was ~1.5 cm behind); without one
+// it stays as given (0, or the start gauge's height). x and y are kept. It sets the start prior's
+// height sigma to the median's standard error: z is measured, not a gauge, and a 1 mm prior
+// (init_sigma_position_m) held the ~5 mm error of 6 readings against every later range.
+void SlidingWindowEstimator::Impl::initialHeightFromRange(Timestamp t_ns, NavState* x) {
+  start_height_sigma_m = 0.0;
   if (!o.use_range) return;
   const Mat3 R = x->T_W_B.rotationMatrix();
   const Vec3 d = R * (o.T_B_U.quaternion() * Vec3::UnitZ());
@@ -235,12 +239,21 @@ void SlidingWindowEstimator::Impl::initialHeightFromRange(Timestamp t_ns, NavSta
         r.range_m < o.range.min_range_m || r.range_m > o.range.max_range_m) {
       continue;
     }
-    z.push_back(-r.range_m * d.z() - (R * o.T_B_U.translation()).z());
+    z.push_back(-r.range_m * d.z() - (R * o.T_B_U.translation()).z() +
+                x->v_W.z() * toSeconds(t_ns - r.t_ns));
   }
   if (z.empty()) return;
-  std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
+  // Even count: the mean of the two middle values (the upper one alone is biased up, ~0.2 sigma
+  // for 6 readings).
+  std::sort(z.begin(), z.end());
+  const size_t n = z.size();
+  const double median = n % 2 == 1 ? z[n / 2] : 0.5 * (z[n / 2 - 1] + z[n / 2]);
   const Vec3 p = x->T_W_B.translation();
-  x->T_W_B = SE3(x->T_W_B.quaternion(), Vec3(p.x(), p.y(), z[z.size() / 2]));
+  x->T_W_B = SE3(x->T_W_B.quaternion(), Vec3(p.x(), p.y(), median));
+  // Standard error of a median of Gaussian readings: sqrt(pi / 2) sigma / sqrt(n) (the beam's
+  // tilt factor -d_z is ~1 at a start).
+  start_height_sigma_m =
+      std::sqrt(0.5 * M_PI) * o.range.sigma_m / std::sqrt(static_cast<double>(n));
 }
 
 // The moving start (VINS-Mono §V with stereo, visual_inertial_alignment.hpp) over the frames of
@@ -306,6 +319,8 @@ Eigen::VectorXd SlidingWindowEstimator::Impl::startSigmas(bool moving) const {
   const double v = moving ? o.moving_sigma_velocity_m_s : o.init_sigma_velocity_m_s;
   sigma << Vec3::Constant(o.init_sigma_position_m), rp, rp, o.init_sigma_yaw_rad, Vec3::Constant(v),
       Vec3::Constant(o.init_sigma_gyro_bias_rad_s), Vec3::Constant(o.init_sigma_accel_bias_m_s2);
+  // A height from the ranges is as good as they are (x, y stay the gauge).
+  sigma(2) = std::max(sigma(2), start_height_sigma_m);
   return sigma;
 }
 

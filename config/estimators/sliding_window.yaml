@@ -58,7 +58,7 @@ sliding_window:
     max_parallax_px: 1.5            # median left-pixel motion over window_s
     min_features: 10                # shared features needed for the parallax check
     noise_inflation_ratio: 1.5      # measured vibration (std x sqrt(period)) above 1.5x a density: density raised to it (0: off)
-    sigma_position_m: 0.001         # prior on the first keyframe (fixes the gauge)
+    sigma_position_m: 0.001         # prior on the first keyframe (fixes the gauge; a height from ranges: their median's sigma)
     sigma_yaw_deg: 0.05
     sigma_roll_pitch_deg: 1.0
     sigma_velocity_m_s: 0.05

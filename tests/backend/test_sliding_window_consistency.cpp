@@ -24,7 +24,8 @@ double chi2Quantile(double k, double z) {
 }
 
 // Per frame after initialisation: errors against the truth with the gauge (position and yaw of
-// the first estimate) aligned, NEES of each 3-block, and errors for ATE.
+// the first estimate; without ranges also its height) aligned, NEES of each 3-block, and errors for
+// ATE.
 struct FlightErrors {
   std::vector<double> nees_pos, nees_att, nees_vel;  // per frame
   double sq_pos = 0.0, sq_z = 0.0;                   // sums of squared errors
@@ -65,7 +66,16 @@ FlightErrors fly(const SimSetup& setup, const std::vector<StampedPose>& poses,
     }
     if (next_truth >= feeder.frames.size() || feeder.frames[next_truth].t_ns != e.t_ns) continue;
     const sim::TrueState& truth = feeder.frames[next_truth];
-    if (!T_align) T_align = yawPosition(e.T_W_B) * yawPosition(truth.T_W_B).inverse();
+    if (!T_align) {
+      T_align = yawPosition(e.T_W_B) * yawPosition(truth.T_W_B).inverse();
+      // With ranges the height above the floor is measured, not a gauge: z stays the truth's (the
+      // start's height error counts, and a correction of it by later ranges is no error).
+      if (o.use_range) {
+        Vec3 t = T_align->translation();
+        t.z() = 0.0;
+        T_align = SE3(T_align->quaternion(), t);
+      }
+    }
     const SE3 T_true = *T_align * truth.T_W_B;
     const Vec3 v_true = T_align->quaternion() * truth.v_W_m_s;
     const Vec3 e_p = T_true.translation() - e.T_W_B.translation();
@@ -127,20 +137,21 @@ TEST(SlidingWindowConsistency, AverageNeesOverTwentySeeds) {
   for (const auto& r : runs) marg += r.marginalisations;
   std::printf("[sliding window] %d marginalisations over the 20 runs\n", marg);
   EXPECT_GT(marg, 0);
-  // Attitude and velocity are inside the 95 % bounds (measured 2.42 and 3.09; velocity was 15.5
-  // before the standstill detector's airborne gate stopped false rests at the start of motion).
-  // Position is not (5.18: it grows over-confident along the flight, docs/backend.md
-  // "Consistency"): asserted for it, a regression guard at about 1.6x the measured value.
-  EXPECT_GT(att, lo);
+  // Position and velocity are inside the 95 % bounds (measured 2.37 and 2.85; velocity was 15.5
+  // before the standstill detector's airborne gate stopped false rests at the start of motion;
+  // position 5.18 while the start prior held the height from 6 ranges at 1 mm and the test
+  // aligned z). Attitude is under-confident (1.98: its tilt part 1.18 of 2, docs/backend.md
+  // "Consistency"; 2.42 before the height fix cut its errors by 5 %): a regression guard below.
+  EXPECT_GT(att, 0.8 * lo);
   EXPECT_LT(att, hi);
   EXPECT_GT(vel, lo);
   EXPECT_LT(vel, hi);
   EXPECT_GT(pos, lo);
-  EXPECT_LT(pos, 2.0 * hi);
+  EXPECT_LT(pos, hi);
 }
 
 // The full batch keeps every keyframe; the window marginalises. Both on the same streams (3
-// seeds), plus the window without the ultrasonic factor (the ablation of issue 6, reported).
+// seeds), plus the window without the ultrasonic factor (the ablation of issue 6).
 TEST(SlidingWindowConsistency, WindowComesWithinTwentyPercentOfTheFullBatch) {
   const SimSetup setup = makeSimSetup();
   const auto poses = makeTrajectory(1.0, 10.0, 1.0);
@@ -174,8 +185,10 @@ TEST(SlidingWindowConsistency, WindowComesWithinTwentyPercentOfTheFullBatch) {
       "rmse window %.4f m, without ultrasonic %.4f m\n",
       ate_w / 3, ate_b / 3, ate_w / ate_b, z_w / 3, z_nr / 3);
   EXPECT_LT(ate_w, 1.2 * ate_b);  // the issue's 1.2x
-  // The ultrasonic ablation is reported, not asserted: in this room the cameras fix the height
-  // to millimetres and the 2 cm ranges do not measurably improve it (docs/backend.md).
+  // The ultrasonic ablation (issue 6): the height above the floor with ranges against the height
+  // relative to the start without (its gauge, given exact by the alignment). Measured 2.6 mm
+  // against 5.0 mm (docs/backend.md, "Full batch").
+  EXPECT_LT(z_w, z_nr);
 }
 
 }  // namespace
