@@ -76,6 +76,6 @@ sliding_window:
     moving_sigma_roll_pitch_deg: 1.0
   solver:
     linear_solver: dense_schur      # dense_schur | sparse_schur | iterative_schur
-    max_iterations: 4               # the IMU-predicted start converges in 3-5 (docs/backend.md, Speed)
+    max_iterations: 3               # the IMU-predicted start converges in 3-5; 3: 10.2 vs 11.6 ms, same NEES (docs/backend.md, Speed)
     max_time_s: 1.0                 # per update; runs are deterministic while no update hits it
     covariance: true                # newest state's covariance after each update (landmark-eliminated Hessian)
