@@ -275,19 +275,7 @@ bool SlidingWindowEstimator::Impl::tryMovingInit(const FrameTracks& f, NavState*
               fmt(0.9 * o.moving_window_s) + " s (0.9 x initialisation.moving_window_s)";
     return false;
   }
-  VisualInertialAlignmentOptions ao;
-  ao.min_frames = o.moving_min_frames;
-  ao.min_stereo_features = o.moving_min_features;
-  ao.min_inliers = o.moving_min_inliers;
-  ao.ransac_threshold_m = o.moving_ransac_threshold_m;
-  ao.max_gravity_error_m_s2 = o.moving_max_gravity_error_m_s2;
-  ao.min_depth_m = o.min_depth_m;
-  ao.max_depth_m = o.max_depth_m;
-  ao.max_reprojection_error_px = o.max_reprojection_error_px;
-  ao.pixel_sigma_px = o.pixel_sigma_px;
-  ao.imu_noise = o.imu_noise;
-  ao.gravity_m_s2 = o.gravity_m_s2;
-  ao.integration = o.integration;
+  const VisualInertialAlignmentOptions ao = movingStartAlignmentOptions(o);
   const VisualInertialAlignmentResult a = alignVisualInertial(span, rig, imu, ao);
   if (!a.ok) {
     *reason = a.failure;

@@ -235,4 +235,21 @@ SlidingWindowOptions loadSlidingWindowOptions(const std::string& path) {
   return SlidingWindowOptions::fromConfig(root.child("sliding_window"));
 }
 
+VisualInertialAlignmentOptions movingStartAlignmentOptions(const SlidingWindowOptions& w) {
+  VisualInertialAlignmentOptions o;
+  o.min_frames = w.moving_min_frames;
+  o.min_stereo_features = w.moving_min_features;
+  o.min_inliers = w.moving_min_inliers;
+  o.ransac_threshold_m = w.moving_ransac_threshold_m;
+  o.max_gravity_error_m_s2 = w.moving_max_gravity_error_m_s2;
+  o.min_depth_m = w.min_depth_m;
+  o.max_depth_m = w.max_depth_m;
+  o.max_reprojection_error_px = w.max_reprojection_error_px;
+  o.pixel_sigma_px = w.pixel_sigma_px;
+  o.imu_noise = w.imu_noise;
+  o.gravity_m_s2 = w.gravity_m_s2;
+  o.integration = w.integration;
+  return o;
+}
+
 }  // namespace quadvio::backend

@@ -66,23 +66,6 @@ Streams simulate(const sim::SensorSuiteParams& sensors, double pixel_noise_px, s
   return s;
 }
 
-VisualInertialAlignmentOptions optionsFor(const SlidingWindowOptions& w) {
-  VisualInertialAlignmentOptions o;
-  o.min_frames = w.moving_min_frames;
-  o.min_stereo_features = w.moving_min_features;
-  o.min_inliers = w.moving_min_inliers;
-  o.ransac_threshold_m = w.moving_ransac_threshold_m;
-  o.max_gravity_error_m_s2 = w.moving_max_gravity_error_m_s2;
-  o.min_depth_m = w.min_depth_m;
-  o.max_depth_m = w.max_depth_m;
-  o.max_reprojection_error_px = w.max_reprojection_error_px;
-  o.pixel_sigma_px = w.pixel_sigma_px;
-  o.imu_noise = w.imu_noise;
-  o.gravity_m_s2 = w.gravity_m_s2;
-  o.integration = w.integration;
-  return o;
-}
-
 struct Errors {
   double gravity_deg = 0.0;       // up direction in B0
   double max_velocity_m_s = 0.0;  // in each frame's body axes (yaw-free)
@@ -134,7 +117,7 @@ sim::SensorSuiteParams noiseFreeSensors() {
 TEST(VisualInertialAlignment, NoiseFreeMotionGivesGravityVelocityAndGyroBias) {
   const Streams s = simulate(noiseFreeSensors(), 0.0, 3);
   SlidingWindowOptions w = shippedOptions();
-  VisualInertialAlignmentOptions o = optionsFor(w);
+  VisualInertialAlignmentOptions o = movingStartAlignmentOptions(w);
   // The simulator's IMU sample holds over [t_k, t_k+1]: Euler integration is its exact model
   // (midpoint adds ~dt/2 x the change of the specific force, ~1 mm/s over this span).
   o.integration = ImuIntegrationMethod::kEuler;
@@ -152,7 +135,8 @@ TEST(VisualInertialAlignment, NoiseFreeMotionGivesGravityVelocityAndGyroBias) {
   EXPECT_LT(std::abs(rollPitchYawFromRotation(r.frames.front().T_W_B.rotationMatrix()).z()), 1e-9);
   EXPECT_LT(r.frames.front().T_W_B.translation().norm(), 1e-12);
   // The shipped (midpoint) integration: reported, looser.
-  const auto rm = alignVisualInertial(s.frames, makeSimSetup().rig, s.imu, optionsFor(w));
+  const auto rm =
+      alignVisualInertial(s.frames, makeSimSetup().rig, s.imu, movingStartAlignmentOptions(w));
   ASSERT_TRUE(rm.ok) << rm.failure;
   print("noise-free, midpoint", rm, errorsOf(rm, s));
 }
@@ -194,7 +178,7 @@ TEST(VisualInertialAlignment, ShippedSensorNoise) {
   // (0.03, -0.02, 0.05) m/s^2, the latter unknown to the alignment: ~0.2 deg of tilt) and 0.5 px
   // pixel noise, 150 features per frame at ~5 m (the room's far wall).
   const SlidingWindowOptions w = shippedOptions();
-  const VisualInertialAlignmentOptions o = optionsFor(w);
+  const VisualInertialAlignmentOptions o = movingStartAlignmentOptions(w);
   const Errors worst = worstOfTen(o, w.moving_window_s, 150, true);
   // Measured (1.5 s span): 0.33 deg, 4.9 cm/s, 1.6e-3 rad/s.
   EXPECT_LT(worst.gravity_deg, 0.5);
@@ -208,7 +192,7 @@ TEST(VisualInertialAlignment, ShippedSensorNoise) {
 TEST(VisualInertialAlignment, IsDeterministic) {
   const SimSetup setup = makeSimSetup();
   const Streams s = simulate(setup.sensors, 0.5, 4);
-  const VisualInertialAlignmentOptions o = optionsFor(shippedOptions());
+  const VisualInertialAlignmentOptions o = movingStartAlignmentOptions(shippedOptions());
   const auto a = alignVisualInertial(s.frames, setup.rig, s.imu, o);
   const auto b = alignVisualInertial(s.frames, setup.rig, s.imu, o);
   ASSERT_TRUE(a.ok) << a.failure;
@@ -231,7 +215,7 @@ void expectFailureNames(const VisualInertialAlignmentResult& r, const std::strin
 TEST(VisualInertialAlignment, FailuresNameTheCheckAndTheKey) {
   const SimSetup setup = makeSimSetup();
   const Streams s = simulate(setup.sensors, 0.5, 6);
-  const VisualInertialAlignmentOptions o = optionsFor(shippedOptions());
+  const VisualInertialAlignmentOptions o = movingStartAlignmentOptions(shippedOptions());
   ASSERT_TRUE(alignVisualInertial(s.frames, setup.rig, s.imu, o).ok);
   {
     // Too few frames.

@@ -21,6 +21,7 @@
 #include "quadvio/backend/estimator.hpp"
 #include "quadvio/backend/factors/range_factor.hpp"
 #include "quadvio/backend/imu_preintegration.hpp"
+#include "quadvio/backend/visual_inertial_alignment.hpp"
 #include "quadvio/calib/rig.hpp"
 #include "quadvio/core/config.hpp"
 
@@ -125,6 +126,10 @@ struct SlidingWindowOptions {
 /// Loads an estimator file (config/estimators/sliding_window.yaml): `estimator: sliding_window`
 /// and the `sliding_window:` mapping. Throws ConfigError naming the key.
 SlidingWindowOptions loadSlidingWindowOptions(const std::string& path);
+
+/// The moving start's alignment options as the window uses them: the `initialisation.moving_*`
+/// keys, the vision thresholds and the IMU model of `o`.
+VisualInertialAlignmentOptions movingStartAlignmentOptions(const SlidingWindowOptions& o);
 
 class SlidingWindowEstimator final : public Estimator {
  public:
