@@ -86,6 +86,18 @@ class Feeder final : public sim::SensorSink {
   sim::FeatureCamera* cam_;
 };
 
+// The window's newest frame estimate and the truth at its time, when the estimate is new since
+// *last_t (which it updates); nullptr for no new frame or a frame the feeder did not see.
+inline const sim::TrueState* newFrameTruth(const SlidingWindowEstimator& est, const Feeder& feeder,
+                                           Timestamp* last_t, StateEstimate* e) {
+  *e = est.frameEstimate();
+  if (e->t_ns == *last_t) return nullptr;
+  *last_t = e->t_ns;
+  const auto it = std::find_if(feeder.frames.begin(), feeder.frames.end(),
+                               [&](const sim::TrueState& x) { return x.t_ns == e->t_ns; });
+  return it == feeder.frames.end() ? nullptr : &*it;
+}
+
 struct SimSetup {
   sim::Scene scene;
   calib::StereoRig rig;

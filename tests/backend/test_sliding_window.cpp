@@ -69,13 +69,10 @@ RunResult runSim(const SimSetup& setup, const std::vector<StampedPose>& poses,
   while (!replay.done()) {
     replay.step(&feeder);
     if (!est.initialised()) continue;
-    const StateEstimate e = est.frameEstimate();
-    if (e.t_ns == last_t) continue;
-    last_t = e.t_ns;
-    const auto it = std::find_if(feeder.frames.begin(), feeder.frames.end(),
-                                 [&](const sim::TrueState& x) { return x.t_ns == e.t_ns; });
-    if (it == feeder.frames.end()) continue;
-    const sim::TrueState& truth = *it;
+    StateEstimate e;
+    const sim::TrueState* seen = newFrameTruth(est, feeder, &last_t, &e);
+    if (seen == nullptr) continue;
+    const sim::TrueState& truth = *seen;
     ++res.frames;
     if (est.stats().standstill) ++res.standstill_frames;
     if (!T_est0) {
@@ -427,13 +424,10 @@ MovingStartRun runMovingStart(const SimSetup& setup, const SlidingWindowOptions&
       run.failure_before = est.lastInitialisationFailure();
       continue;
     }
-    const StateEstimate e = est.frameEstimate();
-    if (e.t_ns == last_t) continue;
-    last_t = e.t_ns;
-    const auto it = std::find_if(feeder.frames.begin(), feeder.frames.end(),
-                                 [&](const sim::TrueState& x) { return x.t_ns == e.t_ns; });
-    if (it == feeder.frames.end()) continue;
-    const MovingStartErr r = errorOf(e, *it);
+    StateEstimate e;
+    const sim::TrueState* seen = newFrameTruth(est, feeder, &last_t, &e);
+    if (seen == nullptr) continue;
+    const MovingStartErr r = errorOf(e, *seen);
     run.final = r;
     if (!run.initialised) {
       run.initialised = true;
