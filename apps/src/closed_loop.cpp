@@ -241,7 +241,8 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
     features = std::make_unique<sim::FeatureCamera>(scene, rig, fo,
                                                     sim::sensorSeed(o.seed, "cam_features"));
   } else if (o.camera_mode == "images") {
-    renderer = std::make_unique<sim::StereoRenderer>(scene, rig, sim::RenderOptions{}, o.render_threads);
+    renderer =
+        std::make_unique<sim::StereoRenderer>(scene, rig, sim::RenderOptions{}, o.render_threads);
   } else if (o.camera_mode != "none") {
     throw Error("camera mode '" + o.camera_mode + "': expected features, images or none");
   }

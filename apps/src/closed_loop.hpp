@@ -57,7 +57,7 @@ frontend::FrontendOptions frontendOptionsFor(const ClosedLoopOptions& o,
                                              const std::string& camera_mode);
 
 struct ClosedLoopResult {
-  std::vector<GroundTruthRow> ground_truth;     ///< every log period
+  std::vector<GroundTruthRow> ground_truth;  ///< every log period
   std::vector<StampedPose> estimate;  ///< each initialised estimate the controller received, once
   std::vector<control::FlightSample> samples;   ///< every log period, for the metrics
   std::vector<EstimatePair> estimate_vs_truth;  ///< every camera frame

@@ -54,7 +54,7 @@ struct DatasetRunResult {
   std::vector<double> frontend_ms;      ///< per processed frame
   std::vector<double> backend_ms;  ///< per processed frame: every estimator call since the last
   std::optional<double> init_t_s;  ///< first initialised estimate, from the first pair
-  std::map<std::string, int> status_counts;     ///< estimator status after each processed frame
+  std::map<std::string, int> status_counts;  ///< estimator status after each processed frame
   /// The book VO's status per processed frame (empty for sliding_window, which does not run it).
   std::map<std::string, int> vo_status_counts;
   std::vector<double> decode_ms;  ///< per processed frame: reading and decoding both images

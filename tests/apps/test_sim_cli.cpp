@@ -7,10 +7,10 @@
 #include <array>
 #include <cstdio>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
-#include <nlohmann/json.hpp>
 
 #include "cli_runner.hpp"
 #include "quadvio/core/asl_dataset.hpp"
@@ -165,9 +165,10 @@ TEST(SimCli, ReplayEstimatesStartFromTheReplaysFirstPose) {
   EXPECT_GT(rows, 100);
   EXPECT_GT(moved, 1.0);   // the flight leaves the start
   EXPECT_LT(worst, 0.25);  // the book VO alone, in the truth's frame
-  std::printf("replay, book VO over 12 s: %d frames, largest horizontal error %.3f m, flown %.2f m "
-              "from the start\n",
-              rows, worst, moved);
+  std::printf(
+      "replay, book VO over 12 s: %d frames, largest horizontal error %.3f m, flown %.2f m "
+      "from the start\n",
+      rows, worst, moved);
   // estimate.tum is a trajectory `quadvio eval` reads (initialised estimates, each once).
   ASSERT_EQ(runQuadvio("eval --gt " + (out / "out/groundtruth.tum").string() + " --est " +
                            (out / "out/estimate.tum").string() + " --align none --json " +

@@ -137,11 +137,12 @@ TEST(SlidingWindowConsistency, AverageNeesOverTwentySeeds) {
   for (const auto& r : runs) marg += r.marginalisations;
   std::printf("[sliding window] %d marginalisations over the 20 runs\n", marg);
   EXPECT_GT(marg, 0);
-  // Position and velocity are inside the 95 % bounds (measured 2.41 and 2.88 with 3 solver iterations; velocity was 15.5
-  // before the standstill detector's airborne gate stopped false rests at the start of motion;
-  // position 5.18 while the start prior held the height from 6 ranges at 1 mm and the test
-  // aligned z). Attitude is under-confident (1.98: its tilt part 1.18 of 2, docs/backend.md
-  // "Consistency"; 2.42 before the height fix cut its errors by 5 %): a regression guard below.
+  // Position and velocity are inside the 95 % bounds (measured 2.41 and 2.88 with 3 solver
+  // iterations; velocity was 15.5 before the standstill detector's airborne gate stopped false
+  // rests at the start of motion; position 5.18 while the start prior held the height from 6 ranges
+  // at 1 mm and the test aligned z). Attitude is under-confident (1.98: its tilt part 1.18 of 2,
+  // docs/backend.md "Consistency"; 2.42 before the height fix cut its errors by 5 %): a regression
+  // guard below.
   EXPECT_GT(att, 0.8 * lo);
   EXPECT_LT(att, hi);
   EXPECT_GT(vel, lo);
