@@ -7,6 +7,7 @@ add_executable(quadvio
   src/cmd_sim.cpp
   src/cmd_compare_controllers.cpp
   src/cmd_compare.cpp
+  src/compare_report.cpp
   src/cmd_eval.cpp
   src/cmd_run.cpp
   src/dataset_runner.cpp
