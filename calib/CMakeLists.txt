@@ -2,6 +2,7 @@ quadvio_module(calib
   SOURCES
     src/camera.cpp
     src/triangulation.cpp
+    src/rigid_alignment.cpp
     src/epipolar.cpp
     src/dlt.cpp
     src/rig_io.cpp

@@ -12,12 +12,12 @@
 #include <array>
 #include <cmath>
 #include <map>
-#include <random>
 #include <set>
 #include <sstream>
 
 #include "quadvio/backend/factors/reprojection_factor.hpp"
 #include "quadvio/backend/pose_manifold.hpp"
+#include "quadvio/calib/rigid_alignment.hpp"
 #include "quadvio/calib/triangulation.hpp"
 #include "quadvio/core/error.hpp"
 
@@ -49,58 +49,26 @@ double inlierThreshold(double threshold_at_1m, double depth_m) {
   return threshold_at_1m * std::max(1.0, depth_m * depth_m);
 }
 
-Eigen::Matrix4d umeyamaOf(const std::vector<Vec3>& src, const std::vector<Vec3>& dst,
-                          const std::vector<int>& idx) {
-  Eigen::Matrix3Xd s(3, idx.size()), d(3, idx.size());
-  for (size_t c = 0; c < idx.size(); ++c) {
-    s.col(static_cast<Eigen::Index>(c)) = src[static_cast<size_t>(idx[c])];
-    d.col(static_cast<Eigen::Index>(c)) = dst[static_cast<size_t>(idx[c])];
-  }
-  return Eigen::umeyama(s, d, false);
-}
-
-std::vector<int> inliersOf(const Eigen::Matrix4d& T, const std::vector<Vec3>& src,
-                           const std::vector<Vec3>& dst, double threshold_m) {
-  std::vector<int> in;
-  const Mat3 R = T.topLeftCorner<3, 3>();
-  const Vec3 t = T.topRightCorner<3, 1>();
-  for (size_t k = 0; k < src.size(); ++k) {
-    const double e = (R * src[k] + t - dst[k]).norm();
-    if (e <= inlierThreshold(threshold_m, dst[k].z())) in.push_back(static_cast<int>(k));
-  }
-  return in;
-}
-
-// Deterministic RANSAC over 3-point samples (seeded generator, indices by modulo), then two
-// refits on the inliers. src: frame k's points, dst: the first frame's (same order).
+// The calib module's seeded RANSAC over 3-point alignments (the book VO's, (7.10)-(7.17)), with
+// the depth-scaled inlier distance, refit twice on the inliers. src: frame k's points, dst: the
+// first frame's (same order).
 PairFit fitPair(const std::vector<Vec3>& src, const std::vector<Vec3>& dst,
                 const VisualInertialAlignmentOptions& o, std::uint32_t seed) {
   PairFit fit;
-  const size_t n = src.size();
-  if (n < 3) return fit;
-  std::mt19937 rng(seed);
-  std::vector<int> best;
-  for (int it = 0; it < o.ransac_iterations; ++it) {
-    const int a = static_cast<int>(rng() % n), b = static_cast<int>(rng() % n),
-              c = static_cast<int>(rng() % n);
-    if (a == b || b == c || a == c) continue;
-    // A near-collinear sample fixes no rotation.
-    const Vec3 u = dst[static_cast<size_t>(b)] - dst[static_cast<size_t>(a)];
-    const Vec3 v = dst[static_cast<size_t>(c)] - dst[static_cast<size_t>(a)];
-    if (u.cross(v).norm() < 1e-3 * u.norm() * v.norm() + 1e-9) continue;
-    const std::vector<int> in =
-        inliersOf(umeyamaOf(src, dst, {a, b, c}), src, dst, o.ransac_threshold_m);
-    if (in.size() > best.size()) best = in;
-  }
-  if (best.size() < 3) return fit;
-  Eigen::Matrix4d T = umeyamaOf(src, dst, best);
-  for (int refit = 0; refit < 2; ++refit) {
-    std::vector<int> in = inliersOf(T, src, dst, o.ransac_threshold_m);
-    if (in.size() < 3) break;
-    best = std::move(in);
-    T = umeyamaOf(src, dst, best);
-  }
-  fit.T_C0first_C0k = SE3(Mat3(T.topLeftCorner<3, 3>()), Vec3(T.topRightCorner<3, 1>()));
+  if (src.size() < 3) return fit;
+  calib::RansacOptions ro;
+  ro.max_iterations = o.ransac_iterations;
+  ro.seed = seed;
+  ro.min_inliers = 3;
+  ro.refit_rounds = 2;
+  // Residual over the threshold at 1 m: the pair is an inlier when <= 1.
+  const calib::RigidResidual residual = [&](const SE3& T, size_t k) {
+    return (T * src[k] - dst[k]).norm() / inlierThreshold(o.ransac_threshold_m, dst[k].z());
+  };
+  const auto r = calib::ransacAlignPointSets(src, dst, residual, 1.0, ro);
+  if (!r) return fit;
+  const std::vector<int>& best = r->inliers;
+  fit.T_C0first_C0k = r->fit.T_c_p;
   fit.inliers = static_cast<int>(best.size());
   fit.inlier_index = best;
   Vec3 centroid = Vec3::Zero();
