@@ -122,9 +122,9 @@ DatasetRunResult runDataset(const AslDataset& ds, const calib::StereoRig& rig,
   if (pairs.empty()) throw Error(ds.root() + ": no stereo pairs to run on");
   std::unique_ptr<backend::Estimator> est = makeEstimator(o, ds, rig);
   const bool feed_attitude = isBookFilter(o.estimator);
-  // The sliding window uses the raw tracks: the book VO runs only for the estimators that consume
-  // it (its time is wall time of the run, issue 9's realtime factor).
-  const bool with_vo = o.estimator != "sliding_window";
+  // The book VO runs only for the estimators that consume it (its time is wall time of the run,
+  // issue 9's realtime factor); the sliding window uses the raw tracks.
+  const bool with_vo = est->usesVo();
 
   DatasetRunResult r;
   r.estimator = o.estimator;

@@ -145,7 +145,7 @@ FrameEstimate EstimatorStack::afterVo(const FrameTracks& tracks, const VoMeasure
   last_vo_ = vo;
   // The book VO runs for every estimator (the report plots it), but only the book's filters and
   // "vo" consume it: the sliding window, fed the raw tracks, is not charged for it.
-  const double vo_cost_ms = name_ == "sliding_window" ? 0.0 : vo_ms;
+  const double vo_cost_ms = estimator_ && !estimator_->usesVo() ? 0.0 : vo_ms;
   update_ms_.push_back(vo_cost_ms + msSince(t0) + pending_ms_);
   pending_ms_ = 0.0;
   FrameEstimate f{e, truth, std::nullopt};

@@ -96,6 +96,8 @@ TEST(RunCli, MicroRecordingStandsStillWithEachEstimator) {
     // VO world is levelled from frame 1 on.
     EXPECT_EQ(j["frames"].get<int>() + j["frames_waiting_for_imu"].get<int>(), 95);
     EXPECT_EQ(j["frames_dropped"], 0);
+    // The book VO runs only for the estimators that use it (Estimator::usesVo).
+    EXPECT_EQ(j["vo_status_counts"].empty(), sw) << j["vo_status_counts"].dump();
     ASSERT_FALSE(j["init_t_s"].is_null());
     const double init_t_s = j["init_t_s"].get<double>();
     // The sliding window initialises itself from a static IMU window (its own thresholds,

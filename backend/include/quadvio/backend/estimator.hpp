@@ -20,6 +20,9 @@ class Estimator {
   virtual void addTracks(const FrameTracks& tracks) = 0;
   /// The book VO's pose, for the book's filters.
   virtual void addVo(const VoMeasurement& vo) = 0;
+  /// Whether addVo() is used: callers skip (or do not charge) the book VO for estimators that
+  /// ignore it.
+  virtual bool usesVo() const { return true; }
   virtual StateEstimate estimate() const = 0;
 };
 
