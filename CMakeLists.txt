@@ -34,6 +34,8 @@ find_package(PkgConfig REQUIRED)
 # The float64 Bullet build; its pkg-config file carries -DBT_USE_DOUBLE_PRECISION, which every
 # translation unit including a Bullet header must see or memory layouts silently disagree.
 pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet-float64)
+# libdeflate: core's fast PNG path (zlib streams several times faster than zlib's inflate).
+pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(spdlog REQUIRED)

@@ -141,6 +141,7 @@ DatasetRunResult runDataset(const AslDataset& ds, const calib::StereoRig& rig,
 
   const Clock::time_point wall0 = Clock::now();
   const Timestamp t_first = pairs.front().t_ns;
+  PngGrayReader png_reader;  // buffers reused from pair to pair
   for (size_t i = 0; i < pairs.size(); ++i) {
     const Timestamp t = pairs[i].t_ns;
     // Every sample up to this frame, in time order (IMU first on ties).
@@ -204,7 +205,7 @@ DatasetRunResult runDataset(const AslDataset& ds, const calib::StereoRig& rig,
     StereoFrame frame;
     const Clock::time_point d0 = Clock::now();
     try {
-      frame = ds.loadStereoFrame(i);
+      frame = ds.loadStereoFrame(i, &png_reader);
     } catch (const DatasetError& e) {
       ++r.frames_unreadable;
       spdlog::warn("skipping frame {}: {}", formatSeconds(t), e.what());

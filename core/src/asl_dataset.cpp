@@ -141,6 +141,7 @@ class Reader {
     const std::vector<NumericRow> rows = numericRows(f, {2}, 1, &names);
     std::vector<CameraEntry> out;
     std::vector<std::string> missing, undecodable, wrong_size;
+    PngGrayReader png_reader;
     for (size_t i = 0; i < rows.size(); ++i) {
       const std::string path = dir + "/data/" + names[i][0];
       const std::string where = f.path + ":" + std::to_string(rows[i].line);
@@ -161,7 +162,7 @@ class Reader {
       }
       if (opt_.decode_images) {
         try {
-          const GrayImage img = readPngGray(path);
+          const GrayImage img = png_reader.read(path);
           (void)img;
         } catch (const DatasetError& e) {
           ++rep_->images_undecodable;
@@ -433,14 +434,19 @@ double AslDataset::imuRateHz() const {
 }
 
 StereoFrame AslDataset::loadStereoFrame(size_t i) const {
+  PngGrayReader reader;
+  return loadStereoFrame(i, &reader);
+}
+
+StereoFrame AslDataset::loadStereoFrame(size_t i, PngGrayReader* reader) const {
   if (i >= pairs_.size()) {
     throw DatasetError("stereo pair " + std::to_string(i) + " out of range (" +
                        std::to_string(pairs_.size()) + " pairs)");
   }
   StereoFrame f;
   f.t_ns = pairs_[i].t_ns;
-  f.left = readPngGray(pairs_[i].left_path);
-  f.right = readPngGray(pairs_[i].right_path);
+  f.left = reader->read(pairs_[i].left_path);
+  f.right = reader->read(pairs_[i].right_path);
   return f;
 }
 

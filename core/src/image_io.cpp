@@ -1,11 +1,15 @@
 #include "quadvio/core/image_io.hpp"
 
+#include <libdeflate.h>
 #include <png.h>
 
 #include <array>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <functional>
+#include <memory>
 
 #include "quadvio/core/error.hpp"
 
@@ -46,7 +50,131 @@ bool readPngSize(const std::string& path, int* width, int* height, std::string* 
   return true;
 }
 
+namespace {
+
+std::uint32_t be32(const unsigned char* p) {
+  return (static_cast<std::uint32_t>(p[0]) << 24) | (static_cast<std::uint32_t>(p[1]) << 16) |
+         (static_cast<std::uint32_t>(p[2]) << 8) | static_cast<std::uint32_t>(p[3]);
+}
+
+bool readWholeFile(const std::string& path, std::vector<unsigned char>* bytes) {
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
+  if (!f || std::fseek(f.get(), 0, SEEK_END) != 0) return false;
+  const long size = std::ftell(f.get());
+  if (size < 0 || std::fseek(f.get(), 0, SEEK_SET) != 0) return false;
+  bytes->resize(static_cast<size_t>(size));  // reused buffer: no new pages after the first image
+  return std::fread(bytes->data(), 1, bytes->size(), f.get()) == bytes->size();
+}
+
+// The fast path for what ASL datasets hold: 8-bit gray, not interlaced. Inflate by libdeflate,
+// CRCs of the critical chunks checked, our unfiltering (png_unfilter.cpp: libpng has SIMD filters
+// only for 3 and 4 bytes per pixel, and its serial Paeth/Average loops were most of its 2 ms per
+// EuRoC image). Returns false for anything else and for anything damaged, so that libpng decodes it
+// or reports the damage in its words. Chunks that may change how libpng's simplified API maps
+// samples to gray (gAMA, iCCP, cHRM, sBIT, tRNS) or any critical chunk besides IHDR/IDAT/IEND also
+// send the file to libpng. sRGB (what our writer and the sim's datasets carry) is the simplified
+// API's 8-bit output space: no conversion.
+bool decodeGray8(const std::vector<unsigned char>& file, std::vector<unsigned char>* joined,
+                 std::vector<unsigned char>* raw,
+                 const std::function<std::shared_ptr<std::vector<std::uint8_t>>(size_t)>& buffer,
+                 GrayImage* out) {
+  static constexpr unsigned char kSignature[8] = {137, 80, 78, 71, 13, 10, 26, 10};
+  if (file.size() < 8 + 25 + 12 || std::memcmp(file.data(), kSignature, 8) != 0) return false;
+  std::uint32_t width = 0, height = 0;
+  std::vector<std::pair<const unsigned char*, size_t>> idat;
+  bool have_header = false, have_end = false;
+  size_t pos = 8;
+  while (pos + 12 <= file.size() && !have_end) {
+    const std::uint32_t len = be32(&file[pos]);
+    if (len > 0x7fffffffu || len > file.size() - pos - 12) return false;
+    const unsigned char* type = &file[pos + 4];
+    const unsigned char* data = type + 4;
+    const bool critical = (type[0] & 0x20) == 0;
+    const std::string name(reinterpret_cast<const char*>(type), 4);
+    if (critical && libdeflate_crc32(0, type, len + 4) != be32(data + len)) return false;
+    if (name == "IHDR") {
+      if (have_header || len != 13) return false;
+      width = be32(data);
+      height = be32(data + 4);
+      // bit depth 8, colour type 0 (gray), compression 0, filter method 0, no interlace
+      if (data[8] != 8 || data[9] != 0 || data[10] != 0 || data[11] != 0 || data[12] != 0)
+        return false;
+      have_header = true;
+    } else if (name == "IDAT") {
+      if (!have_header) return false;
+      idat.emplace_back(data, len);
+    } else if (name == "IEND") {
+      have_end = true;
+    } else if (critical || name == "gAMA" || name == "iCCP" || name == "cHRM" || name == "sBIT" ||
+               name == "tRNS") {
+      return false;
+    }
+    pos += 12 + len;
+  }
+  if (!have_header || !have_end || idat.empty() || width == 0 || height == 0 || width > 100000 ||
+      height > 100000)
+    return false;
+  const unsigned char* z = idat.front().first;
+  size_t z_len = idat.front().second;
+  if (idat.size() > 1) {
+    joined->clear();
+    for (const auto& [p, n] : idat) joined->insert(joined->end(), p, p + n);
+    z = joined->data();
+    z_len = joined->size();
+  }
+  const size_t w = width, h = height, stride = w + 1;
+  raw->resize(h * stride);
+  std::unique_ptr<libdeflate_decompressor, void (*)(libdeflate_decompressor*)> inflater(
+      libdeflate_alloc_decompressor(), &libdeflate_free_decompressor);
+  if (!inflater) return false;
+  // nullptr for the size out: anything but exactly h rows of filter byte + w samples is an error.
+  if (libdeflate_zlib_decompress(inflater.get(), z, z_len, raw->data(), raw->size(), nullptr) !=
+      LIBDEFLATE_SUCCESS)
+    return false;
+  std::shared_ptr<std::vector<std::uint8_t>> pixels = buffer(w * h);
+  if (!unfilterPngGray8(raw->data(), w, h, pixels->data())) return false;
+  out->width = static_cast<int>(w);
+  out->height = static_cast<int>(h);
+  out->pixels = std::move(pixels);
+  return true;
+}
+
+}  // namespace
+
+std::shared_ptr<std::vector<std::uint8_t>> PngGrayReader::buffer(size_t size) {
+  // use_count 1: only the pool holds it, and nobody can get it back but through the pool.
+  for (auto& b : pool_) {
+    if (b.use_count() == 1 && b->size() == size) return b;
+  }
+  auto fresh = std::make_shared<std::vector<std::uint8_t>>(size);
+  for (auto& b : pool_) {
+    if (b.use_count() == 1) return b = fresh;  // a free buffer of another size
+  }
+  if (pool_.size() < kPoolSize) pool_.push_back(fresh);
+  return fresh;
+}
+
+std::optional<GrayImage> PngGrayReader::readFast(const std::string& path) {
+  GrayImage img;
+  const auto buffer = [this](size_t n) { return this->buffer(n); };
+  if (readWholeFile(path, &file_) && decodeGray8(file_, &joined_, &raw_, buffer, &img)) return img;
+  return std::nullopt;
+}
+
+GrayImage PngGrayReader::read(const std::string& path) {
+  if (auto fast = readFast(path)) return std::move(*fast);
+  return readPngGrayLibpng(path);
+}
+
+std::optional<GrayImage> readPngGrayFast(const std::string& path) {
+  return PngGrayReader().readFast(path);
+}
+
 GrayImage readPngGray(const std::string& path) {
+  return PngGrayReader().read(path);
+}
+
+GrayImage readPngGrayLibpng(const std::string& path) {
   png_image image;
   std::memset(&image, 0, sizeof(image));
   image.version = PNG_IMAGE_VERSION;

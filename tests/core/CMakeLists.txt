@@ -3,3 +3,4 @@ quadvio_test(test_core
           test_trajectory_io.cpp test_image_io.cpp test_vehicle.cpp
           test_asl_writer.cpp test_trajectory_eval.cpp
   LIBS quadvio::core)
+quadvio_benchmark(bench_image_io SOURCES bench_image_io.cpp LIBS quadvio::core)

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "quadvio/core/geometry.hpp"
+#include "quadvio/core/image_io.hpp"
 #include "quadvio/core/measurements.hpp"
 #include "quadvio/core/time.hpp"
 
@@ -119,6 +120,8 @@ class AslDataset {
 
   /// Decodes pair i. Throws DatasetError naming the image when it does not decode.
   StereoFrame loadStereoFrame(size_t i) const;
+  /// The same with the caller's reader, whose buffers are reused from pair to pair (streaming).
+  StereoFrame loadStereoFrame(size_t i, PngGrayReader* reader) const;
 
  private:
   std::string mav0_;

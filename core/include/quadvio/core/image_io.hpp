@@ -2,7 +2,11 @@
 // PNG input/output for the grayscale images of ASL datasets, through libpng's simplified API.
 // Kept in core so that a dataset can be validated and streamed without OpenCV (DESIGN.md: core
 // uses no OpenCV).
+#include <cstdint>
+#include <memory>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "quadvio/core/measurements.hpp"
 
@@ -13,8 +17,41 @@ namespace quadvio {
 bool readPngSize(const std::string& path, int* width, int* height, std::string* error);
 
 /// Decodes a PNG (any colour type and bit depth) to 8-bit gray. Throws DatasetError naming the
-/// file when it cannot be read or decoded.
+/// file when it cannot be read or decoded. 8-bit gray, non-interlaced files (what ASL datasets
+/// hold) take a fast path (libdeflate and our unfiltering, ~4x faster on EuRoC's images); every
+/// other file, and any file the fast path finds damaged, goes to libpng: same pixels, libpng's
+/// error messages.
 GrayImage readPngGray(const std::string& path);
+
+/// The fast path alone: nullopt when the file is not 8-bit gray and non-interlaced, carries a chunk
+/// that changes the gray mapping, or is damaged (missing, truncated, CRC or zlib error).
+std::optional<GrayImage> readPngGrayFast(const std::string& path);
+
+/// readPngGray with buffers kept between images: the file's bytes, the inflated rows, and the
+/// pixel buffers of images the caller has released (a small pool; a buffer is reused once no
+/// GrayImage refers to it). Fresh ~360 KB allocations per EuRoC image are fresh pages, and their
+/// faults cost more than the decoding (measured: 5.8 ms per image one-shot against 1.2 ms with a
+/// reader, bench_image_io). One reader per thread.
+class PngGrayReader {
+ public:
+  GrayImage read(const std::string& path);                     ///< as readPngGray
+  std::optional<GrayImage> readFast(const std::string& path);  ///< as readPngGrayFast
+
+ private:
+  static constexpr size_t kPoolSize = 8;
+  std::shared_ptr<std::vector<std::uint8_t>> buffer(size_t size);
+  std::vector<unsigned char> file_, joined_, raw_;
+  std::vector<std::shared_ptr<std::vector<std::uint8_t>>> pool_;
+};
+
+/// readPngGray through libpng's simplified API only (the reference the fast path is tested
+/// against).
+GrayImage readPngGrayLibpng(const std::string& path);
+
+/// Reverses the PNG row filters (spec section 9) of h rows of 8-bit one-sample pixels: `raw` holds
+/// h rows of a filter-type byte and w bytes, `out` receives w*h bytes. False for a filter type
+/// above 4. The fast path's core, public for its tests.
+bool unfilterPngGray8(const unsigned char* raw, size_t w, size_t h, unsigned char* out);
 
 /// Writes an 8-bit gray PNG. Throws Error naming the file on failure.
 void writePngGray(const std::string& path, const GrayImage& image);

@@ -1,0 +1,55 @@
+// PNG decoding of one real EuRoC image (752x480, 8-bit gray, stored uncompressed with Paeth and
+// Average rows): readPngGray's fast path against libpng's simplified API, and the fast path on a
+// zlib-compressed file (our writer, as in the sim's datasets).
+// Run on one core: taskset -c 1 build/bench/bench_image_io
+#include <benchmark/benchmark.h>
+
+#include <filesystem>
+
+#include "quadvio/core/image_io.hpp"
+
+using namespace quadvio;
+
+namespace {
+
+std::string eurocImage() {
+  const std::filesystem::path dir =
+      std::filesystem::path(QUADVIO_DATA_DIR) / "euroc_v1_01_micro/mav0/cam0/data";
+  for (const auto& e : std::filesystem::directory_iterator(dir)) return e.path().string();
+  return {};
+}
+
+// As quadvio run decodes: one reader for the whole stream.
+void BM_PngGrayReader(benchmark::State& state) {
+  const std::string path = eurocImage();
+  PngGrayReader reader;
+  for (auto _ : state) benchmark::DoNotOptimize(reader.read(path));
+}
+BENCHMARK(BM_PngGrayReader)->Unit(benchmark::kMillisecond);
+
+void BM_ReadPngGray(benchmark::State& state) {
+  const std::string path = eurocImage();
+  for (auto _ : state) benchmark::DoNotOptimize(readPngGray(path));
+}
+BENCHMARK(BM_ReadPngGray)->Unit(benchmark::kMillisecond);
+
+void BM_ReadPngGrayLibpng(benchmark::State& state) {
+  const std::string path = eurocImage();
+  for (auto _ : state) benchmark::DoNotOptimize(readPngGrayLibpng(path));
+}
+BENCHMARK(BM_ReadPngGrayLibpng)->Unit(benchmark::kMillisecond);
+
+void BM_ReadPngGrayCompressed(benchmark::State& state) {
+  const GrayImage img = readPngGray(eurocImage());
+  const std::string path =
+      (std::filesystem::temp_directory_path() / "quadvio_bench_image_io.png").string();
+  writePngGray(path, img);
+  PngGrayReader reader;
+  for (auto _ : state) benchmark::DoNotOptimize(reader.read(path));
+  state.counters["file_kb"] = static_cast<double>(std::filesystem::file_size(path)) / 1024.0;
+}
+BENCHMARK(BM_ReadPngGrayCompressed)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
