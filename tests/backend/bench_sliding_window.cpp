@@ -8,6 +8,8 @@
 //   build-sw2/bench/bench_sliding_window
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <map>
 #include <variant>
@@ -106,8 +108,13 @@ void runUpdates(benchmark::State& state, bool covariance, SchurSolver solver,
   }
   double landmarks = 0, residuals = 0, build = 0, solve = 0, cov = 0, marg = 0, iters = 0;
   int n = 0;
+  std::vector<double> wall_ms;  // per update: the target is the median
   for (auto _ : state) {
-    if (!feedFrame()) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const bool fed = feedFrame();
+    wall_ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    if (!fed) {
       state.SkipWithError("recording exhausted");
       break;
     }
@@ -130,6 +137,11 @@ void runUpdates(benchmark::State& state, bool covariance, SchurSolver solver,
   state.counters["cov_ms"] = cov * k;
   state.counters["marg_ms"] = marg * k;
   state.counters["iterations"] = iters * k;
+  if (!wall_ms.empty()) {  // "Time" is the mean; these are the median and 90th percentile
+    std::sort(wall_ms.begin(), wall_ms.end());
+    state.counters["median_ms"] = wall_ms[wall_ms.size() / 2];
+    state.counters["p90_ms"] = wall_ms[wall_ms.size() * 9 / 10];
+  }
 }
 
 // The shipped configuration (covariance on, DENSE_SCHUR).

@@ -84,6 +84,61 @@ TEST(MarginalisationPrior, PointEliminationEqualsTheDenseSchurComplement) {
   EXPECT_LT(relativeError(s.H.inverse(), H.inverse().topLeftCorner(dense, dense)), 1e-8);
 }
 
+// The window's own layout: states of 15 columns whose first 6 are the pose tangent, reprojection
+// rows touching one pose's 6 consecutive columns and one point (eliminatePointBlocksFromJacobian's
+// block path), mixed with points whose rows touch scattered columns (its generic path).
+TEST(MarginalisationPrior, PoseBlockPathEqualsTheDenseSchurComplement) {
+  std::mt19937_64 rng(63);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const int states = 6, dense = 15 * states, points = 30;
+  const int cols = dense + 3 * points;
+  std::vector<Eigen::RowVectorXd> rows;
+  for (int r = 0; r < 2 * dense; ++r) {  // IMU-like rows: the states alone are well conditioned
+    Eigen::RowVectorXd row = Eigen::RowVectorXd::Zero(cols);
+    for (int k = 0; k < 4; ++k) row[std::uniform_int_distribution<int>(0, dense - 1)(rng)] = n(rng);
+    row[r % dense] += 2.0;
+    rows.push_back(row);
+  }
+  for (int p = 0; p < points; ++p) {
+    const bool scattered = p % 5 == 4;  // every fifth point: the generic path
+    for (int s = 0; s < states; ++s) {
+      if ((p + s) % 3 == 0) continue;  // not every state observes every point
+      for (int k = 0; k < 4; ++k) {    // left and right pixel rows
+        Eigen::RowVectorXd row = Eigen::RowVectorXd::Zero(cols);
+        for (int c = 0; c < 3; ++c) row[dense + 3 * p + c] = n(rng);
+        for (int c = 0; c < 6; ++c) row[15 * s + (scattered ? 2 * c + 1 : c)] = n(rng);
+        rows.push_back(row);
+      }
+    }
+  }
+  Eigen::MatrixXd J(static_cast<int>(rows.size()), cols);
+  for (size_t i = 0; i < rows.size(); ++i) J.row(static_cast<int>(i)) = rows[i];
+  Eigen::VectorXd r(J.rows());
+  for (int i = 0; i < r.size(); ++i) r[i] = n(rng);
+  const Eigen::MatrixXd H = J.transpose() * J;
+  const Eigen::VectorXd g = J.transpose() * r;
+  const int m = 3 * points;
+  const Eigen::MatrixXd Hpp_inv = H.bottomRightCorner(m, m).inverse();
+  const Eigen::MatrixXd ref_H = H.topLeftCorner(dense, dense) -
+                                H.topRightCorner(dense, m) * Hpp_inv * H.bottomLeftCorner(m, dense);
+  const Eigen::VectorXd ref_g = g.head(dense) - H.topRightCorner(dense, m) * Hpp_inv * g.tail(m);
+  std::vector<int> row_start = {0}, col_idx;
+  std::vector<double> values;
+  for (int i = 0; i < J.rows(); ++i) {
+    for (int c = 0; c < J.cols(); ++c) {
+      if (J(i, c) != 0.0) {
+        col_idx.push_back(c);
+        values.push_back(J(i, c));
+      }
+    }
+    row_start.push_back(static_cast<int>(col_idx.size()));
+  }
+  const InformationSystem sj =
+      eliminatePointBlocksFromJacobian(cols, row_start, col_idx, values, r, dense);
+  EXPECT_LT(relativeError(sj.H, ref_H), 1e-10);
+  EXPECT_LT(relativeError(sj.g, ref_g), 1e-10);
+}
+
 TEST(MarginalisationPrior, CoupledPointBlocksAreRejected) {
   Eigen::MatrixXd H = Eigen::MatrixXd::Identity(9, 9);
   H(4, 7) = H(7, 4) = 0.5;  // point 0 (columns 3-5) and point 1 (6-8) coupled
