@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <optional>
+#include <random>
 
 #include "quadvio/backend/sliding_window.hpp"
 #include "sliding_window_fixtures.hpp"
@@ -23,11 +24,11 @@ double chi2Quantile(double k, double z) {
   return k * std::pow(1.0 - a + z * std::sqrt(a), 3);
 }
 
-// Per frame after initialisation: errors against the truth with the gauge (position and yaw of
-// the first estimate; without ranges also its height) aligned, NEES of each 3-block, and errors for
-// ATE.
+// Per frame after initialisation: errors against the truth, NEES of each 3-block (and of the
+// attitude's tilt and yaw parts), and errors for ATE.
 struct FlightErrors {
   std::vector<double> nees_pos, nees_att, nees_vel;  // per frame
+  std::vector<double> nees_tilt, nees_yaw;           // attitude marginals about W's axes
   double sq_pos = 0.0, sq_z = 0.0;                   // sums of squared errors
   int frames = 0;
   int marginalisations = 0;
@@ -41,10 +42,39 @@ SE3 yawPosition(const SE3& T) {
   return SE3(rotationFromRollPitchYaw(0.0, 0.0, rpy.z()), T.translation());
 }
 
+// How a run's start relates to the truth.
+enum class Start {
+  // The gauge (x, y, yaw; z without ranges) aligned at the first estimate, the configured
+  // biases: for ATE.
+  kAligned,
+  // Monte Carlo (Bar-Shalom): the start error is drawn from the estimator's start prior. The
+  // accelerometer bias, initialised at 0, is drawn from N(0, sigma_accel_bias^2); the gauge is
+  // given by setStartGauge as the truth's start moved by N(0, sigma_position^2) and
+  // N(0, sigma_yaw^2), and no alignment follows. The gyro bias is measured at the start (mean
+  // rate), so its truth stays the configured one.
+  kDrawnFromPrior,
+};
+
 FlightErrors fly(const SimSetup& setup, const std::vector<StampedPose>& poses,
-                 const SlidingWindowOptions& o, std::uint64_t seed, int max_features) {
+                 const SlidingWindowOptions& o, std::uint64_t seed, int max_features,
+                 Start start = Start::kAligned) {
+  sim::SensorSuiteParams sensors = setup.sensors;
+  std::optional<SE3> gauge;
+  if (start == Start::kDrawnFromPrior) {
+    std::mt19937_64 rng(sim::sensorSeed(seed, "start_prior"));
+    std::normal_distribution<double> n01(0.0, 1.0);
+    auto draw3 = [&](double sigma) {
+      const double a = n01(rng), b = n01(rng), c = n01(rng);  // fixed evaluation order
+      return Vec3(sigma * a, sigma * b, sigma * c);
+    };
+    sensors.imu.initial_bias_accel_m_s2 = draw3(o.init_sigma_accel_bias_m_s2);
+    const Vec3 dp = draw3(o.init_sigma_position_m);
+    const Quat dyaw(rotationFromRollPitchYaw(0.0, 0.0, o.init_sigma_yaw_rad * n01(rng)));
+    const SE3& T0 = poses.front().T_W_B;  // at rest until the static start
+    gauge = SE3(dyaw * T0.quaternion(), T0.translation() + dp);
+  }
   const sim::TrajectorySpline spline(poses, 0.05);
-  sim::ReplaySimulator replay(spline, setup.sensors, seed);
+  sim::ReplaySimulator replay(spline, sensors, seed);
   sim::FeatureCameraOptions fo;
   fo.pixel_noise_px = setup.sensors.camera.pixel_noise_px;
   fo.max_features = max_features;
@@ -53,6 +83,10 @@ FlightErrors fly(const SimSetup& setup, const std::vector<StampedPose>& poses,
   Feeder feeder(&est, &camera);
   FlightErrors out;
   std::optional<SE3> T_align;  // maps the truth's W into the estimator's
+  if (gauge) {
+    est.setStartGauge(*gauge);
+    T_align = SE3();  // W is the truth's: the drawn gauge error counts
+  }
   Timestamp last_t = -1;
   size_t next_truth = 0;
   while (!replay.done()) {
@@ -90,6 +124,13 @@ FlightErrors fly(const SimSetup& setup, const std::vector<StampedPose>& poses,
       out.nees_pos.push_back(e_p.dot(P.block<3, 3>(0, 0).ldlt().solve(e_p)));
       out.nees_att.push_back(e_th.dot(P.block<3, 3>(3, 3).ldlt().solve(e_th)));
       out.nees_vel.push_back(e_v.dot(P.block<3, 3>(6, 6).ldlt().solve(e_v)));
+      // Tilt (about x_W, y_W) and yaw (about z_W): the prior's axes, observable and gauge.
+      const Mat3 R = e.T_W_B.rotationMatrix();
+      const Vec3 e_W = R * e_th;
+      const Mat3 P_W = R * P.block<3, 3>(3, 3) * R.transpose();
+      const Eigen::Vector2d e_xy = e_W.head<2>();
+      out.nees_tilt.push_back(e_xy.dot(P_W.topLeftCorner<2, 2>().ldlt().solve(e_xy)));
+      out.nees_yaw.push_back(e_W.z() * e_W.z() / P_W(2, 2));
     }
   }
   out.marginalisations = est.stats().num_marginalisations;
@@ -103,14 +144,17 @@ TEST(SlidingWindowConsistency, AverageNeesOverTwentySeeds) {
   const SlidingWindowOptions o = shippedOptions();
   constexpr int kSeeds = 20;
   std::vector<FlightErrors> runs;
-  for (int s = 0; s < kSeeds; ++s) runs.push_back(fly(setup, poses, o, 1000 + 7 * s, 100));
+  for (int s = 0; s < kSeeds; ++s) {
+    runs.push_back(fly(setup, poses, o, 1000 + 7 * s, 100, Start::kDrawnFromPrior));
+  }
   size_t frames = runs.front().nees_pos.size();
   for (const auto& r : runs) frames = std::min(frames, r.nees_pos.size());
   ASSERT_GT(frames, 50u);
-  // The 95 % two-sided bounds of the average over N runs of a 3-dof NEES: chi2(3N) / N.
-  const double lo = chi2Quantile(3.0 * kSeeds, -1.959964) / kSeeds;
-  const double hi = chi2Quantile(3.0 * kSeeds, 1.959964) / kSeeds;
-  auto summary = [&](const char* what, std::vector<double> FlightErrors::*field) {
+  // The 95 % two-sided bounds of the average over N runs of a d-dof NEES: chi2(d N) / N.
+  auto bound = [&](double dof, double z) { return chi2Quantile(dof * kSeeds, z) / kSeeds; };
+  const double lo = bound(3.0, -1.959964), hi = bound(3.0, 1.959964);
+  auto summary = [&](const char* what, std::vector<double> FlightErrors::*field, double dof) {
+    const double lo_d = bound(dof, -1.959964), hi_d = bound(dof, 1.959964);
     double total = 0.0;
     int inside = 0;
     for (size_t k = 0; k < frames; ++k) {
@@ -118,33 +162,37 @@ TEST(SlidingWindowConsistency, AverageNeesOverTwentySeeds) {
       for (const auto& r : runs) avg += (r.*field)[k];
       avg /= kSeeds;
       total += avg;
-      inside += avg >= lo && avg <= hi ? 1 : 0;
+      inside += avg >= lo_d && avg <= hi_d ? 1 : 0;
       if (std::getenv("SW_TRACE") && k % 4 == 0)
         std::printf("TRACE %s k %zu avg %.2f\n", what, k, avg);
     }
     const double mean = total / static_cast<double>(frames);
     std::printf(
-        "[sliding window] NEES %s over %d seeds x %zu frames: mean %.2f (3 expected, 95 %% "
-        "bounds of a 20-seed average [%.2f, %.2f]), frames whose 20-seed average is inside: "
+        "[sliding window] NEES %s over %d seeds x %zu frames: mean %.2f (%.0f expected, 95 %% "
+        "bounds of a %d-seed average [%.2f, %.2f]), frames whose %d-seed average is inside: "
         "%.0f %%\n",
-        what, kSeeds, frames, mean, lo, hi, 100.0 * inside / static_cast<double>(frames));
+        what, kSeeds, frames, mean, dof, kSeeds, lo_d, hi_d, kSeeds,
+        100.0 * inside / static_cast<double>(frames));
     return mean;
   };
-  const double pos = summary("position", &FlightErrors::nees_pos);
-  const double att = summary("attitude", &FlightErrors::nees_att);
-  const double vel = summary("velocity", &FlightErrors::nees_vel);
+  const double pos = summary("position", &FlightErrors::nees_pos, 3.0);
+  const double att = summary("attitude", &FlightErrors::nees_att, 3.0);
+  const double vel = summary("velocity", &FlightErrors::nees_vel, 3.0);
+  const double tilt = summary("attitude tilt", &FlightErrors::nees_tilt, 2.0);
+  const double yaw = summary("attitude yaw", &FlightErrors::nees_yaw, 1.0);
   int marg = 0;
   for (const auto& r : runs) marg += r.marginalisations;
   std::printf("[sliding window] %d marginalisations over the 20 runs\n", marg);
   EXPECT_GT(marg, 0);
-  // Position and velocity are inside the 95 % bounds (measured 2.41 and 2.88 with 3 solver
-  // iterations; velocity was 15.5 before the standstill detector's airborne gate stopped false
-  // rests at the start of motion; position 5.18 while the start prior held the height from 6 ranges
-  // at 1 mm and the test aligned z). Attitude is under-confident (1.98: its tilt part 1.18 of 2,
-  // docs/backend.md "Consistency"; 2.42 before the height fix cut its errors by 5 %): a regression
-  // guard below.
-  EXPECT_GT(att, 0.8 * lo);
+  // All inside the 95 % bounds (docs/backend.md "Consistency"). With the start error drawn from
+  // the prior; when the gauge was aligned at the first estimate and the accelerometer bias was the
+  // configured 0.3 sigma for every seed, attitude was 1.98 (tilt 1.17, yaw 0.81), under-confident.
+  EXPECT_GT(att, lo);
   EXPECT_LT(att, hi);
+  EXPECT_GT(tilt, bound(2.0, -1.959964));
+  EXPECT_LT(tilt, bound(2.0, 1.959964));
+  EXPECT_GT(yaw, bound(1.0, -1.959964));
+  EXPECT_LT(yaw, bound(1.0, 1.959964));
   EXPECT_GT(vel, lo);
   EXPECT_LT(vel, hi);
   EXPECT_GT(pos, lo);
