@@ -3,6 +3,7 @@
 // "Initialisation").
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "quadvio/backend/visual_inertial_alignment.hpp"
 #include "sliding_window_impl.hpp"
@@ -307,6 +308,12 @@ Eigen::VectorXd SlidingWindowEstimator::Impl::startSigmas(bool moving) const {
   const double v = moving ? o.moving_sigma_velocity_m_s : o.init_sigma_velocity_m_s;
   sigma << Vec3::Constant(o.init_sigma_position_m), rp, rp, o.init_sigma_yaw_rad, Vec3::Constant(v),
       Vec3::Constant(o.init_sigma_gyro_bias_rad_s), Vec3::Constant(o.init_sigma_accel_bias_m_s2);
+  // Static start: roll/pitch come from the mean specific force the static-gravity factor already
+  // holds; a roll/pitch prior about them counted that data twice (tilt sigma 8.8 mrad at the first
+  // frame where the accelerometer-bias sigma leaves 0.1 / 9.81 = 10.2 mrad). No prior on them.
+  if (!moving && pending_static_gravity) {
+    sigma(3) = sigma(4) = std::numeric_limits<double>::infinity();
+  }
   // A height from the ranges is as good as they are (x, y stay the gauge).
   sigma(2) = std::max(sigma(2), start_height_sigma_m);
   return sigma;
