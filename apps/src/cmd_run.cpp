@@ -26,6 +26,7 @@ struct RunCliOptions {
   std::string estimator;
   std::string out;
   std::string stats;
+  std::string covariance;
   bool realtime = false;
   double realtime_speed = 1.0;
   bool quiet = false;
@@ -37,6 +38,34 @@ nlohmann::ordered_json stageJson(const std::vector<double>& ms) {
   j["median"] = med;
   j["p99"] = p99;
   return j;
+}
+
+// One row per trajectory pose: the time and the upper triangle (row by row) of the covariance's
+// position / rotation (right perturbation, rad) / velocity block, the order of StateEstimate.
+void writeCovariances(const std::string& path, const DatasetRunResult& r) {
+  std::ofstream f(path);
+  if (!f) throw Error(path + ": cannot open for writing");
+  const char* names[9] = {"p_x", "p_y", "p_z", "th_x", "th_y", "th_z", "v_x", "v_y", "v_z"};
+  f << "# covariance of each pose in the trajectory: upper triangle of the 9x9 block (position m, "
+       "rotation rad as a right perturbation, velocity m/s); poses without one are left out\n";
+  f << "timestamp_s";
+  for (int i = 0; i < 9; ++i) {
+    for (int j = i; j < 9; ++j) f << ",P_" << names[i] << "_" << names[j];
+  }
+  f << "\n";
+  char buf[64];
+  for (size_t k = 0; k < r.trajectory.size() && k < r.covariances.size(); ++k) {
+    if (!r.covariances[k]) continue;
+    f << formatSeconds(r.trajectory[k].t_ns);
+    for (int i = 0; i < 9; ++i) {
+      for (int j = i; j < 9; ++j) {
+        std::snprintf(buf, sizeof(buf), ",%.9g", (*r.covariances[k])(i, j));
+        f << buf;
+      }
+    }
+    f << "\n";
+  }
+  if (!f) throw Error(path + ": write failed");
 }
 
 int run(const RunCliOptions& o) {
@@ -63,6 +92,7 @@ int run(const RunCliOptions& o) {
     ro.frontend = frontend::FrontendOptions::loadFile(o.frontend_config);
   ro.realtime = o.realtime;
   ro.realtime_speed = o.realtime_speed;
+  ro.covariance = !o.covariance.empty();
   if (!o.quiet) {
     ro.progress = [](size_t done, size_t total, double t_s) {
       if (done % 20 == 0 || done == total) {
@@ -87,10 +117,12 @@ int run(const RunCliOptions& o) {
   std::cerr << "run: " << ds.stereoPairs().size() << " stereo pairs, " << ds.imu().size()
             << " IMU samples, " << ds.ranges().size() << " range samples; estimator "
             << ro.estimator << (ro.estimator_config.empty() ? "" : " (" + ro.estimator_config + ")")
-            << (o.realtime ? ", paced to the recording's clock" : "") << "\n";
+            << (o.realtime ? ", paced to the recording's clock" : "")
+            << (o.covariance.empty() ? "" : "; covariances to " + o.covariance) << "\n";
 
   const DatasetRunResult r = runDataset(ds, rig, ro);
   writeTum(o.out, r.trajectory);
+  if (!o.covariance.empty()) writeCovariances(o.covariance, r);
 
   const double rtf = r.wall_s > 0 ? r.recording_s / r.wall_s : 0.0;
   const auto [fe_med, fe_p99] = medianAndP99(r.frontend_ms);
@@ -128,6 +160,7 @@ int run(const RunCliOptions& o) {
     j["init_t_s"] = r.init_t_s ? nlohmann::ordered_json(*r.init_t_s) : nlohmann::ordered_json();
     j["status_counts"] = r.status_counts;
     j["estimator"] = r.estimator;
+    j["covariance"] = !o.covariance.empty();
     j["frames_total"] = r.frames_total;
     j["frames_waiting_for_imu"] = r.frames_waiting_for_imu;
     j["frames_unreadable"] = r.frames_unreadable;
@@ -178,6 +211,9 @@ Command addRun(CLI::App& app) {
   sub->add_option("--out", o->out, "Trajectory output, TUM (t x y z qx qy qz qw, T_W_B)")
       ->required();
   sub->add_option("--stats", o->stats, "Write run statistics as JSON to this file");
+  sub->add_option("--covariance", o->covariance,
+                  "Write each pose's 9x9 position/rotation/velocity covariance (upper triangle) "
+                  "as CSV to this file; without it the sliding window skips computing it");
   CLI::Option* rt =
       sub->add_flag("--realtime", o->realtime,
                     "Pace the input to the recording's clock and drop (and count) frames that "

@@ -84,6 +84,7 @@ std::unique_ptr<backend::Estimator> makeEstimator(const DatasetRunOptions& o, co
       swo.imu_noise = imu->noise;
       spdlog::info("sliding_window: IMU noise from {}/imu0/sensor.yaml", ds.root());
     }
+    swo.compute_covariance = o.covariance;
     return std::make_unique<backend::SlidingWindowEstimator>(swo, rig);
   }
   return backend::makeBookFilter(o.estimator, ConfigNode::loadFile(o.estimator_config));
@@ -264,6 +265,7 @@ DatasetRunResult runDataset(const AslDataset& ds, const calib::StereoRig& rig,
     if (e.status != StateEstimate::Status::kNotInitialised) {
       if (!r.init_t_s) r.init_t_s = toSeconds(t - t_first);
       r.trajectory.push_back({t, e.T_W_B});
+      if (o.covariance) r.covariances.push_back(e.covariance);
     }
     if (o.progress) o.progress(i + 1, pairs.size(), toSeconds(t - t_first));
   }

@@ -12,6 +12,7 @@
 
 #include "quadvio/calib/rig.hpp"
 #include "quadvio/core/asl_dataset.hpp"
+#include "quadvio/core/state.hpp"
 #include "quadvio/core/trajectory_io.hpp"
 #include "quadvio/frontend/stereo_frontend.hpp"
 
@@ -37,6 +38,10 @@ struct DatasetRunOptions {
   /// samples exist are skipped (counted in frames_waiting_for_imu).
   double gravity_window_s = 0.5;
   int gravity_min_samples = 10;
+  /// Keep each estimate's covariance (DatasetRunResult::covariances). Off: the sliding window
+  /// does not compute it (its `solver.covariance` is overridden by this), ~0.6 ms per frame on
+  /// euroc_v1_01_micro; nothing else run writes uses it.
+  bool covariance = false;
   /// Called after every frame: frames handled so far, total frames, recording time [s].
   std::function<void(size_t, size_t, double)> progress;
 };
@@ -44,16 +49,19 @@ struct DatasetRunOptions {
 struct DatasetRunResult {
   std::string estimator;
   std::vector<StampedPose> trajectory;  ///< T_W_B after each frame once initialised
-  int frames_total = 0;                 ///< stereo pairs in the dataset
-  int frames = 0;                       ///< pairs that went through the frontend
-  int frames_dropped = 0;               ///< --realtime: not processed in time
-  int frames_waiting_for_imu = 0;       ///< skipped before the gravity direction was known
-  int frames_unreadable = 0;            ///< images that did not decode (skipped)
-  double wall_s = 0.0;                  ///< wall time of the whole loop
-  double recording_s = 0.0;             ///< first to last stereo pair
-  std::vector<double> frontend_ms;      ///< per processed frame
-  std::vector<double> backend_ms;  ///< per processed frame: every estimator call since the last
-  std::optional<double> init_t_s;  ///< first initialised estimate, from the first pair
+  /// With DatasetRunOptions::covariance: per trajectory pose, its estimate's covariance (empty
+  /// when the estimator gave none).
+  std::vector<std::optional<StateEstimate::Covariance>> covariances;
+  int frames_total = 0;             ///< stereo pairs in the dataset
+  int frames = 0;                   ///< pairs that went through the frontend
+  int frames_dropped = 0;           ///< --realtime: not processed in time
+  int frames_waiting_for_imu = 0;   ///< skipped before the gravity direction was known
+  int frames_unreadable = 0;        ///< images that did not decode (skipped)
+  double wall_s = 0.0;              ///< wall time of the whole loop
+  double recording_s = 0.0;         ///< first to last stereo pair
+  std::vector<double> frontend_ms;  ///< per processed frame
+  std::vector<double> backend_ms;   ///< per processed frame: every estimator call since the last
+  std::optional<double> init_t_s;   ///< first initialised estimate, from the first pair
   std::map<std::string, int> status_counts;  ///< estimator status after each processed frame
   /// The book VO's status per processed frame (empty for sliding_window, which does not run it).
   std::map<std::string, int> vo_status_counts;

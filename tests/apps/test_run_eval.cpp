@@ -8,6 +8,8 @@
 #include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
+#include <sstream>
+#include <vector>
 
 #include "asl_fixtures.hpp"
 #include "cli_runner.hpp"
@@ -87,8 +89,10 @@ TEST(RunCli, MicroRecordingStandsStillWithEachEstimator) {
     SCOPED_TRACE(est);
     const bool sw = est == "sliding_window";
     const fs::path traj = dir / (est + ".tum"), stats = dir / (est + ".json");
+    const fs::path cov = dir / (est + "_cov.csv");
     const CliResult r = runCli("run --dataset " + microDataset() + " --estimator " + est +
-                               " --out " + traj.string() + " --stats " + stats.string());
+                               " --out " + traj.string() + " --stats " + stats.string() +
+                               (sw ? " --covariance " + cov.string() : ""));
     ASSERT_EQ(r.exit_code, 0) << r.output;
     const auto j = readJson(stats);
     expectStatsKeys(j);
@@ -137,6 +141,31 @@ TEST(RunCli, MicroRecordingStandsStillWithEachEstimator) {
     EXPECT_LT(f.max_dev_m, 0.010);
     EXPECT_LT(f.max_yaw_deg, 0.5);
     EXPECT_LT(max_tilt_deg, 0.5);
+    if (!sw) continue;
+    // The sliding window meets the issue's own targets (measured 0.300 s, 0.91 mm, 0.063 deg).
+    EXPECT_LE(init_t_s, 0.5);
+    EXPECT_LT(f.max_dev_m, 0.003);
+    EXPECT_LT(f.max_yaw_deg, 0.1);
+    // --covariance: one row per pose, the 45 values of the 9x9 block's upper triangle, a
+    // positive diagonal.
+    EXPECT_TRUE(j["covariance"].get<bool>());
+    std::istringstream in(readFile(cov));
+    std::string line;
+    int rows = 0;
+    while (std::getline(in, line)) {
+      if (line.empty() || line[0] == '#' || line.rfind("timestamp_s", 0) == 0) continue;
+      std::vector<double> v;
+      std::stringstream ss(line);
+      for (std::string cell; std::getline(ss, cell, ',');) v.push_back(std::stod(cell));
+      ASSERT_EQ(v.size(), 46u) << line;
+      int k = 1;  // P_0_0 first; each row i starts with its diagonal entry
+      for (int i = 0; i < 9; ++i) {
+        EXPECT_GT(v[k], 0.0) << "row " << rows << " diagonal " << i;
+        k += 9 - i;
+      }
+      ++rows;
+    }
+    EXPECT_EQ(rows, static_cast<int>(poses.size()));
   }
 }
 
