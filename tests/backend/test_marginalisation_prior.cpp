@@ -5,6 +5,7 @@
 
 #include <memory>
 #include <random>
+#include <utility>
 
 #include "backend_test_util.hpp"
 #include "quadvio/backend/factors/marginalisation_prior.hpp"
@@ -47,24 +48,20 @@ Eigen::MatrixXd randomWindowJacobian(std::mt19937_64& rng, int dense, int points
   return J;
 }
 
-TEST(MarginalisationPrior, PointEliminationEqualsTheDenseSchurComplement) {
-  std::mt19937_64 rng(61);
-  const int dense = 45, points = 40;
-  const Eigen::MatrixXd J = randomWindowJacobian(rng, dense, points);
-  Eigen::VectorXd r(J.rows());
-  for (int i = 0; i < r.size(); ++i) r[i] = std::normal_distribution<double>(0, 1)(rng);
-  const Eigen::MatrixXd H = J.transpose() * J;
-  const Eigen::VectorXd g = J.transpose() * r;
-  const InformationSystem s = eliminatePointBlocks(H.sparseView(), g, dense);
-  // Dense reference: H_dd - H_dp H_pp^-1 H_pd.
-  const int m = 3 * points;
+// Dense reference: H_dd - H_dp H_pp^-1 H_pd and its gradient.
+std::pair<Eigen::MatrixXd, Eigen::VectorXd> denseSchurComplement(const Eigen::MatrixXd& H,
+                                                                 const Eigen::VectorXd& g,
+                                                                 int dense) {
+  const int m = static_cast<int>(H.rows()) - dense;
   const Eigen::MatrixXd Hpp_inv = H.bottomRightCorner(m, m).inverse();
-  const Eigen::MatrixXd ref_H = H.topLeftCorner(dense, dense) -
-                                H.topRightCorner(dense, m) * Hpp_inv * H.bottomLeftCorner(m, dense);
-  const Eigen::VectorXd ref_g = g.head(dense) - H.topRightCorner(dense, m) * Hpp_inv * g.tail(m);
-  EXPECT_LT(relativeError(s.H, ref_H), 1e-10);
-  EXPECT_LT(relativeError(s.g, ref_g), 1e-10);
-  // The same straight from J (row-compressed), as the window calls it.
+  return {H.topLeftCorner(dense, dense) -
+              H.topRightCorner(dense, m) * Hpp_inv * H.bottomLeftCorner(m, dense),
+          g.head(dense) - H.topRightCorner(dense, m) * Hpp_inv * g.tail(m)};
+}
+
+// eliminatePointBlocksFromJacobian on J's nonzeros, row-compressed as the window passes them.
+InformationSystem eliminateFromDenseJacobian(const Eigen::MatrixXd& J, const Eigen::VectorXd& r,
+                                             int dense) {
   std::vector<int> row_start = {0}, cols;
   std::vector<double> values;
   for (int i = 0; i < J.rows(); ++i) {
@@ -76,8 +73,24 @@ TEST(MarginalisationPrior, PointEliminationEqualsTheDenseSchurComplement) {
     }
     row_start.push_back(static_cast<int>(cols.size()));
   }
-  const InformationSystem sj = eliminatePointBlocksFromJacobian(static_cast<int>(J.cols()),
-                                                                row_start, cols, values, r, dense);
+  return eliminatePointBlocksFromJacobian(static_cast<int>(J.cols()), row_start, cols, values, r,
+                                          dense);
+}
+
+TEST(MarginalisationPrior, PointEliminationEqualsTheDenseSchurComplement) {
+  std::mt19937_64 rng(61);
+  const int dense = 45, points = 40;
+  const Eigen::MatrixXd J = randomWindowJacobian(rng, dense, points);
+  Eigen::VectorXd r(J.rows());
+  for (int i = 0; i < r.size(); ++i) r[i] = std::normal_distribution<double>(0, 1)(rng);
+  const Eigen::MatrixXd H = J.transpose() * J;
+  const Eigen::VectorXd g = J.transpose() * r;
+  const InformationSystem s = eliminatePointBlocks(H.sparseView(), g, dense);
+  const auto [ref_H, ref_g] = denseSchurComplement(H, g, dense);
+  EXPECT_LT(relativeError(s.H, ref_H), 1e-10);
+  EXPECT_LT(relativeError(s.g, ref_g), 1e-10);
+  // The same straight from J (row-compressed), as the window calls it.
+  const InformationSystem sj = eliminateFromDenseJacobian(J, r, dense);
   EXPECT_LT(relativeError(sj.H, ref_H), 1e-10);
   EXPECT_LT(relativeError(sj.g, ref_g), 1e-10);
   // The marginal covariance of the states is the inverse of the reduced system.
@@ -117,24 +130,8 @@ TEST(MarginalisationPrior, PoseBlockPathEqualsTheDenseSchurComplement) {
   for (int i = 0; i < r.size(); ++i) r[i] = n(rng);
   const Eigen::MatrixXd H = J.transpose() * J;
   const Eigen::VectorXd g = J.transpose() * r;
-  const int m = 3 * points;
-  const Eigen::MatrixXd Hpp_inv = H.bottomRightCorner(m, m).inverse();
-  const Eigen::MatrixXd ref_H = H.topLeftCorner(dense, dense) -
-                                H.topRightCorner(dense, m) * Hpp_inv * H.bottomLeftCorner(m, dense);
-  const Eigen::VectorXd ref_g = g.head(dense) - H.topRightCorner(dense, m) * Hpp_inv * g.tail(m);
-  std::vector<int> row_start = {0}, col_idx;
-  std::vector<double> values;
-  for (int i = 0; i < J.rows(); ++i) {
-    for (int c = 0; c < J.cols(); ++c) {
-      if (J(i, c) != 0.0) {
-        col_idx.push_back(c);
-        values.push_back(J(i, c));
-      }
-    }
-    row_start.push_back(static_cast<int>(col_idx.size()));
-  }
-  const InformationSystem sj =
-      eliminatePointBlocksFromJacobian(cols, row_start, col_idx, values, r, dense);
+  const auto [ref_H, ref_g] = denseSchurComplement(H, g, dense);
+  const InformationSystem sj = eliminateFromDenseJacobian(J, r, dense);
   EXPECT_LT(relativeError(sj.H, ref_H), 1e-10);
   EXPECT_LT(relativeError(sj.g, ref_g), 1e-10);
 }
