@@ -92,12 +92,21 @@ void runUpdates(benchmark::State& state, bool covariance, SchurSolver solver,
       } else if (const auto* r = std::get_if<RangeSample>(&events[i])) {
         est.addRange(*r);
       } else {
+        const int processed = est.stats().frames_processed;
         est.addTracks(std::get<FrameTracks>(events[i]));
-        // The frame is processed once the next IMU sample arrives.
-        for (++i; i < events.size() && !std::holds_alternative<ImuSample>(events[i]); ++i) {
-          if (const auto* r2 = std::get_if<RangeSample>(&events[i])) est.addRange(*r2);
+        // The frame is processed once an IMU sample at or after its time arrives (the next one
+        // can be older: the frame's stamp falls between samples). Feeding until then makes one
+        // call one update; stopping at the first sample made some calls hold two updates and
+        // others none (the p90 was twice the median).
+        for (++i; i < events.size() && est.stats().frames_processed == processed; ++i) {
+          if (const auto* s2 = std::get_if<ImuSample>(&events[i])) {
+            est.addImu(*s2);
+          } else if (const auto* r2 = std::get_if<RangeSample>(&events[i])) {
+            est.addRange(*r2);
+          } else {
+            est.addTracks(std::get<FrameTracks>(events[i]));
+          }
         }
-        if (i < events.size()) est.addImu(std::get<ImuSample>(events[i++]));
         return true;
       }
     }
