@@ -8,12 +8,20 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
-#include <functional>
 #include <memory>
 
 #include "quadvio/core/error.hpp"
 
 namespace quadvio {
+
+namespace {
+
+std::uint32_t be32(const unsigned char* p) {
+  return (static_cast<std::uint32_t>(p[0]) << 24) | (static_cast<std::uint32_t>(p[1]) << 16) |
+         (static_cast<std::uint32_t>(p[2]) << 8) | static_cast<std::uint32_t>(p[3]);
+}
+
+}  // namespace
 
 bool readPngSize(const std::string& path, int* width, int* height, std::string* error) {
   std::ifstream in(path, std::ios::binary);
@@ -36,11 +44,7 @@ bool readPngSize(const std::string& path, int* width, int* height, std::string* 
     if (error) *error = "damaged PNG header (no IHDR chunk)";
     return false;
   }
-  auto be32 = [&](int o) {
-    return (static_cast<std::uint32_t>(h[o]) << 24) | (static_cast<std::uint32_t>(h[o + 1]) << 16) |
-           (static_cast<std::uint32_t>(h[o + 2]) << 8) | static_cast<std::uint32_t>(h[o + 3]);
-  };
-  const std::uint32_t w = be32(16), hh = be32(20);
+  const std::uint32_t w = be32(h.data() + 16), hh = be32(h.data() + 20);
   if (w == 0 || hh == 0 || w > 100000 || hh > 100000) {
     if (error) *error = "implausible PNG size " + std::to_string(w) + "x" + std::to_string(hh);
     return false;
@@ -51,11 +55,6 @@ bool readPngSize(const std::string& path, int* width, int* height, std::string* 
 }
 
 namespace {
-
-std::uint32_t be32(const unsigned char* p) {
-  return (static_cast<std::uint32_t>(p[0]) << 24) | (static_cast<std::uint32_t>(p[1]) << 16) |
-         (static_cast<std::uint32_t>(p[2]) << 8) | static_cast<std::uint32_t>(p[3]);
-}
 
 bool readWholeFile(const std::string& path, std::vector<unsigned char>* bytes) {
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
@@ -74,10 +73,9 @@ bool readWholeFile(const std::string& path, std::vector<unsigned char>* bytes) {
 // samples to gray (gAMA, iCCP, cHRM, sBIT, tRNS) or any critical chunk besides IHDR/IDAT/IEND also
 // send the file to libpng. sRGB (what our writer and the sim's datasets carry) is the simplified
 // API's 8-bit output space: no conversion.
-bool decodeGray8(const std::vector<unsigned char>& file, std::vector<unsigned char>* joined,
-                 std::vector<unsigned char>* raw,
-                 const std::function<std::shared_ptr<std::vector<std::uint8_t>>(size_t)>& buffer,
-                 GrayImage* out) {
+// On success `raw` holds h rows of a filter byte and w samples.
+bool inflateGray8(const std::vector<unsigned char>& file, std::vector<unsigned char>* joined,
+                  std::vector<unsigned char>* raw, size_t* w_out, size_t* h_out) {
   static constexpr unsigned char kSignature[8] = {137, 80, 78, 71, 13, 10, 26, 10};
   if (file.size() < 8 + 25 + 12 || std::memcmp(file.data(), kSignature, 8) != 0) return false;
   std::uint32_t width = 0, height = 0;
@@ -131,11 +129,8 @@ bool decodeGray8(const std::vector<unsigned char>& file, std::vector<unsigned ch
   if (libdeflate_zlib_decompress(inflater.get(), z, z_len, raw->data(), raw->size(), nullptr) !=
       LIBDEFLATE_SUCCESS)
     return false;
-  std::shared_ptr<std::vector<std::uint8_t>> pixels = buffer(w * h);
-  if (!unfilterPngGray8(raw->data(), w, h, pixels->data())) return false;
-  out->width = static_cast<int>(w);
-  out->height = static_cast<int>(h);
-  out->pixels = std::move(pixels);
+  *w_out = w;
+  *h_out = h;
   return true;
 }
 
@@ -155,15 +150,22 @@ std::shared_ptr<std::vector<std::uint8_t>> PngGrayReader::buffer(size_t size) {
 }
 
 std::optional<GrayImage> PngGrayReader::readFast(const std::string& path) {
+  size_t w = 0, h = 0;
+  if (!readWholeFile(path, &file_) || !inflateGray8(file_, &joined_, &raw_, &w, &h)) {
+    return std::nullopt;
+  }
+  std::shared_ptr<std::vector<std::uint8_t>> pixels = buffer(w * h);
+  if (!unfilterPngGray8(raw_.data(), w, h, pixels->data())) return std::nullopt;
   GrayImage img;
-  const auto buffer = [this](size_t n) { return this->buffer(n); };
-  if (readWholeFile(path, &file_) && decodeGray8(file_, &joined_, &raw_, buffer, &img)) return img;
-  return std::nullopt;
+  img.width = static_cast<int>(w);
+  img.height = static_cast<int>(h);
+  img.pixels = std::move(pixels);
+  return img;
 }
 
 GrayImage PngGrayReader::read(const std::string& path) {
   if (auto fast = readFast(path)) return std::move(*fast);
-  return readPngGrayLibpng(path);
+  return readPngGray(path);
 }
 
 std::optional<GrayImage> readPngGrayFast(const std::string& path) {
@@ -171,10 +173,6 @@ std::optional<GrayImage> readPngGrayFast(const std::string& path) {
 }
 
 GrayImage readPngGray(const std::string& path) {
-  return PngGrayReader().read(path);
-}
-
-GrayImage readPngGrayLibpng(const std::string& path) {
   png_image image;
   std::memset(&image, 0, sizeof(image));
   image.version = PNG_IMAGE_VERSION;

@@ -1,6 +1,7 @@
 // PNG decoding of one real EuRoC image (752x480, 8-bit gray, stored uncompressed with Paeth and
-// Average rows): readPngGray's fast path against libpng's simplified API, and the fast path on a
-// zlib-compressed file (our writer, as in the sim's datasets).
+// Average rows): PngGrayReader's fast path against libpng's simplified API (readPngGray), the
+// fast path one-shot, and the reader on a zlib-compressed file (our writer, as in the sim's
+// datasets).
 // Run on one core: taskset -c 1 build/bench/bench_image_io
 #include <benchmark/benchmark.h>
 
@@ -27,17 +28,18 @@ void BM_PngGrayReader(benchmark::State& state) {
 }
 BENCHMARK(BM_PngGrayReader)->Unit(benchmark::kMillisecond);
 
-void BM_ReadPngGray(benchmark::State& state) {
+// The fast path without a reader: fresh buffers every time (why readPngGray stays libpng).
+void BM_ReadPngGrayFastOneShot(benchmark::State& state) {
+  const std::string path = eurocImage();
+  for (auto _ : state) benchmark::DoNotOptimize(readPngGrayFast(path));
+}
+BENCHMARK(BM_ReadPngGrayFastOneShot)->Unit(benchmark::kMillisecond);
+
+void BM_ReadPngGray(benchmark::State& state) {  // libpng
   const std::string path = eurocImage();
   for (auto _ : state) benchmark::DoNotOptimize(readPngGray(path));
 }
 BENCHMARK(BM_ReadPngGray)->Unit(benchmark::kMillisecond);
-
-void BM_ReadPngGrayLibpng(benchmark::State& state) {
-  const std::string path = eurocImage();
-  for (auto _ : state) benchmark::DoNotOptimize(readPngGrayLibpng(path));
-}
-BENCHMARK(BM_ReadPngGrayLibpng)->Unit(benchmark::kMillisecond);
 
 void BM_ReadPngGrayCompressed(benchmark::State& state) {
   const GrayImage img = readPngGray(eurocImage());

@@ -71,7 +71,7 @@ TEST(ImageIo, FastPathMatchesLibpngOnEurocImages) {
   for (size_t i = 0; i < files.size(); i += 3) {
     const auto fast = readPngGrayFast(files[i]);
     ASSERT_TRUE(fast.has_value()) << files[i];
-    const GrayImage ref = readPngGrayLibpng(files[i]);
+    const GrayImage ref = readPngGray(files[i]);  // libpng
     ASSERT_EQ(fast->width, ref.width);
     ASSERT_EQ(fast->height, ref.height);
     ASSERT_EQ(*fast->pixels, *ref.pixels) << files[i];
@@ -80,14 +80,15 @@ TEST(ImageIo, FastPathMatchesLibpngOnEurocImages) {
 
 // OpenCV's sample PNGs: zlib-compressed 8-bit gray ones go through the fast path (several IDAT
 // chunks, all five filters); 1-bit, colour and gamma-tagged ones through libpng. Either way
-// readPngGray gives libpng's pixels.
-TEST(ImageIo, ReadPngGrayMatchesLibpngOnOpencvSamples) {
+// the reader gives libpng's pixels.
+TEST(ImageIo, ReaderMatchesLibpngOnOpencvSamples) {
   const std::string dir = quadvio::test::opencvSamples();
   QUADVIO_REQUIRE_DATA(dir + "/aloeGT.png");
   int fast_count = 0, fallback_count = 0;
+  PngGrayReader reader;
   for (const std::string& f : pngsIn(dir)) {
-    const GrayImage ref = readPngGrayLibpng(f);
-    const GrayImage img = readPngGray(f);
+    const GrayImage ref = readPngGray(f);  // libpng
+    const GrayImage img = reader.read(f);
     ASSERT_EQ(img.width, ref.width) << f;
     ASSERT_EQ(img.height, ref.height) << f;
     ASSERT_EQ(*img.pixels, *ref.pixels) << f;
@@ -143,11 +144,12 @@ TEST(ImageIo, DamagedFilesFailThroughLibpngWithTheFileName) {
   flipped[bytes.size() - 20] = static_cast<char>(flipped[bytes.size() - 20] ^ 0x40);  // in IDAT
   quadvio::test::writeFile(dir / "crc.png", flipped);
   quadvio::test::writeFile(dir / "short.png", bytes.substr(0, bytes.size() / 2));
+  PngGrayReader reader;
   for (const char* name : {"crc.png", "short.png"}) {
     const std::string path = (dir / name).string();
     EXPECT_FALSE(readPngGrayFast(path).has_value()) << name;
     try {
-      readPngGray(path);
+      reader.read(path);
       ADD_FAILURE() << name << " decoded";
     } catch (const DatasetError& e) {
       EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();

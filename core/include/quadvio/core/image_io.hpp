@@ -16,25 +16,26 @@ namespace quadvio {
 /// the file is missing, is not a PNG, or its header is damaged.
 bool readPngSize(const std::string& path, int* width, int* height, std::string* error);
 
-/// Decodes a PNG (any colour type and bit depth) to 8-bit gray. Throws DatasetError naming the
-/// file when it cannot be read or decoded. 8-bit gray, non-interlaced files (what ASL datasets
-/// hold) take a fast path (libdeflate and our unfiltering, ~4x faster on EuRoC's images); every
-/// other file, and any file the fast path finds damaged, goes to libpng: same pixels, libpng's
-/// error messages.
+/// Decodes a PNG (any colour type and bit depth) to 8-bit gray through libpng's simplified API.
+/// Throws DatasetError naming the file when it cannot be read or decoded. For a stream of images
+/// (a dataset's) use a PngGrayReader: its fast path is ~2x faster once its buffers are warm, and
+/// a one-shot use of it is slower than libpng (fresh pages: 5.8 against 2.1 ms, bench_image_io).
 GrayImage readPngGray(const std::string& path);
 
-/// The fast path alone: nullopt when the file is not 8-bit gray and non-interlaced, carries a chunk
-/// that changes the gray mapping, or is damaged (missing, truncated, CRC or zlib error).
+/// The fast path alone, one-shot: nullopt when the file is not 8-bit gray and non-interlaced,
+/// carries a chunk that may change the gray mapping, or is damaged (missing, truncated, CRC or
+/// zlib error).
 std::optional<GrayImage> readPngGrayFast(const std::string& path);
 
-/// readPngGray with buffers kept between images: the file's bytes, the inflated rows, and the
+/// readPngGray for a stream of images. 8-bit gray, non-interlaced files (what ASL datasets hold)
+/// take a fast path: libdeflate inflates, png_unfilter.cpp reverses the row filters; every other
+/// file, and any file the fast path finds damaged, goes to readPngGray (same pixels, libpng's
+/// error messages). Buffers are kept between images: the file's bytes, the inflated rows, and the
 /// pixel buffers of images the caller has released (a small pool; a buffer is reused once no
-/// GrayImage refers to it). Fresh ~360 KB allocations per EuRoC image are fresh pages, and their
-/// faults cost more than the decoding (measured: 5.8 ms per image one-shot against 1.2 ms with a
-/// reader, bench_image_io). One reader per thread.
+/// GrayImage refers to it). One reader per thread.
 class PngGrayReader {
  public:
-  GrayImage read(const std::string& path);                     ///< as readPngGray
+  GrayImage read(const std::string& path);
   std::optional<GrayImage> readFast(const std::string& path);  ///< as readPngGrayFast
 
  private:
@@ -43,10 +44,6 @@ class PngGrayReader {
   std::vector<unsigned char> file_, joined_, raw_;
   std::vector<std::shared_ptr<std::vector<std::uint8_t>>> pool_;
 };
-
-/// readPngGray through libpng's simplified API only (the reference the fast path is tested
-/// against).
-GrayImage readPngGrayLibpng(const std::string& path);
 
 /// Reverses the PNG row filters (spec section 9) of h rows of 8-bit one-sample pixels: `raw` holds
 /// h rows of a filter-type byte and w bytes, `out` receives w*h bytes. False for a filter type
