@@ -1,6 +1,7 @@
 quadvio_module(core
   SOURCES
     src/asl_dataset.cpp
+    src/allocator.cpp
     src/asl_writer.cpp
     src/config.cpp
     src/csv.cpp

@@ -8,10 +8,13 @@
 #include <opencv2/core/utility.hpp>
 
 #include "commands.hpp"
+#include "quadvio/core/allocator.hpp"
 #include "quadvio/core/error.hpp"
 #include "quadvio/version.hpp"
 
 int main(int argc, char** argv) {
+  // Freed memory stays in the process between estimator updates (core/allocator.hpp says why).
+  quadvio::configureAllocatorForSteadyState();
   // One core per run: OpenCV's own thread pool off (speed figures are single-core, and
   // `compare --jobs J` runs J threads of its own).
   cv::setNumThreads(1);

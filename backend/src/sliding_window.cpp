@@ -26,7 +26,7 @@ ImuPreintegration SlidingWindowEstimator::Impl::preintegrate(Timestamp t0, Times
 
 void SlidingWindowEstimator::Impl::attachRange(State& s, const RangeSample& r) {
   if (r.t_ns - s.t_ns > fromSeconds(o.range_max_propagation_s)) return;
-  RangeAttachment ra{r, std::nullopt};
+  RangeAttachment ra{r, std::nullopt, nullptr};
   SE3 T_W_B_t = poseFromBlock(s.pose);
   if (r.t_ns > s.t_ns) {
     ra.to_range = preintegrate(s.t_ns, r.t_ns, biasOf(s));

@@ -27,9 +27,13 @@
 
 namespace quadvio::backend::sliding_window_detail {
 
+// The factors of measurements that never change (a pixel, a range and its IMU span) are made
+// once and kept with the measurement for every update's problem (which does not own them), so
+// that an update does not allocate and copy thousands of cost functions.
 struct RangeAttachment {
   RangeSample sample;
   std::optional<ImuPreintegration> to_range;  // empty when the range is at the state's time
+  std::shared_ptr<ceres::CostFunction> factor;  // made by the first build that uses it
 };
 
 struct State {
@@ -48,6 +52,7 @@ struct State {
 
 struct Observation {
   std::optional<Eigen::Vector2d> left, right;
+  std::shared_ptr<ceres::CostFunction> factor[2];  // left, right; made by the first build
 };
 
 struct Landmark {
@@ -163,6 +168,7 @@ struct SlidingWindowEstimator::Impl {
   std::map<std::uint64_t, Landmark> landmarks;
   std::optional<MarginalisationPrior> prior;
   std::vector<std::uint64_t> prior_uids;  // the prior's states, in its order
+  std::shared_ptr<ceres::CostFunction> prior_factor;  // of `prior`; reset when it changes
   // The static start's gravity measurement on the first keyframe (until it is marginalised).
   std::optional<std::pair<std::uint64_t, sliding_window_detail::StaticGravityResidual>>
       static_gravity;
@@ -181,6 +187,9 @@ struct SlidingWindowEstimator::Impl {
     bool removed = false;
   };
   struct Built {
+    // The factors made for this update only (IMU, bias, zero velocity, ...); declared before
+    // the problem, which points at them, so that they outlive it.
+    std::vector<std::unique_ptr<ceres::CostFunction>> owned;
     std::unique_ptr<ceres::Problem> problem;
     std::vector<Record> records;
     std::vector<std::uint64_t> landmark_ids;  // in the problem, in order
@@ -193,7 +202,6 @@ struct SlidingWindowEstimator::Impl {
   void solve(Built* b);
   void removeOutliers(Built* b);
   bool constrained(const Landmark& l) const;
-  bool inFront(const State& s, const Landmark& l, int cam) const;
   /// Parameter blocks in windowHessian()'s order: states (pose, vel, bias) then landmarks.
   std::vector<double*> parameterOrder(const Built& b);
 

@@ -339,6 +339,7 @@ void SlidingWindowEstimator::Impl::startWindow(Timestamp t_ns, const NavState& x
   p.J = info_sqrt;
   p.r0 = Eigen::VectorXd::Zero(kStateTangentSize);
   prior = p;
+  prior_factor.reset();
   prior_uids = {s->uid};
   if (pending_static_gravity) static_gravity.emplace(s->uid, *pending_static_gravity);
   pending_static_gravity.reset();

@@ -112,6 +112,7 @@ void SlidingWindowEstimator::Impl::marginaliseOldest(Built* b) {
   for (State* s : keep) prior_uids.push_back(s->uid);
   b->problem.reset();  // it points at blocks that are about to go
   prior = p;
+  prior_factor.reset();
   for (auto lid : marg_landmarks) landmarks.erase(lid);
   removeStateObservations(x0.uid);
   if (static_gravity && static_gravity->first == x0.uid)

@@ -4,6 +4,7 @@
 #include <ceres/crs_matrix.h>
 
 #include <algorithm>
+#include <array>
 
 #include "quadvio/backend/factors/bias_random_walk_factor.hpp"
 #include "quadvio/backend/factors/imu_factor.hpp"
@@ -17,12 +18,6 @@ namespace quadvio::backend {
 
 using namespace sliding_window_detail;
 
-bool SlidingWindowEstimator::Impl::inFront(const State& s, const Landmark& l, int cam) const {
-  const SE3 T_B_C = cam == 0 ? rig.T_B_C0 : rig.T_B_C1();
-  const Vec3 p_C = (poseFromBlock(s.pose) * T_B_C).inverse() * Eigen::Map<const Vec3>(l.p_W);
-  return p_C.z() > o.min_depth_m * 0.5;
-}
-
 // A landmark enters the problem once two states observe it: a single state's stereo pair fixes
 // the point relative to that state and adds no information on any state (its one redundant
 // coordinate is the epipolar constraint of the fixed rig), so it would only cost time.
@@ -32,10 +27,17 @@ bool SlidingWindowEstimator::Impl::constrained(const Landmark& l) const {
 
 SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const BuildSelection& sel) {
   Built b;
+  const auto own = [&b](ceres::CostFunction* f) {
+    b.owned.emplace_back(f);
+    return f;
+  };
   ceres::Problem::Options po;
   po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  po.enable_fast_removal = true;  // outlier observations leave the problem after the solve
+  po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;  // Built::owned or the measurements
+  // No fast removal: its per-block hash sets cost more to fill (every residual, every update)
+  // than the O(residuals) scans of the few outlier removals after the solve.
+  po.enable_fast_removal = false;
   b.problem = std::make_unique<ceres::Problem>(po);
   static_assert(kPoseAmbientSize == 7);
   for (auto& s : states) {
@@ -47,11 +49,11 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
   for (size_t k = 0; k + 1 < states.size(); ++k) {
     State& a = *states[k];
     State& c = *states[k + 1];
-    auto id = b.problem->AddResidualBlock(ImuFactor::Create(*a.to_next), nullptr, a.pose, a.vel,
-                                          a.bias, c.pose, c.vel);
+    auto id = b.problem->AddResidualBlock(own(ImuFactor::Create(*a.to_next)), nullptr, a.pose,
+                                          a.vel, a.bias, c.pose, c.vel);
     b.records.push_back({id, {a.uid, c.uid}, std::nullopt, -1, false, false});
     auto id2 = b.problem->AddResidualBlock(
-        BiasRandomWalkFactor::Create(o.imu_noise, toSeconds(c.t_ns - a.t_ns)), nullptr, a.bias,
+        own(BiasRandomWalkFactor::Create(o.imu_noise, toSeconds(c.t_ns - a.t_ns))), nullptr, a.bias,
         c.bias);
     b.records.push_back({id2, {a.uid, c.uid}, std::nullopt, -1, false, false});
   }
@@ -59,31 +61,30 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
   stats.num_range_factors = 0;
   for (auto& s : states) {
     if (sel.range && o.use_range) {
-      for (const auto& ra : s->ranges) {
-        ceres::ResidualBlockId id;
-        if (ra.to_range) {
-          id = b.problem->AddResidualBlock(
-              PropagatedRangeFactor::Create(ra.sample, 1.0 / o.range.sigma_m, o.T_B_U,
-                                            *ra.to_range),
-              range_loss.get(), s->pose, s->vel, s->bias);
-        } else {
-          id = b.problem->AddResidualBlock(
-              RangeFactor::Create(ra.sample, 1.0 / o.range.sigma_m, o.T_B_U), range_loss.get(),
-              s->pose);
+      for (auto& ra : s->ranges) {
+        if (!ra.factor) {
+          ra.factor.reset(ra.to_range
+                              ? static_cast<ceres::CostFunction*>(PropagatedRangeFactor::Create(
+                                    ra.sample, 1.0 / o.range.sigma_m, o.T_B_U, *ra.to_range))
+                              : RangeFactor::Create(ra.sample, 1.0 / o.range.sigma_m, o.T_B_U));
         }
+        const ceres::ResidualBlockId id =
+            ra.to_range ? b.problem->AddResidualBlock(ra.factor.get(), range_loss.get(), s->pose,
+                                                      s->vel, s->bias)
+                        : b.problem->AddResidualBlock(ra.factor.get(), range_loss.get(), s->pose);
         b.records.push_back({id, {s->uid}, std::nullopt, -1, false, false});
         ++stats.num_range_factors;
       }
     }
     if (sel.zero_velocity && o.zero_velocity && s->zero_velocity) {
-      auto id = b.problem->AddResidualBlock(ZeroVelocityFactor::Create(o.zero_velocity_sigma_m_s),
-                                            nullptr, s->vel);
+      auto id = b.problem->AddResidualBlock(
+          own(ZeroVelocityFactor::Create(o.zero_velocity_sigma_m_s)), nullptr, s->vel);
       b.records.push_back({id, {s->uid}, std::nullopt, -1, false, false});
       State* ref = s->still_since_uid ? stateByUid(*s->still_since_uid) : nullptr;
       if (ref != nullptr && o.standstill_pose_sigma_m > 0.0) {
         auto id2 = b.problem->AddResidualBlock(
-            new ceres::AutoDiffCostFunction<NoMotionResidual, 6, 7, 7>(new NoMotionResidual{
-                1.0 / o.standstill_pose_sigma_m, 1.0 / o.standstill_rotation_sigma_rad}),
+            own(new ceres::AutoDiffCostFunction<NoMotionResidual, 6, 7, 7>(new NoMotionResidual{
+                1.0 / o.standstill_pose_sigma_m, 1.0 / o.standstill_rotation_sigma_rad})),
             nullptr, ref->pose, s->pose);
         b.records.push_back({id2, {ref->uid, s->uid}, std::nullopt, -1, false, false});
       }
@@ -93,8 +94,8 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
   if (sel.prior && static_gravity) {
     if (State* s0 = stateByUid(static_gravity->first)) {
       auto id = b.problem->AddResidualBlock(
-          new ceres::AutoDiffCostFunction<StaticGravityResidual, 3, 7, 6>(
-              new StaticGravityResidual(static_gravity->second)),
+          own(new ceres::AutoDiffCostFunction<StaticGravityResidual, 3, 7, 6>(
+              new StaticGravityResidual(static_gravity->second))),
           nullptr, s0->pose, s0->bias);
       b.records.push_back({id, {s0->uid}, std::nullopt, -1, false, false});
     }
@@ -112,8 +113,8 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
       blocks.push_back(s->vel);
       blocks.push_back(s->bias);
     }
-    auto id =
-        b.problem->AddResidualBlock(MarginalisationPriorFactor::Create(*prior), nullptr, blocks);
+    if (!prior_factor) prior_factor.reset(MarginalisationPriorFactor::Create(*prior));
+    auto id = b.problem->AddResidualBlock(prior_factor.get(), nullptr, blocks);
     b.records.push_back({id, prior_uids, std::nullopt, -1, true, false});
   }
   // Reprojections: landmarks seen by two states or more, at most max_landmarks of them (the
@@ -130,21 +131,39 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
             [](const auto& a, const auto& c) { return a.second < c.second; });
   const Eigen::Matrix2d S = reprojectionSqrtInformation(o.pixel_sigma_px);
   const SE3 T_B_C[2] = {rig.T_B_C0, rig.T_B_C1()};
+  // Each state's cameras (T_C_W) once, for the in-front test of its observations.
+  std::vector<std::pair<State*, std::array<SE3, 2>>> cams;
+  for (auto& st : states) {
+    const SE3 T_W_B = poseFromBlock(st->pose);
+    cams.push_back({st.get(), {(T_W_B * T_B_C[0]).inverse(), (T_W_B * T_B_C[1]).inverse()}});
+  }
+  const auto camsOf = [&cams](std::uint64_t uid) -> const auto& {
+    for (const auto& c : cams) {
+      if (c.first->uid == uid) return c;
+    }
+    throw Error("SlidingWindowEstimator: an observation of state " + std::to_string(uid) +
+                ", which is not in the window");
+  };
   stats.num_reprojection_residuals = 0;
   for (const auto& cand : candidates) {
     const std::uint64_t lid = cand.second;
     Landmark& l = landmarks.at(lid);
     bool added = false;
-    for (const auto& [uid, ob] : l.obs) {
-      State* s = stateByUid(uid);
+    const Eigen::Map<const Vec3> p_W(l.p_W);
+    for (auto& [uid, ob] : l.obs) {
+      const auto& [s, T_C_W] = camsOf(uid);
       for (int cam = 0; cam < 2; ++cam) {
         const auto& px = cam == 0 ? ob.left : ob.right;
-        if (!px || !inFront(*s, l, cam)) continue;
+        // In front of the camera by half the smallest triangulated depth.
+        if (!px || !((T_C_W[cam] * p_W).z() > o.min_depth_m * 0.5)) continue;
         if (!added) b.problem->AddParameterBlock(l.p_W, 3);
         added = true;
-        auto id = b.problem->AddResidualBlock(
-            ReprojectionFactor::Create(cam == 0 ? rig.cam0 : rig.cam1, T_B_C[cam], *px, S),
-            visual_loss.get(), s->pose, l.p_W);
+        if (!ob.factor[cam]) {
+          ob.factor[cam].reset(
+              ReprojectionFactor::Create(cam == 0 ? rig.cam0 : rig.cam1, T_B_C[cam], *px, S));
+        }
+        auto id =
+            b.problem->AddResidualBlock(ob.factor[cam].get(), visual_loss.get(), s->pose, l.p_W);
         b.records.push_back({id, {uid}, lid, cam, false, false});
         ++stats.num_reprojection_residuals;
       }
@@ -222,6 +241,7 @@ void SlidingWindowEstimator::Impl::removeOutliers(Built* b) {
     b->problem->RemoveResidualBlock(r.id);
     r.removed = true;
     px.reset();
+    ob->second.factor[r.cam].reset();
     if (!ob->second.left && !ob->second.right) l.obs.erase(ob);
     remaining.emplace(*r.landmark, 0);
   }

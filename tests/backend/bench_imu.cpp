@@ -11,6 +11,8 @@
 #include "quadvio/backend/factors/range_factor.hpp"
 #include "quadvio/backend/imu_preintegration.hpp"
 
+#include "bench_main.hpp"
+
 namespace {
 
 using namespace quadvio;
@@ -110,4 +112,4 @@ BENCHMARK(BM_RangeFactor);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+QUADVIO_BENCHMARK_MAIN()

@@ -22,6 +22,8 @@
 #include "quadvio/sim/scene.hpp"
 #include "quadvio/sim/trajectory_spline.hpp"
 
+#include "bench_main.hpp"
+
 namespace {
 
 using namespace quadvio;
@@ -197,4 +199,4 @@ BENCHMARK(BM_SlidingWindowUpdate_IterativeSchur)
 
 }  // namespace
 
-BENCHMARK_MAIN();
+QUADVIO_BENCHMARK_MAIN()

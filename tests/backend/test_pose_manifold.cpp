@@ -76,5 +76,31 @@ TEST(PoseManifold, MinusJacobianIgnoresQuaternionScale) {
   EXPECT_LT((poseMinusJacobian(x.data()) * radial).norm(), 1e-14);
 }
 
+TEST(PoseManifold, TangentToAmbientEqualsTheMinusJacobianProduct) {
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> n(0.0, 1.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    const Eigen::VectorXd x = block(randomPose(rng));
+    Eigen::Matrix<double, 2, 6> J2;
+    Eigen::Matrix<double, 1, 6> J1;
+    for (int k = 0; k < 6; ++k) {
+      J1(0, k) = n(rng);
+      J2(0, k) = n(rng);
+      J2(1, k) = n(rng);
+    }
+    Eigen::Matrix<double, 2, 7, Eigen::RowMajor> A2;
+    Eigen::Matrix<double, 1, 7, Eigen::RowMajor> A1;
+    poseTangentToAmbient(J2, x.data(), A2.data());
+    poseTangentToAmbient(J1, x.data(), A1.data());
+    const Eigen::Matrix<double, 6, 7, Eigen::RowMajor> M = poseMinusJacobian(x.data());
+    EXPECT_LT((A2 - J2 * M).norm(), 1e-14 * (1.0 + J2.norm()));
+    EXPECT_LT((A1 - J1 * M).norm(), 1e-14 * (1.0 + J1.norm()));
+    // And the product with PlusJacobian gives the tangent Jacobian back.
+    Eigen::Matrix<double, 7, 6, Eigen::RowMajor> P;
+    PoseManifold().PlusJacobian(x.data(), P.data());
+    EXPECT_LT((A2 * P - J2).norm(), 1e-12 * (1.0 + J2.norm()));
+  }
+}
+
 }  // namespace
 }  // namespace quadvio::backend

@@ -9,6 +9,8 @@
 
 #include "quadvio/core/image_io.hpp"
 
+#include "bench_main.hpp"
+
 using namespace quadvio;
 
 namespace {
@@ -54,4 +56,4 @@ BENCHMARK(BM_ReadPngGrayCompressed)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+QUADVIO_BENCHMARK_MAIN()

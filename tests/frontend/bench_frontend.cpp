@@ -11,6 +11,7 @@
 #include <opencv2/core/utility.hpp>
 
 #include "frontend_fixtures.hpp"
+#include "quadvio/core/allocator.hpp"
 #include "quadvio/frontend/stereo_frontend.hpp"
 
 using namespace quadvio;
@@ -139,7 +140,8 @@ int main(int argc, char** argv) {
     std::cerr << "bench_frontend: " << QUADVIO_DATA_DIR << "/euroc_v1_01_micro not found\n";
     return 1;
   }
-  cv::setNumThreads(1);  // one core: OpenCV's own thread pool off as well
+  cv::setNumThreads(1);                         // one core: OpenCV's own thread pool off as well
+  quadvio::configureAllocatorForSteadyState();  // as the command line (core/allocator.hpp)
   // --config FILE: the defaults of that file's `frontend:` mapping, at both sizes, with the VO.
   std::vector<char*> args;
   for (int i = 0; i < argc; ++i) {

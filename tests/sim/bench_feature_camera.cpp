@@ -10,6 +10,8 @@
 #include "quadvio/sim/feature_camera.hpp"
 #include "quadvio/sim/scene.hpp"
 
+#include "bench_main.hpp"
+
 namespace quadvio::sim {
 namespace {
 
@@ -84,4 +86,4 @@ BENCHMARK(BM_ViewRays)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 }  // namespace
 }  // namespace quadvio::sim
 
-BENCHMARK_MAIN();
+QUADVIO_BENCHMARK_MAIN()

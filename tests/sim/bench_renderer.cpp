@@ -10,6 +10,8 @@
 #include "quadvio/sim/scene.hpp"
 #include "quadvio/sim/sensors.hpp"
 
+#include "bench_main.hpp"
+
 namespace quadvio::sim {
 namespace {
 
@@ -149,4 +151,4 @@ BENCHMARK(BM_BuildIndoorRoom)->Unit(benchmark::kMillisecond);
 }  // namespace
 }  // namespace quadvio::sim
 
-BENCHMARK_MAIN();
+QUADVIO_BENCHMARK_MAIN()

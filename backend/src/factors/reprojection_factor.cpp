@@ -9,24 +9,31 @@
 
 namespace quadvio::backend {
 
-bool reprojectionResidual(const calib::PinholeRadtan& camera, const SE3& T_B_C, const SE3& T_W_B,
-                          const Vec3& p_W, const Eigen::Vector2d& px, Eigen::Vector2d* residual,
+bool reprojectionResidual(const calib::PinholeRadtan& camera, const Mat3& R_C_B, const Vec3& t_B_C,
+                          const Mat3& R_W_B, const Vec3& p_W_B, const Vec3& p_W,
+                          const Eigen::Vector2d& px, Eigen::Vector2d* residual,
                           ReprojectionJacobians* jacobians) {
-  const Mat3 R_W_B = T_W_B.rotationMatrix();
-  const Vec3 p_B = R_W_B.transpose() * (p_W - T_W_B.translation());
-  const Mat3 R_C_B = T_B_C.rotationMatrix().transpose();
-  const Vec3 p_C = R_C_B * (p_B - T_B_C.translation());
+  const Vec3 p_B = R_W_B.transpose() * (p_W - p_W_B);
+  const Vec3 p_C = R_C_B * (p_B - t_B_C);
   if (!(p_C.z() > kMinLandmarkDepthM)) return false;
   Eigen::Matrix<double, 2, 3> J_proj;
   *residual = camera.project(p_C, jacobians != nullptr ? &J_proj : nullptr) - px;
   if (jacobians != nullptr) {
     // p_B(dp, dtheta) = Exp(-dtheta) R^T (p_W - p - dp) ~= p_B - R^T dp + [p_B]x dtheta.
     const Eigen::Matrix<double, 2, 3> J_B = J_proj * R_C_B;
-    jacobians->d_pose.leftCols<3>() = -J_B * R_W_B.transpose();
-    jacobians->d_pose.rightCols<3>() = J_B * hat(p_B);
     jacobians->d_point = J_B * R_W_B.transpose();
+    jacobians->d_pose.leftCols<3>() = -jacobians->d_point;
+    jacobians->d_pose.rightCols<3>() = J_B * hat(p_B);
   }
   return true;
+}
+
+bool reprojectionResidual(const calib::PinholeRadtan& camera, const SE3& T_B_C, const SE3& T_W_B,
+                          const Vec3& p_W, const Eigen::Vector2d& px, Eigen::Vector2d* residual,
+                          ReprojectionJacobians* jacobians) {
+  return reprojectionResidual(camera, T_B_C.rotationMatrix().transpose(), T_B_C.translation(),
+                              T_W_B.rotationMatrix(), T_W_B.translation(), p_W, px, residual,
+                              jacobians);
 }
 
 Eigen::Matrix2d reprojectionSqrtInformation(double sigma_px) {
@@ -52,15 +59,18 @@ bool ReprojectionFactor::Evaluate(double const* const* parameters, double* resid
   const bool want = jacobians != nullptr && (jacobians[0] != nullptr || jacobians[1] != nullptr);
   Eigen::Vector2d r;
   ReprojectionJacobians J;
-  if (!reprojectionResidual(camera_, T_B_C_, poseFromBlock(parameters[0]),
+  // The block's quaternion normalised, as poseFromBlock does (no SE3 built: this runs thousands
+  // of times per update).
+  const Mat3 R_W_B = poseQuaternion(parameters[0]).normalized().toRotationMatrix();
+  if (!reprojectionResidual(camera_, R_C_B_, t_B_C_, R_W_B, posePosition(parameters[0]),
                             Eigen::Map<const Vec3>(parameters[1]), px_, &r, want ? &J : nullptr)) {
     return false;
   }
   Eigen::Map<Eigen::Vector2d>{residuals} = sqrt_information_ * r;
   if (want) {
     if (jacobians[0] != nullptr) {
-      Eigen::Map<Eigen::Matrix<double, 2, 7, Eigen::RowMajor>>{jacobians[0]} =
-          sqrt_information_ * J.d_pose * poseMinusJacobian(parameters[0]);
+      const Eigen::Matrix<double, 2, 6> J_pose = sqrt_information_ * J.d_pose;
+      poseTangentToAmbient(J_pose, parameters[0], jacobians[0]);
     }
     if (jacobians[1] != nullptr) {
       Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>>{jacobians[1]} =

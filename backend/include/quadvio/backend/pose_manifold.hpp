@@ -6,6 +6,8 @@
 // et al. (2017); hence this one.
 #include <ceres/manifold.h>
 
+#include <Eigen/Core>
+
 namespace quadvio::backend {
 
 class PoseManifold final : public ceres::Manifold {
@@ -27,5 +29,26 @@ class PoseManifold final : public ceres::Manifold {
 /// into an ambient one J * M (n x 7) whose product with PlusJacobian is J again. Factors with
 /// analytic Jacobians use it to hand Ceres their tangent-space derivatives.
 Eigen::Matrix<double, 6, 7, Eigen::RowMajor> poseMinusJacobian(const double* pose);
+
+/// J_t * poseMinusJacobian(pose) written into the row-major R x 7 array `ambient`, without the
+/// 6x7 product: the position columns are J_t's, the quaternion columns J_t's rotation columns
+/// times 2 (w I - [v]x | -v). For the factors evaluated thousands of times per update.
+template <typename Derived>
+void poseTangentToAmbient(const Eigen::MatrixBase<Derived>& J_t, const double* pose,
+                          double* ambient) {
+  constexpr int R = Derived::RowsAtCompileTime;
+  static_assert(R != Eigen::Dynamic && Derived::ColsAtCompileTime == 6);
+  const double x = pose[3], y = pose[4], z = pose[5], w = pose[6];
+  Eigen::Map<Eigen::Matrix<double, R, 7, Eigen::RowMajor>> A(ambient);
+  A.template leftCols<3>() = J_t.template leftCols<3>();
+  for (int i = 0; i < R; ++i) {
+    const double a = 2.0 * J_t(i, 3), b = 2.0 * J_t(i, 4), c = 2.0 * J_t(i, 5);
+    // Row (a, b, c) times (w I - [v]x | -v), w I - [v]x = [w z -y; -z w x; y -x w].
+    A(i, 3) = a * w - b * z + c * y;
+    A(i, 4) = a * z + b * w - c * x;
+    A(i, 5) = -a * y + b * x + c * w;
+    A(i, 6) = -(a * x + b * y + c * z);
+  }
+}
 
 }  // namespace quadvio::backend

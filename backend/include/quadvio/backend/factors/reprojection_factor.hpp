@@ -28,6 +28,13 @@ bool reprojectionResidual(const calib::PinholeRadtan& camera, const SE3& T_B_C, 
                           const Vec3& p_W, const Eigen::Vector2d& px, Eigen::Vector2d* residual,
                           ReprojectionJacobians* jacobians = nullptr);
 
+/// The same with the rotations as matrices (R_C_B = R_B_C^T, t_B_C the camera's position in B,
+/// R_W_B, p_W_B the body pose), for the factor, which keeps R_C_B between evaluations.
+bool reprojectionResidual(const calib::PinholeRadtan& camera, const Mat3& R_C_B, const Vec3& t_B_C,
+                          const Mat3& R_W_B, const Vec3& p_W_B, const Vec3& p_W,
+                          const Eigen::Vector2d& px, Eigen::Vector2d* residual,
+                          ReprojectionJacobians* jacobians = nullptr);
+
 /// sqrt-information of a pixel measurement with isotropic noise sigma_px (pixels): I / sigma.
 /// Throws quadvio::Error unless sigma_px is positive and finite.
 Eigen::Matrix2d reprojectionSqrtInformation(double sigma_px);
@@ -47,10 +54,15 @@ class ReprojectionFactor final : public ceres::SizedCostFunction<2, 7, 3> {
  private:
   ReprojectionFactor(const calib::PinholeRadtan& camera, const SE3& T_B_C,
                      const Eigen::Vector2d& px, const Eigen::Matrix2d& sqrt_information)
-      : camera_(camera), T_B_C_(T_B_C), px_(px), sqrt_information_(sqrt_information) {}
+      : camera_(camera),
+        R_C_B_(T_B_C.rotationMatrix().transpose()),
+        t_B_C_(T_B_C.translation()),
+        px_(px),
+        sqrt_information_(sqrt_information) {}
 
   calib::PinholeRadtan camera_;
-  SE3 T_B_C_;
+  Mat3 R_C_B_;
+  Vec3 t_B_C_;
   Eigen::Vector2d px_;
   Eigen::Matrix2d sqrt_information_;
 };
