@@ -32,7 +32,7 @@ namespace quadvio::backend::sliding_window_detail {
 // that an update does not allocate and copy thousands of cost functions.
 struct RangeAttachment {
   RangeSample sample;
-  std::optional<ImuPreintegration> to_range;  // empty when the range is at the state's time
+  std::optional<ImuPreintegration> to_range;    // empty when the range is at the state's time
   std::shared_ptr<ceres::CostFunction> factor;  // made by the first build that uses it
 };
 
@@ -167,7 +167,7 @@ struct SlidingWindowEstimator::Impl {
   std::deque<std::unique_ptr<State>> states;
   std::map<std::uint64_t, Landmark> landmarks;
   std::optional<MarginalisationPrior> prior;
-  std::vector<std::uint64_t> prior_uids;  // the prior's states, in its order
+  std::vector<std::uint64_t> prior_uids;              // the prior's states, in its order
   std::shared_ptr<ceres::CostFunction> prior_factor;  // of `prior`; reset when it changes
   // The static start's gravity measurement on the first keyframe (until it is marginalised).
   std::optional<std::pair<std::uint64_t, sliding_window_detail::StaticGravityResidual>>
@@ -208,6 +208,7 @@ struct SlidingWindowEstimator::Impl {
   // --- marginalisation and covariance (sliding_window_marginalisation.cpp) ---------------------
   void marginaliseOldest(Built* b);
   void updateCovariance(Built* b);
+  InformationSystem reducedStateInformation(const Built& b) const;
 
   // --- rest tests and initialisation (sliding_window_init.cpp) -------------------------------
   sliding_window_detail::RestThresholds initThresholds() const;

@@ -121,26 +121,110 @@ void SlidingWindowEstimator::Impl::marginaliseOldest(Built* b) {
   ++stats.num_marginalisations;
 }
 
-// The newest state's 15x15 covariance: the landmarks of the update's problem eliminated block by
-// block from J^T J (robust losses applied, prior included), then the newest state's block of the
-// inverse of that reduced state system (equal to ceres::Covariance's on the same problem, checked
-// by a test, at a fraction of the cost).
+// The window's information on its states (parameterOrder's state columns) with the problem's
+// landmarks eliminated, at the current estimate, robust losses applied: each live residual block
+// evaluated on its own (tangent-space Jacobians from Ceres), the reprojections of one landmark
+// summed per pose and folded in by their 3x3 Schur complement. The same system as
+// eliminatePointBlocksFromJacobian on the problem's CRS Jacobian, without building that Jacobian
+// (a new program and two sparse copies per update: most of the covariance's cost).
+InformationSystem SlidingWindowEstimator::Impl::reducedStateInformation(const Built& b) const {
+  const int n = kStateTangentSize * static_cast<int>(states.size());
+  InformationSystem out;
+  out.H = Eigen::MatrixXd::Zero(n, n);
+  out.g = Eigen::VectorXd::Zero(n);
+  std::vector<std::pair<const double*, int>> column;  // parameter block -> first column
+  for (size_t k = 0; k < states.size(); ++k) {
+    const int c = kStateTangentSize * static_cast<int>(k);
+    column.emplace_back(states[k]->pose, c);
+    column.emplace_back(states[k]->vel, c + kPoseTangentSize);
+    column.emplace_back(states[k]->bias, c + kPoseTangentSize + kVelocitySize);
+  }
+  const auto columnOf = [&column](const double* block) {
+    for (const auto& [p, c] : column) {
+      if (p == block) return c;
+    }
+    throw Error("SlidingWindowEstimator: a factor's block is not a window state");
+  };
+  std::vector<double*> blocks;
+  std::vector<int> cols, sizes;
+  std::vector<std::vector<double>> jac;
+  std::vector<double*> jac_ptrs;
+  std::vector<double> res;
+  PointBlockAccumulator point;
+  std::optional<std::uint64_t> current_landmark;
+  const auto flushPoint = [&]() {
+    if (current_landmark) point.eliminateInto(&out, 1e-12);
+    current_landmark.reset();
+  };
+  for (const auto& r : b.records) {
+    if (r.removed) continue;
+    if (r.landmark) {
+      // A landmark's reprojections are consecutive records (build() adds them together).
+      if (current_landmark != r.landmark) {
+        flushPoint();
+        point.clear();
+        current_landmark = r.landmark;
+      }
+      Eigen::Matrix<double, 2, 6, Eigen::RowMajor> J_pose;
+      Eigen::Matrix<double, 2, 3, Eigen::RowMajor> J_point;
+      Eigen::Vector2d e;
+      double* J2[2] = {J_pose.data(), J_point.data()};
+      if (!b.problem->EvaluateResidualBlock(r.id, true, nullptr, e.data(), J2)) continue;
+      b.problem->GetParameterBlocksForResidualBlock(r.id, &blocks);
+      point.add<2>(columnOf(blocks[0]), J_pose, J_point, e);
+      continue;
+    }
+    b.problem->GetParameterBlocksForResidualBlock(r.id, &blocks);
+    const int rows = b.problem->GetCostFunctionForResidualBlock(r.id)->num_residuals();
+    cols.resize(blocks.size());
+    sizes.resize(blocks.size());
+    jac.resize(blocks.size());
+    jac_ptrs.resize(blocks.size());
+    res.resize(static_cast<size_t>(rows));
+    for (size_t i = 0; i < blocks.size(); ++i) {
+      cols[i] = columnOf(blocks[i]);
+      sizes[i] = b.problem->ParameterBlockTangentSize(blocks[i]);
+      jac[i].resize(static_cast<size_t>(rows * sizes[i]));
+      jac_ptrs[i] = jac[i].data();
+    }
+    if (!b.problem->EvaluateResidualBlock(r.id, true, nullptr, res.data(), jac_ptrs.data())) {
+      continue;
+    }
+    using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+    for (size_t i = 0; i < blocks.size(); ++i) {
+      const Eigen::Map<const RowMajor> Ji(jac[i].data(), rows, sizes[i]);
+      out.g.segment(cols[i], sizes[i]).noalias() +=
+          Ji.transpose() * Eigen::Map<const Eigen::VectorXd>(res.data(), rows);
+      for (size_t j = 0; j < blocks.size(); ++j) {
+        const Eigen::Map<const RowMajor> Jj(jac[j].data(), rows, sizes[j]);
+        out.H.block(cols[i], cols[j], sizes[i], sizes[j]).noalias() += Ji.transpose() * Jj;
+      }
+    }
+  }
+  flushPoint();
+  out.H = 0.5 * (out.H + out.H.transpose()).eval();
+  return out;
+}
+
+// The newest state's 15x15 covariance: the newest state's block of the inverse of the window's
+// landmark-eliminated information (equal to ceres::Covariance's on the same problem, checked by a
+// test, at a fraction of the cost). Cholesky; the pivoted LDLT if that fails.
 void SlidingWindowEstimator::Impl::updateCovariance(Built* b) {
   covariance.reset();
   if (!o.compute_covariance || states.empty()) return;
-  ceres::Problem::EvaluateOptions eo;
-  eo.parameter_blocks = parameterOrder(*b);
-  eo.num_threads = 1;
-  ceres::CRSMatrix crs;
-  if (!b->problem->Evaluate(eo, nullptr, nullptr, nullptr, &crs)) return;
   const int n = kStateTangentSize * static_cast<int>(states.size());
-  const InformationSystem S = eliminatePointBlocksFromJacobian(
-      crs.num_cols, crs.rows, crs.cols, crs.values, Eigen::VectorXd::Zero(crs.num_rows), n);
-  const Eigen::LDLT<Eigen::MatrixXd> ldlt(S.H);
-  if (ldlt.info() != Eigen::Success) return;
+  const InformationSystem S = reducedStateInformation(*b);
   Eigen::MatrixXd E = Eigen::MatrixXd::Zero(n, kStateTangentSize);
   E.bottomRows<kStateTangentSize>().setIdentity();
-  const Eigen::MatrixXd X = ldlt.solve(E);
+  Eigen::MatrixXd X;
+  const Eigen::LLT<Eigen::MatrixXd> llt(S.H);
+  if (llt.info() == Eigen::Success) {
+    X = llt.solve(E);
+  } else {
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(S.H);
+    if (ldlt.info() != Eigen::Success) return;
+    X = ldlt.solve(E);
+  }
   const StateEstimate::Covariance C = X.bottomRows<kStateTangentSize>();
   if (!C.allFinite() || (C.diagonal().array() <= 0.0).any()) return;
   covariance = 0.5 * (C + C.transpose());

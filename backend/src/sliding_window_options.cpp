@@ -156,13 +156,15 @@ SlidingWindowOptions SlidingWindowOptions::fromConfig(const ConfigNode& node) {
   }
   {
     const auto n = node.child("solver");
-    n.requireOnlyKeys({"linear_solver", "max_iterations", "max_time_s", "covariance"});
+    n.requireOnlyKeys(
+        {"linear_solver", "max_iterations", "function_tolerance", "max_time_s", "covariance"});
     const std::string ls =
         n.getChoice("linear_solver", {"dense_schur", "sparse_schur", "iterative_schur"});
     o.solver = ls == "sparse_schur"      ? SchurSolver::kSparseSchur
                : ls == "iterative_schur" ? SchurSolver::kIterativeSchur
                                          : SchurSolver::kDenseSchur;
     o.max_iterations = static_cast<int>(n.getInt("max_iterations", 1, 1000));
+    o.function_tolerance = n.getDouble("function_tolerance", 1e-16, 0.1);
     o.max_solver_time_s = n.getDouble("max_time_s", 1e-4, 1e4);
     o.compute_covariance = n.getBool("covariance");
   }
@@ -221,7 +223,8 @@ std::string SlidingWindowOptions::describe() const {
      << (solver == SchurSolver::kDenseSchur    ? "dense_schur"
          : solver == SchurSolver::kSparseSchur ? "sparse_schur"
                                                : "iterative_schur")
-     << ", <= " << max_iterations << " iterations, <= " << max_solver_time_s << " s, covariance "
+     << ", <= " << max_iterations << " iterations (converged at a relative cost decrease below "
+     << function_tolerance << "), <= " << max_solver_time_s << " s, covariance "
      << (compute_covariance ? "on" : "off") << "\n";
   return os.str();
 }

@@ -190,6 +190,10 @@ void SlidingWindowEstimator::Impl::configureSolver(ceres::Solver::Options* so, c
   so->max_num_iterations = o.max_iterations;
   so->max_solver_time_in_seconds = o.max_solver_time_s;
   so->num_threads = 1;
+  // No Jacobi column scaling: Ceres' LM already damps with diag(J^T J), which makes the step
+  // independent of the column scales, so the scaling changed no figure and cost 4 % of the
+  // update (docs/backend.md, "Speed").
+  so->jacobi_scaling = false;
   so->logging_type = ceres::SILENT;
   so->minimizer_progress_to_stdout = false;
   auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
@@ -202,9 +206,30 @@ void SlidingWindowEstimator::Impl::configureSolver(ceres::Solver::Options* so, c
   so->linear_solver_ordering = ordering;
 }
 
+namespace {
+// Ends the solve after a successful step that lowered the cost by less than `fraction` of it.
+// Not Ceres' function_tolerance, which tests the candidate before taking it and so throws the
+// last step away: at rest (the cost barely moves) that left each frame one step short and the
+// yaw of the standing EuRoC recording jittered by 0.107 deg instead of 0.068 deg.
+class StopWhenCostStalls final : public ceres::IterationCallback {
+ public:
+  explicit StopWhenCostStalls(double fraction) : fraction_(fraction) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    const bool stalled =
+        s.iteration > 0 && s.step_is_successful && s.cost_change < fraction_ * s.cost;
+    return stalled ? ceres::SOLVER_TERMINATE_SUCCESSFULLY : ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  double fraction_;
+};
+}  // namespace
+
 void SlidingWindowEstimator::Impl::solve(Built* b) {
   ceres::Solver::Options so;
   configureSolver(&so, *b);
+  StopWhenCostStalls stop(o.function_tolerance);
+  so.callbacks.push_back(&stop);
   ceres::Solver::Summary summary;
   ceres::Solve(so, b->problem.get(), &summary);
   stats.solver_iterations = static_cast<int>(summary.iterations.size());

@@ -260,61 +260,31 @@ InformationSystem eliminatePointBlocksFromJacobian(int num_cols, const std::vect
   std::vector<int> local(dense_size, -1);
   std::vector<int> used, row_idx;
   std::vector<double> row_val;
-  struct PoseBlock {
-    int col0;
-    Eigen::Matrix<double, 6, 6> A;
-    Eigen::Matrix<double, 6, 3> B;
-    Eigen::Matrix<double, 6, 1> g;
-  };
-  std::vector<PoseBlock> blocks;
+  PointBlockAccumulator acc;
   auto fastPoint = [&](int p, const std::vector<int>& pr) {
-    blocks.clear();
-    Eigen::Matrix3d Hll = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d gl = Eigen::Vector3d::Zero();
+    // Layout check first: a point that fails it adds nothing and goes to the generic path whole.
     for (int i : pr) {
       const int k0 = row_start[i], k1 = row_start[i + 1];
-      // Layout: 6 consecutive state columns, then the point's 3 (CRS columns are sorted).
+      // 6 consecutive state columns, then the point's 3 (CRS columns are sorted).
       if (k1 - k0 != 9 || cols[k0] + 5 != cols[k0 + 5] || cols[k0 + 5] >= dense_size ||
           cols[k0 + 6] != dense_size + 3 * p) {
         return false;
       }
-      const Eigen::Map<const Eigen::Matrix<double, 6, 1>> js(&values[k0]);
-      const Eigen::Map<const Eigen::Vector3d> jl(&values[k0 + 6]);
-      PoseBlock* b = nullptr;
-      for (auto& x : blocks) {
-        if (x.col0 == cols[k0]) b = &x;
-      }
-      if (b == nullptr) {
-        blocks.push_back(PoseBlock{cols[k0], Eigen::Matrix<double, 6, 6>::Zero(),
-                                   Eigen::Matrix<double, 6, 3>::Zero(),
-                                   Eigen::Matrix<double, 6, 1>::Zero()});
-        b = &blocks.back();
-      }
-      b->A.noalias() += js * js.transpose();
-      b->B.noalias() += js * jl.transpose();
-      b->g += js * r[i];
-      Hll.noalias() += jl * jl.transpose();
-      gl += jl * r[i];
     }
-    const Eigen::Matrix3d Hll_inv = pseudoInverse<Eigen::Matrix3d>(Hll, rel_eps);
-    for (size_t a = 0; a < blocks.size(); ++a) {
-      const PoseBlock& ba = blocks[a];
-      const Eigen::Matrix<double, 6, 3> BH = ba.B * Hll_inv;
-      out.g.segment<6>(ba.col0) += ba.g - BH * gl;
-      out.H.block<6, 6>(ba.col0, ba.col0) += ba.A - BH * ba.B.transpose();
-      for (size_t c = a + 1; c < blocks.size(); ++c) {
-        const Eigen::Matrix<double, 6, 6> M = BH * blocks[c].B.transpose();
-        out.H.block<6, 6>(ba.col0, blocks[c].col0) -= M;
-        out.H.block<6, 6>(blocks[c].col0, ba.col0) -= M.transpose();
-      }
+    acc.clear();
+    for (int i : pr) {
+      const int k0 = row_start[i];
+      acc.add<1>(cols[k0],
+                 Eigen::Map<const Eigen::Matrix<double, 1, 6, Eigen::RowMajor>>(&values[k0]),
+                 Eigen::Map<const Eigen::Matrix<double, 1, 3, Eigen::RowMajor>>(&values[k0 + 6]),
+                 Eigen::Matrix<double, 1, 1>(r[i]));
     }
+    acc.eliminateInto(&out, rel_eps);
     return true;
   };
   for (int p = 0; p < points; ++p) {
     const auto& pr = point_rows[p];
     if (pr.empty()) continue;
-    // Rows were checked before anything was added: a point that fails the layout check adds
-    // nothing in fastPoint and goes to the generic path whole.
     if (fastPoint(p, pr)) continue;
     used.clear();
     for (int i : pr) {
@@ -368,6 +338,37 @@ InformationSystem eliminatePointBlocksFromJacobian(int num_cols, const std::vect
   }
   out.H = 0.5 * (out.H + out.H.transpose()).eval();
   return out;
+}
+
+void PointBlockAccumulator::clear() {
+  blocks_.clear();
+  Hll_.setZero();
+  gl_.setZero();
+}
+
+PointBlockAccumulator::PoseBlock& PointBlockAccumulator::block(int col0) {
+  for (auto& b : blocks_) {
+    if (b.col0 == col0) return b;
+  }
+  blocks_.push_back(PoseBlock{col0, Eigen::Matrix<double, 6, 6>::Zero(),
+                              Eigen::Matrix<double, 6, 3>::Zero(),
+                              Eigen::Matrix<double, 6, 1>::Zero()});
+  return blocks_.back();
+}
+
+void PointBlockAccumulator::eliminateInto(InformationSystem* out, double rel_eps) const {
+  const Eigen::Matrix3d Hll_inv = pseudoInverse<Eigen::Matrix3d>(Hll_, rel_eps);
+  for (size_t a = 0; a < blocks_.size(); ++a) {
+    const PoseBlock& ba = blocks_[a];
+    const Eigen::Matrix<double, 6, 3> BH = ba.B * Hll_inv;
+    out->g.segment<6>(ba.col0) += ba.g - BH * gl_;
+    out->H.block<6, 6>(ba.col0, ba.col0) += ba.A - BH * ba.B.transpose();
+    for (size_t c = a + 1; c < blocks_.size(); ++c) {
+      const Eigen::Matrix<double, 6, 6> M = BH * blocks_[c].B.transpose();
+      out->H.block<6, 6>(ba.col0, blocks_[c].col0) -= M;
+      out->H.block<6, 6>(blocks_[c].col0, ba.col0) -= M.transpose();
+    }
+  }
 }
 
 InformationSystem eliminateLeading(const InformationSystem& s, int m, double rel_eps) {

@@ -113,6 +113,10 @@ struct SlidingWindowOptions {
   // Solver.
   SchurSolver solver = SchurSolver::kDenseSchur;
   int max_iterations = 10;
+  /// The solve ends after a successful step that lowered the cost by less than this fraction
+  /// of it: the cost of thousands of whitened residuals is mostly noise, and 1e-3 of it is far
+  /// below its own spread, so further steps change no figure (docs/backend.md, "Speed").
+  double function_tolerance = 1e-3;
   double max_solver_time_s = 1.0;  ///< time budget per update (a run is deterministic only while
                                    ///< no update hits it)
   bool compute_covariance = true;  ///< newest state's covariance after each update (from the

@@ -86,6 +86,44 @@ InformationSystem eliminatePointBlocksFromJacobian(int num_cols, const std::vect
                                                    const Eigen::VectorXd& r, int dense_size,
                                                    double rel_eps = 1e-12);
 
+/// One point's rows, each on one pose's 6 consecutive tangent columns of a dense system and the
+/// point's 3 columns (reprojections): per pose fixed-size 6x6 / 6x3 sums, then the point's Schur
+/// complement folded into the dense system block by block. Used by
+/// eliminatePointBlocksFromJacobian and by the window's covariance, which feeds it from each
+/// residual block's own evaluation.
+class PointBlockAccumulator {
+ public:
+  /// Starts a new point.
+  void clear();
+  /// Rows J_s (on columns col0..col0+5), J_l (the point) with residuals r.
+  template <int Rows>
+  void add(int col0, const Eigen::Matrix<double, Rows, 6, Eigen::RowMajor>& J_s,
+           const Eigen::Matrix<double, Rows, 3, Eigen::RowMajor>& J_l,
+           const Eigen::Matrix<double, Rows, 1>& r) {
+    PoseBlock& b = block(col0);
+    b.A.noalias() += J_s.transpose() * J_s;
+    b.B.noalias() += J_s.transpose() * J_l;
+    b.g.noalias() += J_s.transpose() * r;
+    Hll_.noalias() += J_l.transpose() * J_l;
+    gl_.noalias() += J_l.transpose() * r;
+  }
+  /// H -= B_a H_ll^+ B_b^T over the point's pose pairs (plus their own A), g likewise
+  /// (pseudo-inverse over the eigenvalues above rel_eps of H_ll's largest).
+  void eliminateInto(InformationSystem* out, double rel_eps) const;
+
+ private:
+  struct PoseBlock {
+    int col0;
+    Eigen::Matrix<double, 6, 6> A;
+    Eigen::Matrix<double, 6, 3> B;
+    Eigen::Matrix<double, 6, 1> g;
+  };
+  PoseBlock& block(int col0);
+  std::vector<PoseBlock> blocks_;
+  Eigen::Matrix3d Hll_ = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d gl_ = Eigen::Vector3d::Zero();
+};
+
 /// Eliminates the first m variables of a dense system by the Schur complement with the
 /// pseudo-inverse of H_mm (eigenvalues above rel_eps of its largest).
 InformationSystem eliminateLeading(const InformationSystem& s, int m, double rel_eps = 1e-12);
