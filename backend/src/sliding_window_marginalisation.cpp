@@ -4,8 +4,10 @@
 #include <ceres/crs_matrix.h>
 
 #include <algorithm>
+#include <cmath>
 #include <set>
 
+#include "quadvio/backend/factors/reprojection_factor.hpp"
 #include "quadvio/core/error.hpp"
 #include "sliding_window_impl.hpp"
 
@@ -121,6 +123,30 @@ void SlidingWindowEstimator::Impl::marginaliseOldest(Built* b) {
   ++stats.num_marginalisations;
 }
 
+namespace {
+
+// Ceres' robust-loss correction of a residual block's Jacobian (Triggs et al., "Bundle
+// adjustment - a modern synthesis", 1999; ceres::internal::Corrector), for the reprojections
+// the covariance evaluates itself: J <- sqrt(rho') (I - alpha e e^T / |e|^2) J.
+template <int Rows, int Cols>
+void correctForLoss(const ceres::LossFunction* loss, const Eigen::Matrix<double, Rows, 1>& e,
+                    Eigen::Matrix<double, Rows, Cols, Eigen::RowMajor>* J) {
+  if (loss == nullptr) return;
+  const double sq = e.squaredNorm();
+  double rho[3];
+  loss->Evaluate(sq, rho);
+  const double sqrt_rho1 = std::sqrt(rho[1]);
+  if (sq == 0.0 || rho[2] <= 0.0) {  // Huber and Cauchy: a plain scaling
+    *J *= sqrt_rho1;
+    return;
+  }
+  const double alpha = 1.0 - std::sqrt(1.0 + 2.0 * sq * rho[2] / rho[1]);
+  const Eigen::Matrix<double, 1, Cols> eTJ = e.transpose() * *J;
+  *J = sqrt_rho1 * (*J - (alpha / sq) * e * eTJ);
+}
+
+}  // namespace
+
 // The window's information on its states (parameterOrder's state columns) with the problem's
 // landmarks eliminated, at the current estimate, robust losses applied: each live residual block
 // evaluated on its own (tangent-space Jacobians from Ceres), the reprojections of one landmark
@@ -145,17 +171,43 @@ InformationSystem SlidingWindowEstimator::Impl::reducedStateInformation(const Bu
     }
     throw Error("SlidingWindowEstimator: a factor's block is not a window state");
   };
-  std::vector<double*> blocks;
-  std::vector<int> cols, sizes;
-  std::vector<std::vector<double>> jac;
-  std::vector<double*> jac_ptrs;
-  std::vector<double> res;
+  // Reprojections: the pure residual with each state's rotation computed once (the factors
+  // evaluated through Ceres cost ~2x as much per block).
+  struct Pose {
+    std::uint64_t uid;
+    int col;
+    Mat3 R_W_B;
+    Vec3 p_W_B;
+  };
+  std::vector<Pose> poses;
+  for (size_t k = 0; k < states.size(); ++k) {
+    const SE3 T = poseFromBlock(states[k]->pose);
+    poses.push_back({states[k]->uid, kStateTangentSize * static_cast<int>(k), T.rotationMatrix(),
+                     T.translation()});
+  }
+  const auto poseOf = [&poses](std::uint64_t uid) -> const Pose& {
+    for (const auto& p : poses) {
+      if (p.uid == uid) return p;
+    }
+    throw Error("SlidingWindowEstimator: an observation of a state not in the window");
+  };
+  const calib::PinholeRadtan* camera[2] = {&rig.cam0, &rig.cam1};
+  const SE3 T_B_C[2] = {rig.T_B_C0, rig.T_B_C1()};
+  const Mat3 R_C_B[2] = {T_B_C[0].rotationMatrix().transpose(),
+                         T_B_C[1].rotationMatrix().transpose()};
+  const Eigen::Matrix2d S = reprojectionSqrtInformation(o.pixel_sigma_px);
   PointBlockAccumulator point;
   std::optional<std::uint64_t> current_landmark;
   const auto flushPoint = [&]() {
     if (current_landmark) point.eliminateInto(&out, 1e-12);
     current_landmark.reset();
   };
+  std::vector<double*> blocks;
+  std::vector<int> cols, offsets;
+  std::vector<double> jac_storage;
+  std::vector<double*> jac_ptrs;
+  std::vector<double> res;
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   for (const auto& r : b.records) {
     if (r.removed) continue;
     if (r.landmark) {
@@ -165,39 +217,57 @@ InformationSystem SlidingWindowEstimator::Impl::reducedStateInformation(const Bu
         point.clear();
         current_landmark = r.landmark;
       }
-      Eigen::Matrix<double, 2, 6, Eigen::RowMajor> J_pose;
-      Eigen::Matrix<double, 2, 3, Eigen::RowMajor> J_point;
+      const Landmark& l = landmarks.at(*r.landmark);
+      const Pose& p = poseOf(r.state_uids.front());
+      const Observation& ob = l.obs.at(p.uid);
+      const auto& px = r.cam == 0 ? ob.left : ob.right;
       Eigen::Vector2d e;
-      double* J2[2] = {J_pose.data(), J_point.data()};
-      if (!b.problem->EvaluateResidualBlock(r.id, true, nullptr, e.data(), J2)) continue;
-      b.problem->GetParameterBlocksForResidualBlock(r.id, &blocks);
-      point.add<2>(columnOf(blocks[0]), J_pose, J_point, e);
+      ReprojectionJacobians J;
+      if (!px ||
+          !reprojectionResidual(*camera[r.cam], R_C_B[r.cam], T_B_C[r.cam].translation(), p.R_W_B,
+                                p.p_W_B, Eigen::Map<const Vec3>(l.p_W), *px, &e, &J)) {
+        continue;  // as Ceres: a failed evaluation adds nothing
+      }
+      e = S * e;
+      Eigen::Matrix<double, 2, 9, Eigen::RowMajor> Jw;
+      Jw << S * J.d_pose, S * J.d_point;
+      correctForLoss<2, 9>(visual_loss.get(), e, &Jw);
+      point.add<2>(p.col, Jw.leftCols<6>(), Jw.rightCols<3>(), Eigen::Vector2d::Zero());
       continue;
     }
+    // Other factors through Ceres (tangent-space Jacobians, loss applied): one row block
+    // [J_1 ... J_m], one product, scattered by block.
     b.problem->GetParameterBlocksForResidualBlock(r.id, &blocks);
     const int rows = b.problem->GetCostFunctionForResidualBlock(r.id)->num_residuals();
     cols.resize(blocks.size());
-    sizes.resize(blocks.size());
-    jac.resize(blocks.size());
-    jac_ptrs.resize(blocks.size());
-    res.resize(static_cast<size_t>(rows));
+    offsets.resize(blocks.size() + 1);
+    offsets[0] = 0;
     for (size_t i = 0; i < blocks.size(); ++i) {
       cols[i] = columnOf(blocks[i]);
-      sizes[i] = b.problem->ParameterBlockTangentSize(blocks[i]);
-      jac[i].resize(static_cast<size_t>(rows * sizes[i]));
-      jac_ptrs[i] = jac[i].data();
+      offsets[i + 1] = offsets[i] + b.problem->ParameterBlockTangentSize(blocks[i]);
     }
+    const int width = offsets.back();
+    jac_storage.resize(static_cast<size_t>(rows * width));
+    jac_ptrs.resize(blocks.size());
+    for (size_t i = 0; i < blocks.size(); ++i) jac_ptrs[i] = &jac_storage[rows * offsets[i]];
+    res.resize(static_cast<size_t>(rows));
     if (!b.problem->EvaluateResidualBlock(r.id, true, nullptr, res.data(), jac_ptrs.data())) {
       continue;
     }
-    using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+    RowMajor Jrow(rows, width);
     for (size_t i = 0; i < blocks.size(); ++i) {
-      const Eigen::Map<const RowMajor> Ji(jac[i].data(), rows, sizes[i]);
-      out.g.segment(cols[i], sizes[i]).noalias() +=
-          Ji.transpose() * Eigen::Map<const Eigen::VectorXd>(res.data(), rows);
+      Jrow.middleCols(offsets[i], offsets[i + 1] - offsets[i]) =
+          Eigen::Map<const RowMajor>(jac_ptrs[i], rows, offsets[i + 1] - offsets[i]);
+    }
+    const Eigen::MatrixXd Hb = Jrow.transpose() * Jrow;
+    const Eigen::VectorXd gb =
+        Jrow.transpose() * Eigen::Map<const Eigen::VectorXd>(res.data(), rows);
+    for (size_t i = 0; i < blocks.size(); ++i) {
+      const int ni = offsets[i + 1] - offsets[i];
+      out.g.segment(cols[i], ni) += gb.segment(offsets[i], ni);
       for (size_t j = 0; j < blocks.size(); ++j) {
-        const Eigen::Map<const RowMajor> Jj(jac[j].data(), rows, sizes[j]);
-        out.H.block(cols[i], cols[j], sizes[i], sizes[j]).noalias() += Ji.transpose() * Jj;
+        const int nj = offsets[j + 1] - offsets[j];
+        out.H.block(cols[i], cols[j], ni, nj) += Hb.block(offsets[i], offsets[j], ni, nj);
       }
     }
   }
