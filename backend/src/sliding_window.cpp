@@ -287,6 +287,11 @@ SlidingWindowEstimator::SlidingWindowEstimator(const SlidingWindowOptions& optio
   }
   impl_->o = options;
   impl_->rig = rig;
+  const SE3 T_B_C[2] = {rig.T_B_C0, rig.T_B_C1()};
+  for (int c = 0; c < 2; ++c) {
+    impl_->R_C_B[c] = T_B_C[c].rotationMatrix().transpose();
+    impl_->t_B_C[c] = T_B_C[c].translation();
+  }
   impl_->pre_options.method = o.integration;
   impl_->pre_options.gravity_W = gravityW(o.gravity_m_s2);
   impl_->visual_loss.reset(makeRobustLoss(o.visual_loss, o.visual_loss_scale));

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "quadvio/backend/factors/marginalisation_prior.hpp"
+#include "quadvio/backend/factors/reprojection_factor.hpp"
 #include "quadvio/backend/pose_manifold.hpp"
 #include "quadvio/backend/sliding_window.hpp"
 
@@ -147,6 +148,8 @@ struct SlidingWindowEstimator::Impl {
 
   SlidingWindowOptions o;
   calib::StereoRig rig;
+  Mat3 R_C_B[2];  // left, right camera: rig.T_B_C0, rig.T_B_C1() as rotation and position
+  Vec3 t_B_C[2];
   PreintegrationOptions pre_options;
   PoseManifold manifold;  // shared by every pose block (the problems do not own it)
   std::unique_ptr<ceres::LossFunction> visual_loss, range_loss;  // shared, not owned by problems
@@ -198,6 +201,18 @@ struct SlidingWindowEstimator::Impl {
     bool prior = true, range = true, zero_velocity = true;
   };
   Built build(const BuildSelection& sel);
+  /// Each window state's rotation and position, once per pass over the observations.
+  struct WindowPose {
+    std::uint64_t uid;
+    int col;  // first tangent column (parameterOrder)
+    Mat3 R_W_B;
+    Vec3 p_W_B;
+  };
+  std::vector<WindowPose> windowPoses() const;
+  /// The unwhitened reprojection residual (and Jacobians) of a reprojection record at the
+  /// current estimate; false when its pixel is gone or the point is behind the camera.
+  bool reprojection(const Record& r, const std::vector<WindowPose>& poses, Eigen::Vector2d* e,
+                    ReprojectionJacobians* J = nullptr, int* col = nullptr) const;
   void configureSolver(ceres::Solver::Options* so, const Built& b);
   void solve(Built* b);
   void removeOutliers(Built* b);

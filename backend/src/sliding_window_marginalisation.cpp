@@ -173,28 +173,7 @@ InformationSystem SlidingWindowEstimator::Impl::reducedStateInformation(const Bu
   };
   // Reprojections: the pure residual with each state's rotation computed once (the factors
   // evaluated through Ceres cost ~2x as much per block).
-  struct Pose {
-    std::uint64_t uid;
-    int col;
-    Mat3 R_W_B;
-    Vec3 p_W_B;
-  };
-  std::vector<Pose> poses;
-  for (size_t k = 0; k < states.size(); ++k) {
-    const SE3 T = poseFromBlock(states[k]->pose);
-    poses.push_back({states[k]->uid, kStateTangentSize * static_cast<int>(k), T.rotationMatrix(),
-                     T.translation()});
-  }
-  const auto poseOf = [&poses](std::uint64_t uid) -> const Pose& {
-    for (const auto& p : poses) {
-      if (p.uid == uid) return p;
-    }
-    throw Error("SlidingWindowEstimator: an observation of a state not in the window");
-  };
-  const calib::PinholeRadtan* camera[2] = {&rig.cam0, &rig.cam1};
-  const SE3 T_B_C[2] = {rig.T_B_C0, rig.T_B_C1()};
-  const Mat3 R_C_B[2] = {T_B_C[0].rotationMatrix().transpose(),
-                         T_B_C[1].rotationMatrix().transpose()};
+  const std::vector<WindowPose> poses = windowPoses();
   const Eigen::Matrix2d S = reprojectionSqrtInformation(o.pixel_sigma_px);
   PointBlockAccumulator point;
   std::optional<std::uint64_t> current_landmark;
@@ -217,22 +196,15 @@ InformationSystem SlidingWindowEstimator::Impl::reducedStateInformation(const Bu
         point.clear();
         current_landmark = r.landmark;
       }
-      const Landmark& l = landmarks.at(*r.landmark);
-      const Pose& p = poseOf(r.state_uids.front());
-      const Observation& ob = l.obs.at(p.uid);
-      const auto& px = r.cam == 0 ? ob.left : ob.right;
       Eigen::Vector2d e;
       ReprojectionJacobians J;
-      if (!px ||
-          !reprojectionResidual(*camera[r.cam], R_C_B[r.cam], T_B_C[r.cam].translation(), p.R_W_B,
-                                p.p_W_B, Eigen::Map<const Vec3>(l.p_W), *px, &e, &J)) {
-        continue;  // as Ceres: a failed evaluation adds nothing
-      }
+      int col = 0;
+      if (!reprojection(r, poses, &e, &J, &col)) continue;  // as Ceres: a failed one adds nothing
       e = S * e;
       Eigen::Matrix<double, 2, 9, Eigen::RowMajor> Jw;
       Jw << S * J.d_pose, S * J.d_point;
       correctForLoss<2, 9>(visual_loss.get(), e, &Jw);
-      point.add<2>(p.col, Jw.leftCols<6>(), Jw.rightCols<3>(), Eigen::Vector2d::Zero());
+      point.add<2>(col, Jw.leftCols<6>(), Jw.rightCols<3>(), Eigen::Vector2d::Zero());
       continue;
     }
     // Other factors through Ceres (tangent-space Jacobians, loss applied): one row block

@@ -246,26 +246,50 @@ void SlidingWindowEstimator::Impl::solve(Built* b) {
 
 // Observations whose reprojection error exceeds max_reprojection_error_px leave the landmarks and
 // the problem (so the covariance and the marginalisation of this update do not see them).
+std::vector<SlidingWindowEstimator::Impl::WindowPose> SlidingWindowEstimator::Impl::windowPoses()
+    const {
+  std::vector<WindowPose> poses;
+  for (size_t k = 0; k < states.size(); ++k) {
+    const SE3 T = poseFromBlock(states[k]->pose);
+    poses.push_back({states[k]->uid, kStateTangentSize * static_cast<int>(k), T.rotationMatrix(),
+                     T.translation()});
+  }
+  return poses;
+}
+
+bool SlidingWindowEstimator::Impl::reprojection(const Record& r,
+                                                const std::vector<WindowPose>& poses,
+                                                Eigen::Vector2d* e, ReprojectionJacobians* J,
+                                                int* col) const {
+  const WindowPose* p = nullptr;
+  for (const auto& x : poses) {
+    if (x.uid == r.state_uids.front()) p = &x;
+  }
+  if (p == nullptr)
+    throw Error("SlidingWindowEstimator: an observation of a state not in the window");
+  const Landmark& l = landmarks.at(*r.landmark);
+  const Observation& ob = l.obs.at(p->uid);
+  const auto& px = r.cam == 0 ? ob.left : ob.right;
+  if (col != nullptr) *col = p->col;
+  return px && reprojectionResidual(r.cam == 0 ? rig.cam0 : rig.cam1, R_C_B[r.cam], t_B_C[r.cam],
+                                    p->R_W_B, p->p_W_B, Eigen::Map<const Vec3>(l.p_W), *px, e, J);
+}
+
 void SlidingWindowEstimator::Impl::removeOutliers(Built* b) {
-  const SE3 T_B_C[2] = {rig.T_B_C0, rig.T_B_C1()};
+  const std::vector<WindowPose> poses = windowPoses();
   std::map<std::uint64_t, int> remaining;
   for (auto& r : b->records) {
     if (!r.landmark || r.removed) continue;
-    Landmark& l = landmarks.at(*r.landmark);
-    auto ob = l.obs.find(r.state_uids.front());
-    auto& px = r.cam == 0 ? ob->second.left : ob->second.right;
-    const State* s = stateByUid(ob->first);
     Eigen::Vector2d res;
-    const bool ok = px && reprojectionResidual(r.cam == 0 ? rig.cam0 : rig.cam1, T_B_C[r.cam],
-                                               poseFromBlock(s->pose),
-                                               Eigen::Map<const Vec3>(l.p_W), *px, &res);
-    if (ok && res.norm() <= o.max_reprojection_error_px) {
+    if (reprojection(r, poses, &res) && res.norm() <= o.max_reprojection_error_px) {
       ++remaining[*r.landmark];
       continue;
     }
+    Landmark& l = landmarks.at(*r.landmark);
+    auto ob = l.obs.find(r.state_uids.front());
     b->problem->RemoveResidualBlock(r.id);
     r.removed = true;
-    px.reset();
+    (r.cam == 0 ? ob->second.left : ob->second.right).reset();
     ob->second.factor[r.cam].reset();
     if (!ob->second.left && !ob->second.right) l.obs.erase(ob);
     remaining.emplace(*r.landmark, 0);

@@ -86,20 +86,17 @@ bool ImuFactor::Evaluate(double const* const* parameters, double* residuals,
   Eigen::Map<Vec9>{residuals} = sqrt_information_ * r;
   if (!want) return true;
 
-  // Ceres wants ambient Jacobians; J_tangent * MinusJacobian has J_tangent as its product with
-  // PoseManifold::PlusJacobian, which is all the solver uses.
-  using Jac9x7 = Eigen::Matrix<double, 9, 7, Eigen::RowMajor>;
+  // Ceres wants ambient Jacobians; J_tangent * MinusJacobian (poseTangentToAmbient) has
+  // J_tangent as its product with PoseManifold::PlusJacobian, which is all the solver uses.
   using Jac9x3 = Eigen::Matrix<double, 9, 3, Eigen::RowMajor>;
   using Jac9x6 = Eigen::Matrix<double, 9, 6, Eigen::RowMajor>;
   if (jacobians[0] != nullptr) {
-    Eigen::Map<Jac9x7>{jacobians[0]} =
-        sqrt_information_ * J.d_pose_i * poseMinusJacobian(parameters[0]);
+    poseTangentToAmbient((sqrt_information_ * J.d_pose_i).eval(), parameters[0], jacobians[0]);
   }
   if (jacobians[1] != nullptr) Eigen::Map<Jac9x3>{jacobians[1]} = sqrt_information_ * J.d_vel_i;
   if (jacobians[2] != nullptr) Eigen::Map<Jac9x6>{jacobians[2]} = sqrt_information_ * J.d_bias_i;
   if (jacobians[3] != nullptr) {
-    Eigen::Map<Jac9x7>{jacobians[3]} =
-        sqrt_information_ * J.d_pose_j * poseMinusJacobian(parameters[3]);
+    poseTangentToAmbient((sqrt_information_ * J.d_pose_j).eval(), parameters[3], jacobians[3]);
   }
   if (jacobians[4] != nullptr) Eigen::Map<Jac9x3>{jacobians[4]} = sqrt_information_ * J.d_vel_j;
   return true;

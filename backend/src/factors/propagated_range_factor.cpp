@@ -70,8 +70,7 @@ bool PropagatedRangeFactor::Evaluate(double const* const* parameters, double* re
   residuals[0] = sqrt_information_ * r;
   if (!want) return true;
   if (jacobians[0] != nullptr) {
-    Eigen::Map<Eigen::Matrix<double, 1, 7>>{jacobians[0]} =
-        sqrt_information_ * J.d_pose_i * poseMinusJacobian(parameters[0]);
+    poseTangentToAmbient((sqrt_information_ * J.d_pose_i).eval(), parameters[0], jacobians[0]);
   }
   if (jacobians[1] != nullptr) {
     Eigen::Map<Eigen::Matrix<double, 1, 3>>{jacobians[1]} = sqrt_information_ * J.d_vel_i;

@@ -108,8 +108,7 @@ bool RangeFactor::Evaluate(double const* const* parameters, double* residuals,
   if (!predictRange(poseFromBlock(parameters[0]), T_B_U_, &h, want ? &J : nullptr)) return false;
   residuals[0] = sqrt_information_ * (h - range_m_);
   if (want) {
-    Eigen::Map<Eigen::Matrix<double, 1, 7>>{jacobians[0]} =
-        sqrt_information_ * J * poseMinusJacobian(parameters[0]);
+    poseTangentToAmbient((sqrt_information_ * J).eval(), parameters[0], jacobians[0]);
   }
   return true;
 }
