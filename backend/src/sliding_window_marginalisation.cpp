@@ -7,6 +7,7 @@
 #include <cmath>
 #include <set>
 
+#include "quadvio/backend/factors/range_factor.hpp"
 #include "quadvio/backend/factors/reprojection_factor.hpp"
 #include "quadvio/core/error.hpp"
 #include "sliding_window_impl.hpp"
@@ -123,30 +124,6 @@ void SlidingWindowEstimator::Impl::marginaliseOldest(Built* b) {
   ++stats.num_marginalisations;
 }
 
-namespace {
-
-// Ceres' robust-loss correction of a residual block's Jacobian (Triggs et al., "Bundle
-// adjustment - a modern synthesis", 1999; ceres::internal::Corrector), for the reprojections
-// the covariance evaluates itself: J <- sqrt(rho') (I - alpha e e^T / |e|^2) J.
-template <int Rows, int Cols>
-void correctForLoss(const ceres::LossFunction* loss, const Eigen::Matrix<double, Rows, 1>& e,
-                    Eigen::Matrix<double, Rows, Cols, Eigen::RowMajor>* J) {
-  if (loss == nullptr) return;
-  const double sq = e.squaredNorm();
-  double rho[3];
-  loss->Evaluate(sq, rho);
-  const double sqrt_rho1 = std::sqrt(rho[1]);
-  if (sq == 0.0 || rho[2] <= 0.0) {  // Huber and Cauchy: a plain scaling
-    *J *= sqrt_rho1;
-    return;
-  }
-  const double alpha = 1.0 - std::sqrt(1.0 + 2.0 * sq * rho[2] / rho[1]);
-  const Eigen::Matrix<double, 1, Cols> eTJ = e.transpose() * *J;
-  *J = sqrt_rho1 * (*J - (alpha / sq) * e * eTJ);
-}
-
-}  // namespace
-
 // The window's information on its states (parameterOrder's state columns) with the problem's
 // landmarks eliminated, at the current estimate, robust losses applied: each live residual block
 // evaluated on its own (tangent-space Jacobians from Ceres), the reprojections of one landmark
@@ -203,7 +180,7 @@ InformationSystem SlidingWindowEstimator::Impl::reducedStateInformation(const Bu
       e = S * e;
       Eigen::Matrix<double, 2, 9, Eigen::RowMajor> Jw;
       Jw << S * J.d_pose, S * J.d_point;
-      correctForLoss<2, 9>(visual_loss.get(), e, &Jw);
+      correctJacobianForLoss<2, 9>(visual_loss.get(), e, &Jw);
       point.add<2>(col, Jw.leftCols<6>(), Jw.rightCols<3>(), Eigen::Vector2d::Zero());
       continue;
     }
