@@ -7,6 +7,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "dataset_runner.hpp"
 #include "estimator_stack.hpp"
 #include "quadvio/calib/rig_io.hpp"
 #include "quadvio/core/asl_writer.hpp"
@@ -320,6 +321,7 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   if (writer) writer->close();
   r.camera_frames = sink.frames();
   r.update_ms = stack.updateMs();
+  r.backend_stage_ms = stack.backendStageMs();
   r.mean_features = sink.meanFeatures();
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return r;
@@ -392,6 +394,20 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
   j["mean_features"] = r.mean_features;
   j["crashed"] = r.crashed;
   if (r.crashed) j["crashed_at_s"] = r.crashed_at_s;
+  // Estimator timing: the update's wall time per frame, and the sliding window's own parts
+  // (thread CPU time per update), median and 99th percentile.
+  const auto [upd_med, upd_p99] = medianAndP99(r.update_ms);
+  j["update_ms"] = {{"median", upd_med}, {"p99", upd_p99}};
+  if (!r.backend_stage_ms.empty()) {
+    nlohmann::ordered_json stages;
+    for (const char* k : {"build", "solve", "covariance", "marginalisation", "update"}) {
+      const auto it = r.backend_stage_ms.find(k);
+      if (it == r.backend_stage_ms.end()) continue;
+      const auto [med, p99] = medianAndP99(it->second);
+      stages[k] = {{"median", med}, {"p99", p99}};
+    }
+    j["backend_stage_ms"] = stages;
+  }
   std::ofstream f(dir + "/stats.json");
   f << j.dump(2) << "\n";
   if (!f) throw Error(dir + "/stats.json: write failed");

@@ -2,6 +2,7 @@
 // The closed loop, composed here because apps/ is the one place that knows every module:
 // sim (vehicle + sensors) -> estimator -> controller -> rotor commands -> sim.
 #include <functional>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -62,6 +63,8 @@ struct ClosedLoopResult {
   std::vector<control::FlightSample> samples;   ///< every log period, for the metrics
   std::vector<EstimatePair> estimate_vs_truth;  ///< every camera frame
   std::vector<double> update_ms;                ///< estimator update wall time per frame
+  /// The sliding window's own stage timing per update (EstimatorStack::backendStageMs).
+  std::map<std::string, std::vector<double>> backend_stage_ms;
   int camera_frames = 0;
   double mean_features = 0.0;  ///< per frame (features mode)
   bool crashed = false;

@@ -5,6 +5,7 @@
 #include "closed_loop.hpp"
 #include "commands.hpp"
 #include "config_paths.hpp"
+#include "dataset_runner.hpp"
 #include "quadvio/core/error.hpp"
 
 namespace quadvio::apps {
@@ -73,6 +74,19 @@ int run(const SimOptions& o) {
   std::printf("roll std %.3f deg, pitch std %.3f deg, yaw std %.3f deg, effort %.3f N / %.4f N m\n",
               m.roll_std_deg, m.pitch_std_deg, m.yaw_std_deg, m.effort_thrust_N,
               m.effort_torque_N_m);
+  if (!r.update_ms.empty()) {
+    const auto [med, p99] = medianAndP99(r.update_ms);
+    std::printf("estimator update %.2f ms median, %.2f ms p99 (wall)", med, p99);
+    const auto stage = [&r](const char* k) {
+      const auto it = r.backend_stage_ms.find(k);
+      return it == r.backend_stage_ms.end() ? 0.0 : medianAndP99(it->second).first;
+    };
+    if (!r.backend_stage_ms.empty()) {
+      std::printf("; sliding window medians (CPU): build %.2f, solve %.2f, covariance %.2f ms",
+                  stage("build"), stage("solve"), stage("covariance"));
+    }
+    std::printf("\n");
+  }
   if (!o.out_dir.empty()) {
     writeRunOutputs(o.out_dir, r);
     std::printf("wrote %s/{groundtruth.tum,groundtruth.csv,estimate.tum,frames.csv,stats.json}\n",

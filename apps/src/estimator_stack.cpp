@@ -59,6 +59,7 @@ void EstimatorStack::release() {
       case 0:
         if (estimator_) estimator_->addImu(it.imu);
         pending_ms_ += msSince(t0);
+        recordBackendStages();
         break;
       case 1:
         if (estimator_) estimator_->addAttitude(it.attitude);
@@ -115,6 +116,20 @@ void EstimatorStack::addImages(const StereoFrame& frame, const StateEstimate& tr
   push(frame.t_ns, std::move(it));
 }
 
+void EstimatorStack::recordBackendStages() {
+  const auto* sw = dynamic_cast<const backend::SlidingWindowEstimator*>(estimator_.get());
+  if (sw == nullptr) return;
+  const auto& st = sw->stats();
+  if (st.frames_processed == backend_updates_seen_) return;
+  backend_updates_seen_ = st.frames_processed;
+  if (!sw->initialised()) return;
+  backend_stage_ms_["build"].push_back(st.build_ms);
+  backend_stage_ms_["solve"].push_back(st.solve_ms);
+  backend_stage_ms_["covariance"].push_back(st.covariance_ms);
+  backend_stage_ms_["marginalisation"].push_back(st.marginalisation_ms);
+  backend_stage_ms_["update"].push_back(st.update_ms);
+}
+
 std::vector<FrameEstimate> EstimatorStack::takeReady() {
   std::vector<FrameEstimate> out;
   out.swap(ready_);
@@ -141,6 +156,7 @@ FrameEstimate EstimatorStack::afterVo(const FrameTracks& tracks, const VoMeasure
     estimator_->addTracks(tracks);
     estimator_->addVo(vo);
     e = estimator_->estimate();
+    recordBackendStages();
   }
   last_vo_ = vo;
   // The book VO runs for every estimator (the report plots it), but only the book's filters and

@@ -58,6 +58,11 @@ class EstimatorStack {
   /// excluded), milliseconds.
   const std::vector<double>& updateMs() const { return update_ms_; }
   const std::vector<double>& frontendMs() const { return frontend_ms_; }
+  /// The sliding window's own timing of each of its updates (thread CPU time, ms: "build",
+  /// "solve", "covariance", "marginalisation", "update"); empty for the other estimators.
+  const std::map<std::string, std::vector<double>>& backendStageMs() const {
+    return backend_stage_ms_;
+  }
 
  private:
   FrameEstimate afterVo(const FrameTracks& tracks, const VoMeasurement& vo,
@@ -75,6 +80,7 @@ class EstimatorStack {
   };
   void push(Timestamp t, Item item);
   void release();
+  void recordBackendStages();  // after any estimator call: the window's update, if it ran one
 
   std::multimap<Timestamp, Item> queue_;  // equal stamps keep their arrival order
   Timestamp horizon_ns_ = std::numeric_limits<Timestamp>::min();
@@ -91,6 +97,8 @@ class EstimatorStack {
   std::optional<VoMeasurement> last_vo_;
   std::vector<double> update_ms_, frontend_ms_;
   double pending_ms_ = 0.0;  // estimator time spent since the last frame
+  std::map<std::string, std::vector<double>> backend_stage_ms_;
+  int backend_updates_seen_ = 0;
 };
 
 }  // namespace quadvio::apps

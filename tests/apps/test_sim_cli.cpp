@@ -131,6 +131,39 @@ TEST(SimCli, ReplaysTheV1_02Flight) {
   EXPECT_EQ(ds.imu().size(), 1000u);
 }
 
+TEST(SimCli, StatsHoldTheEstimatorsTiming) {
+  // stats.json: the update's wall time per frame, and for the sliding window its own parts.
+  const fs::path out = scratchDir("timing");
+  std::string log;
+  ASSERT_EQ(runQuadvio("sim --scenario hover --duration 4 --estimator sliding_window -q --out " +
+                           out.string(),
+                       &log),
+            0)
+      << log;
+  EXPECT_NE(log.find("sliding window medians (CPU): build"), std::string::npos) << log;
+  const auto stats = nlohmann::json::parse(readFile(out / "stats.json"));
+  ASSERT_TRUE(stats.contains("update_ms")) << stats.dump();
+  EXPECT_GT(stats["update_ms"]["median"].get<double>(), 0.0);
+  EXPECT_GE(stats["update_ms"]["p99"].get<double>(), stats["update_ms"]["median"].get<double>());
+  ASSERT_TRUE(stats.contains("backend_stage_ms")) << stats.dump();
+  for (const char* k : {"build", "solve", "covariance", "marginalisation", "update"}) {
+    ASSERT_TRUE(stats["backend_stage_ms"].contains(k)) << k;
+    EXPECT_GE(stats["backend_stage_ms"][k]["median"].get<double>(), 0.0) << k;
+  }
+  EXPECT_GT(stats["backend_stage_ms"]["solve"]["median"].get<double>(), 0.0);
+  // The parts are inside the update (both CPU time of the estimator's thread).
+  EXPECT_LE(stats["backend_stage_ms"]["solve"]["median"].get<double>(),
+            stats["backend_stage_ms"]["update"]["median"].get<double>());
+  // The book filters have no parts: only the update's wall time.
+  const fs::path out2 = scratchDir("timing_kalman");
+  ASSERT_EQ(
+      runQuadvio("sim --scenario hover --duration 2 --estimator kalman -q --out " + out2.string()),
+      0);
+  const auto stats2 = nlohmann::json::parse(readFile(out2 / "stats.json"));
+  EXPECT_TRUE(stats2.contains("update_ms"));
+  EXPECT_FALSE(stats2.contains("backend_stage_ms"));
+}
+
 TEST(SimCli, ReplayEstimatesStartFromTheReplaysFirstPose) {
   // The replay's heading is the recording's: an estimator given the scenario's default take-off
   // pose (yaw 0) instead of the replay's first pose flies in a frame turned by that heading (the
