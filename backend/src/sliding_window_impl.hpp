@@ -203,12 +203,14 @@ struct SlidingWindowEstimator::Impl {
   Built build(const BuildSelection& sel);
   /// Each window state's rotation and position, once per pass over the observations.
   struct WindowPose {
+    State* state;
     std::uint64_t uid;
     int col;  // first tangent column (parameterOrder)
     Mat3 R_W_B;
     Vec3 p_W_B;
   };
   std::vector<WindowPose> windowPoses() const;
+  static const WindowPose& poseOf(const std::vector<WindowPose>& poses, std::uint64_t uid);
   /// The unwhitened reprojection residual (and Jacobians) of a reprojection record at the
   /// current estimate; false when its pixel is gone or the point is behind the camera.
   bool reprojection(const Record& r, const std::vector<WindowPose>& poses, Eigen::Vector2d* e,

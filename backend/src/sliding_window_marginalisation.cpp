@@ -124,8 +124,9 @@ void SlidingWindowEstimator::Impl::marginaliseOldest(Built* b) {
   ++stats.num_marginalisations;
 }
 
-// The window's information on its states (parameterOrder's state columns) with the problem's
-// landmarks eliminated, at the current estimate, robust losses applied: each live residual block
+// The window's information on its states (parameterOrder's state columns; H only, g is left
+// zero: the covariance needs no gradient) with the problem's landmarks eliminated, at the current
+// estimate, robust losses applied: each live residual block
 // evaluated on its own (tangent-space Jacobians from Ceres), the reprojections of one landmark
 // summed per pose and folded in by their 3x3 Schur complement. The same system as
 // eliminatePointBlocksFromJacobian on the problem's CRS Jacobian, without building that Jacobian
@@ -162,7 +163,6 @@ InformationSystem SlidingWindowEstimator::Impl::reducedStateInformation(const Bu
   std::vector<int> cols, offsets;
   std::vector<double> jac_storage;
   std::vector<double*> jac_ptrs;
-  std::vector<double> res;
   using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   for (const auto& r : b.records) {
     if (r.removed) continue;
@@ -199,8 +199,7 @@ InformationSystem SlidingWindowEstimator::Impl::reducedStateInformation(const Bu
     jac_storage.resize(static_cast<size_t>(rows * width));
     jac_ptrs.resize(blocks.size());
     for (size_t i = 0; i < blocks.size(); ++i) jac_ptrs[i] = &jac_storage[rows * offsets[i]];
-    res.resize(static_cast<size_t>(rows));
-    if (!b.problem->EvaluateResidualBlock(r.id, true, nullptr, res.data(), jac_ptrs.data())) {
+    if (!b.problem->EvaluateResidualBlock(r.id, true, nullptr, nullptr, jac_ptrs.data())) {
       continue;
     }
     RowMajor Jrow(rows, width);
@@ -209,11 +208,8 @@ InformationSystem SlidingWindowEstimator::Impl::reducedStateInformation(const Bu
           Eigen::Map<const RowMajor>(jac_ptrs[i], rows, offsets[i + 1] - offsets[i]);
     }
     const Eigen::MatrixXd Hb = Jrow.transpose() * Jrow;
-    const Eigen::VectorXd gb =
-        Jrow.transpose() * Eigen::Map<const Eigen::VectorXd>(res.data(), rows);
     for (size_t i = 0; i < blocks.size(); ++i) {
       const int ni = offsets[i + 1] - offsets[i];
-      out.g.segment(cols[i], ni) += gb.segment(offsets[i], ni);
       for (size_t j = 0; j < blocks.size(); ++j) {
         const int nj = offsets[j + 1] - offsets[j];
         out.H.block(cols[i], cols[j], ni, nj) += Hb.block(offsets[i], offsets[j], ni, nj);

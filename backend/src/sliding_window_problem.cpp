@@ -4,7 +4,6 @@
 #include <ceres/crs_matrix.h>
 
 #include <algorithm>
-#include <array>
 
 #include "quadvio/backend/factors/bias_random_walk_factor.hpp"
 #include "quadvio/backend/factors/imu_factor.hpp"
@@ -131,19 +130,7 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
             [](const auto& a, const auto& c) { return a.second < c.second; });
   const Eigen::Matrix2d S = reprojectionSqrtInformation(o.pixel_sigma_px);
   const SE3 T_B_C[2] = {rig.T_B_C0, rig.T_B_C1()};
-  // Each state's cameras (T_C_W) once, for the in-front test of its observations.
-  std::vector<std::pair<State*, std::array<SE3, 2>>> cams;
-  for (auto& st : states) {
-    const SE3 T_W_B = poseFromBlock(st->pose);
-    cams.push_back({st.get(), {(T_W_B * T_B_C[0]).inverse(), (T_W_B * T_B_C[1]).inverse()}});
-  }
-  const auto camsOf = [&cams](std::uint64_t uid) -> const auto& {
-    for (const auto& c : cams) {
-      if (c.first->uid == uid) return c;
-    }
-    throw Error("SlidingWindowEstimator: an observation of state " + std::to_string(uid) +
-                ", which is not in the window");
-  };
+  const std::vector<WindowPose> poses = windowPoses();
   stats.num_reprojection_residuals = 0;
   for (const auto& cand : candidates) {
     const std::uint64_t lid = cand.second;
@@ -151,19 +138,20 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
     bool added = false;
     const Eigen::Map<const Vec3> p_W(l.p_W);
     for (auto& [uid, ob] : l.obs) {
-      const auto& [s, T_C_W] = camsOf(uid);
+      const WindowPose& wp = poseOf(poses, uid);
+      const Vec3 p_B = wp.R_W_B.transpose() * (p_W - wp.p_W_B);
       for (int cam = 0; cam < 2; ++cam) {
         const auto& px = cam == 0 ? ob.left : ob.right;
         // In front of the camera by half the smallest triangulated depth.
-        if (!px || !((T_C_W[cam] * p_W).z() > o.min_depth_m * 0.5)) continue;
+        if (!px || !((R_C_B[cam] * (p_B - t_B_C[cam])).z() > o.min_depth_m * 0.5)) continue;
         if (!added) b.problem->AddParameterBlock(l.p_W, 3);
         added = true;
         if (!ob.factor[cam]) {
           ob.factor[cam].reset(
               ReprojectionFactor::Create(cam == 0 ? rig.cam0 : rig.cam1, T_B_C[cam], *px, S));
         }
-        auto id =
-            b.problem->AddResidualBlock(ob.factor[cam].get(), visual_loss.get(), s->pose, l.p_W);
+        auto id = b.problem->AddResidualBlock(ob.factor[cam].get(), visual_loss.get(),
+                                              wp.state->pose, l.p_W);
         b.records.push_back({id, {uid}, lid, cam, false, false});
         ++stats.num_reprojection_residuals;
       }
@@ -251,22 +239,26 @@ std::vector<SlidingWindowEstimator::Impl::WindowPose> SlidingWindowEstimator::Im
   std::vector<WindowPose> poses;
   for (size_t k = 0; k < states.size(); ++k) {
     const SE3 T = poseFromBlock(states[k]->pose);
-    poses.push_back({states[k]->uid, kStateTangentSize * static_cast<int>(k), T.rotationMatrix(),
-                     T.translation()});
+    poses.push_back({states[k].get(), states[k]->uid, kStateTangentSize * static_cast<int>(k),
+                     T.rotationMatrix(), T.translation()});
   }
   return poses;
+}
+
+const SlidingWindowEstimator::Impl::WindowPose& SlidingWindowEstimator::Impl::poseOf(
+    const std::vector<WindowPose>& poses, std::uint64_t uid) {
+  for (const auto& p : poses) {
+    if (p.uid == uid) return p;
+  }
+  throw Error("SlidingWindowEstimator: an observation of state " + std::to_string(uid) +
+              ", which is not in the window");
 }
 
 bool SlidingWindowEstimator::Impl::reprojection(const Record& r,
                                                 const std::vector<WindowPose>& poses,
                                                 Eigen::Vector2d* e, ReprojectionJacobians* J,
                                                 int* col) const {
-  const WindowPose* p = nullptr;
-  for (const auto& x : poses) {
-    if (x.uid == r.state_uids.front()) p = &x;
-  }
-  if (p == nullptr)
-    throw Error("SlidingWindowEstimator: an observation of a state not in the window");
+  const WindowPose* p = &poseOf(poses, r.state_uids.front());
   const Landmark& l = landmarks.at(*r.landmark);
   const Observation& ob = l.obs.at(p->uid);
   const auto& px = r.cam == 0 ? ob.left : ob.right;
