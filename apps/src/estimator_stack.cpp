@@ -80,13 +80,11 @@ void EstimatorStack::release() {
 }
 
 void EstimatorStack::addImu(const ImuSample& s) {
-  // The interval this sample covers is complete: everything stamped before its end is known.
-  const Duration period = last_imu_ns_ >= 0 ? s.t_ns - last_imu_ns_ : 0;
-  last_imu_ns_ = s.t_ns;
+  // A point sample at t (sim/sensors.hpp) arrives after everything stamped at or before t.
   Item it;
   it.kind = 0;
   it.imu = s;
-  horizon_ns_ = std::max(horizon_ns_, s.t_ns + std::max<Duration>(period, 1));
+  horizon_ns_ = std::max(horizon_ns_, s.t_ns + 1);
   push(s.t_ns, std::move(it));
 }
 void EstimatorStack::addAttitude(const AttitudeSample& s) {

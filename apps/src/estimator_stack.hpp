@@ -40,10 +40,10 @@ class EstimatorStack {
   ~EstimatorStack();
 
   const std::string& name() const { return name_; }
-  // Measurements arrive as the sensors deliver them; an IMU sample (stamped at the start of its
-  // interval) comes after the camera frames inside that interval. The stack holds everything
-  // until the IMU has covered it and feeds the estimator in time order, as a real VIO front
-  // end does; ready() then returns each frame's estimate.
+  // Measurements arrive as the sensors deliver them; an IMU sample (a point sample at its stamp,
+  // delivered a little later) comes after the camera frames stamped before it. The stack holds
+  // everything until an IMU sample at or after it has arrived and feeds the estimator in time
+  // order, as a real VIO front end does; ready() then returns each frame's estimate.
   void addImu(const ImuSample& s);
   void addAttitude(const AttitudeSample& s);
   void addRange(const RangeSample& r);
@@ -84,7 +84,6 @@ class EstimatorStack {
 
   std::multimap<Timestamp, Item> queue_;  // equal stamps keep their arrival order
   Timestamp horizon_ns_ = std::numeric_limits<Timestamp>::min();
-  Timestamp last_imu_ns_ = -1;
   std::vector<FrameEstimate> ready_;
 
   std::string name_;

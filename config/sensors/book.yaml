@@ -9,6 +9,12 @@ imu:
   accelerometer_random_walk: 3.0e-3        # m/s^3/sqrt(Hz)
   initial_bias_gyro_rad_s: [0.002, -0.003, 0.001]
   initial_bias_accel_m_s2: [0.03, -0.02, 0.05]
+  # A sample is the rate and specific force at its stamp (DESIGN.md). The book does not give the
+  # 3DM-GX3's filter setting: no extra low-pass here (0); f_c > 0 adds a first-order filter at the
+  # physics rate whose group delay 1/(2 pi f_c) the estimators do not know.
+  lowpass_bandwidth_hz: 0
+  gyroscope_range_deg_s: 300      # 3DM-GX3-25 standard range
+  accelerometer_range_m_s2: 49.0  # +-5 g
 attitude:
   rate_hz: 100
   angle_noise_deg: 0.2

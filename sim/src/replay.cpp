@@ -1,5 +1,6 @@
 #include "quadvio/sim/replay.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "quadvio/core/error.hpp"
@@ -30,11 +31,13 @@ TrueState ReplaySimulator::stateAt(Timestamp t) const {
   s.t_ns = t;
   s.T_W_B = spline_.pose(ts);
   s.v_W_m_s = spline_.velocityW(ts);
-  // Body rate by a central difference of the C2 rotation spline (exact to O(h^2)).
+  // Body rate by a central difference of the C2 rotation spline (exact to O(h^2)); one-sided at
+  // the spline's ends, where pose() clamps (a central difference there would halve the rate).
   const Duration h = fromMicroseconds(100);
-  const Quat qa = spline_.pose(ts - h).quaternion(), qb = spline_.pose(ts + h).quaternion();
+  const Timestamp ta = std::max(ts - h, spline_.startNs()), tb = std::min(ts + h, spline_.endNs());
+  const Quat qa = spline_.pose(ta).quaternion(), qb = spline_.pose(tb).quaternion();
   s.omega_B_rad_s =
-      s.T_W_B.quaternion().conjugate() * (qa * logSO3(qa.conjugate() * qb)) / toSeconds(2 * h);
+      s.T_W_B.quaternion().conjugate() * (qa * logSO3(qa.conjugate() * qb)) / toSeconds(tb - ta);
   return s;
 }
 
@@ -46,9 +49,23 @@ GroundTruthRecord ReplaySimulator::groundTruth() const {
   return r;
 }
 
+ImuTruth ReplaySimulator::imuTruth(const TrueState& s) const {
+  ImuTruth t;
+  t.t_ns = s.t_ns;
+  t.omega_B_rad_s = s.omega_B_rad_s;
+  t.specific_force_B_m_s2 = specificForceB(
+      s.T_W_B.quaternion(), spline_.accelerationW(spline_.startNs() + s.t_ns), sensors_.gravity());
+  return t;
+}
+
 void ReplaySimulator::step(SensorSink* sink) {
-  if (truth_.t_ns == 0) sensors_.emit(truth_, sink, ray_);
+  // The spline's exact rate and specific force at each tick: no latency, unlike the closed loop.
+  if (truth_.t_ns == 0) {
+    sensors_.emitImu(imuTruth(truth_), sink);
+    sensors_.emit(truth_, sink, ray_);
+  }
   truth_ = stateAt(truth_.t_ns + step_ns_);
+  sensors_.emitImu(imuTruth(truth_), sink);
   sensors_.emit(truth_, sink, ray_);
 }
 

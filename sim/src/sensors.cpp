@@ -1,5 +1,6 @@
 #include "quadvio/sim/sensors.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "quadvio/core/config.hpp"
@@ -51,8 +52,9 @@ SensorSuiteParams loadSensorSuite(const std::string& path) {
   const ConfigNode imu = root.child("imu");
   imu.requireOnlyKeys({"rate_hz", "gyroscope_noise_density", "gyroscope_random_walk",
                        "accelerometer_noise_density", "accelerometer_random_walk",
-                       "initial_bias_gyro_rad_s", "initial_bias_accel_m_s2"});
-  s.imu.rate_hz = imu.getDouble("rate_hz", 1.0, 10000.0);
+                       "initial_bias_gyro_rad_s", "initial_bias_accel_m_s2", "lowpass_bandwidth_hz",
+                       "gyroscope_range_deg_s", "accelerometer_range_m_s2"});
+  s.imu.rate_hz = imu.getDouble("rate_hz", 1.0, 1000.0);
   s.imu.noise.gyro_noise_density = imu.getDouble("gyroscope_noise_density", 0.0, 1.0);
   s.imu.noise.gyro_random_walk = imu.getDouble("gyroscope_random_walk", 0.0, 1.0);
   s.imu.noise.accel_noise_density = imu.getDouble("accelerometer_noise_density", 0.0, 10.0);
@@ -61,6 +63,9 @@ SensorSuiteParams loadSensorSuite(const std::string& path) {
   const auto ba = imu.getDoubleList("initial_bias_accel_m_s2", 3);
   s.imu.initial_bias_gyro_rad_s = Vec3(bg[0], bg[1], bg[2]);
   s.imu.initial_bias_accel_m_s2 = Vec3(ba[0], ba[1], ba[2]);
+  s.imu.lowpass_bandwidth_hz = imu.getDouble("lowpass_bandwidth_hz", 0.0, 500.0);
+  s.imu.gyro_range_rad_s = imu.getDouble("gyroscope_range_deg_s", 1.0, 1e5) * M_PI / 180.0;
+  s.imu.accel_range_m_s2 = imu.getDouble("accelerometer_range_m_s2", 1.0, 1e4);
 
   const ConfigNode att = root.child("attitude");
   att.requireOnlyKeys({"rate_hz", "angle_noise_deg", "angle_bias_deg", "rate_noise_rad_s"});
@@ -139,33 +144,95 @@ AslCameraCalibration aslCalibration(const DownCameraSimParams& p) {
   return a;
 }
 
-ImuSimulator::ImuSimulator(const ImuSimParams& p, std::uint64_t seed, double g)
-    : p_(p),
-      g_(g),
-      period_ns_(periodFromRate(p.rate_hz, "imu")),
-      rng_(seed),
-      bias_gyro_(p.initial_bias_gyro_rad_s),
-      bias_accel_(p.initial_bias_accel_m_s2) {}
-
-ImuSample ImuSimulator::ideal(const TrueState& a, const TrueState& b) const {
-  const double dt = toSeconds(b.t_ns - a.t_ns);
-  ImuSample s;
-  s.t_ns = a.t_ns;
-  s.gyro_rad_s = logSO3(a.T_W_B.quaternion().conjugate() * b.T_W_B.quaternion()) / dt;
-  const Vec3 g_W(0.0, 0.0, -g_);
-  s.accel_m_s2 = a.T_W_B.quaternion().conjugate() * ((b.v_W_m_s - a.v_W_m_s) / dt - g_W);
-  return s;
+Vec3 specificForceB(const Quat& q_W_B, const Vec3& a_W, double g) {
+  return q_W_B.conjugate() * (a_W - Vec3(0.0, 0.0, -g));
 }
 
-ImuSample ImuSimulator::measure(const TrueState& a, const TrueState& b) {
-  const double dt = toSeconds(b.t_ns - a.t_ns);
-  ImuSample s = ideal(a, b);
+ImuSimulator::ImuSimulator(const ImuSimParams& p, std::uint64_t seed, Timestamp first_stamp_ns)
+    : p_(p),
+      period_s_(1.0 / p.rate_hz),
+      first_stamp_ns_(first_stamp_ns),
+      rng_(seed),
+      bias_gyro_(p.initial_bias_gyro_rad_s),
+      bias_accel_(p.initial_bias_accel_m_s2) {
+  if (!(p.rate_hz > 0.0)) throw Error("imu: rate must be positive");
+  if (!(p.lowpass_bandwidth_hz >= 0.0)) throw Error("imu: low-pass bandwidth must be >= 0");
+  if (!(p.gyro_range_rad_s > 0.0 && p.accel_range_m_s2 > 0.0)) {
+    throw Error("imu: measurement ranges must be positive");
+  }
+}
+
+Timestamp ImuSimulator::nextStampNs() const {
+  return first_stamp_ns_ +
+         static_cast<Timestamp>(std::llround(static_cast<double>(index_) * 1e9 / p_.rate_hz));
+}
+
+double ImuSimulator::groupDelayS() const {
+  return p_.lowpass_bandwidth_hz > 0.0 ? 1.0 / (2.0 * M_PI * p_.lowpass_bandwidth_hz) : 0.0;
+}
+
+std::vector<ImuSample> ImuSimulator::addTick(const ImuTruth& tick) {
+  std::vector<ImuSample> out;
+  if (have_tick_ && tick.t_ns <= filtered_.t_ns) {
+    throw Error("imu: ticks must come in increasing time");
+  }
+  const ImuTruth prev = filtered_;
+  ImuTruth now = tick;
+  if (have_tick_ && p_.lowpass_bandwidth_hz > 0.0) {
+    // First-order low-pass tau dy/dt = x - y, solved exactly over the tick for an input linear
+    // between the two ticks: y1 = x1 - s tau + (y0 - x0 + s tau) e^(-h / tau), s = (x1 - x0) / h.
+    const double h = toSeconds(tick.t_ns - prev.t_ns);
+    const double tau = groupDelayS();
+    const double e = std::exp(-h / tau);
+    const auto lowpass = [&](const Vec3& x0, const Vec3& x1, const Vec3& y0) -> Vec3 {
+      const Vec3 s_tau = (x1 - x0) / h * tau;
+      return x1 - s_tau + (y0 - x0 + s_tau) * e;
+    };
+    now.omega_B_rad_s = lowpass(raw_.omega_B_rad_s, tick.omega_B_rad_s, prev.omega_B_rad_s);
+    now.specific_force_B_m_s2 =
+        lowpass(raw_.specific_force_B_m_s2, tick.specific_force_B_m_s2, prev.specific_force_B_m_s2);
+  }
+  for (Timestamp ts = nextStampNs(); ts <= tick.t_ns; ts = nextStampNs()) {
+    ImuTruth at = now;
+    at.t_ns = ts;
+    if (have_tick_ && ts < tick.t_ns) {
+      // Between two ticks: linear in time (stamps off the tick grid, e.g. 300 Hz on 1 kHz).
+      const double u = toSeconds(ts - prev.t_ns) / toSeconds(tick.t_ns - prev.t_ns);
+      at.omega_B_rad_s = (1.0 - u) * prev.omega_B_rad_s + u * now.omega_B_rad_s;
+      at.specific_force_B_m_s2 =
+          (1.0 - u) * prev.specific_force_B_m_s2 + u * now.specific_force_B_m_s2;
+    }
+    out.push_back(measure(at));
+    ++index_;
+  }
+  filtered_ = now;
+  raw_ = tick;
+  have_tick_ = true;
+  return out;
+}
+
+ImuSample ImuSimulator::measure(const ImuTruth& truth) {
+  const double dt = period_s_;
+  ImuSample s;
+  s.t_ns = truth.t_ns;
   // Discrete white noise of a continuous density: sigma_d = sigma_c / sqrt(dt).
-  s.gyro_rad_s += bias_gyro_ + gaussian3(rng_, p_.noise.gyro_noise_density / std::sqrt(dt));
-  s.accel_m_s2 += bias_accel_ + gaussian3(rng_, p_.noise.accel_noise_density / std::sqrt(dt));
-  // Bias random walk over the interval: sigma_b sqrt(dt).
+  s.gyro_rad_s = truth.omega_B_rad_s + bias_gyro_ +
+                 gaussian3(rng_, p_.noise.gyro_noise_density / std::sqrt(dt));
+  s.accel_m_s2 = truth.specific_force_B_m_s2 + bias_accel_ +
+                 gaussian3(rng_, p_.noise.accel_noise_density / std::sqrt(dt));
+  // Bias random walk over one period: sigma_b sqrt(dt).
   bias_gyro_ += gaussian3(rng_, p_.noise.gyro_random_walk * std::sqrt(dt));
   bias_accel_ += gaussian3(rng_, p_.noise.accel_random_walk * std::sqrt(dt));
+  // The sensor's range: each axis clips (the estimators see the clipped value, as on a real IMU).
+  bool clipped = false;
+  for (int i = 0; i < 3; ++i) {
+    const double g = std::clamp(s.gyro_rad_s[i], -p_.gyro_range_rad_s, p_.gyro_range_rad_s);
+    const double f = std::clamp(s.accel_m_s2[i], -p_.accel_range_m_s2, p_.accel_range_m_s2);
+    clipped = clipped || g != s.gyro_rad_s[i] || f != s.accel_m_s2[i];
+    s.gyro_rad_s[i] = g;
+    s.accel_m_s2[i] = f;
+  }
+  if (clipped) ++saturated_;
   return s;
 }
 
@@ -210,21 +277,23 @@ RangeSample UltrasonicSimulator::fromTrueRange(Timestamp t_ns, double true_range
 SensorSchedule::SensorSchedule(const SensorSuiteParams& p, std::uint64_t seed, double g,
                                Duration step_ns, const TrueState& initial)
     : p_(p),
-      imu_(p.imu, sensorSeed(seed, "imu0"), g),
+      g_(g),
+      imu_(p.imu, sensorSeed(seed, "imu0"), initial.t_ns),
       attitude_(p.attitude, sensorSeed(seed, "attitude0")),
       ultrasonic_(p.ultrasonic, sensorSeed(seed, "range0")),
-      imu_period_(periodFromRate(p.imu.rate_hz, "imu")),
       attitude_period_(periodFromRate(p.attitude.rate_hz, "attitude")),
       range_period_(periodFromRate(p.ultrasonic.rate_hz, "ultrasonic")),
-      next_imu_(initial.t_ns + imu_period_),
       next_attitude_(initial.t_ns),
-      next_range_(initial.t_ns),
-      imu_start_(initial) {
+      next_range_(initial.t_ns) {
   if (!(p.camera.rate_hz > 0.0)) throw Error("camera: rate must be positive");
   if (p.down_camera.enabled && !(p.down_camera.rate_hz > 0.0)) {
     throw Error("down_camera: rate must be positive");
   }
-  for (Duration d : {imu_period_, attitude_period_, range_period_}) {
+  if (periodFromRate(p.imu.rate_hz, "imu") < step_ns) {
+    throw Error("simulator: IMU rate " + std::to_string(p.imu.rate_hz) +
+                " Hz is above the physics rate (step " + std::to_string(step_ns) + " ns)");
+  }
+  for (Duration d : {attitude_period_, range_period_}) {
     if (d % step_ns != 0) {
       throw Error("simulator: sensor period " + std::to_string(d) +
                   " ns is not a multiple of the physics step " + std::to_string(step_ns) +
@@ -233,13 +302,14 @@ SensorSchedule::SensorSchedule(const SensorSuiteParams& p, std::uint64_t seed, d
   }
 }
 
+void SensorSchedule::emitImu(const ImuTruth& tick, SensorSink* sink) {
+  const std::vector<ImuSample> samples = imu_.addTick(tick);
+  if (!sink) return;
+  for (const ImuSample& s : samples) sink->onImu(s);
+}
+
 void SensorSchedule::emit(const TrueState& truth, SensorSink* sink, const RayFn& ray) {
   if (!sink) return;
-  if (truth.t_ns >= next_imu_) {
-    sink->onImu(imu_.measure(imu_start_, truth));
-    imu_start_ = truth;
-    next_imu_ += imu_period_;
-  }
   if (truth.t_ns >= next_attitude_) {
     sink->onAttitude(attitude_.measure(truth));
     next_attitude_ += attitude_period_;

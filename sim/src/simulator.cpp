@@ -82,6 +82,17 @@ void Simulator::step(const RotorSpeeds& command, SensorSink* sink) {
   world_->step();
 
   const RigidBodyState s = world_->vehicleState();
+  // The IMU truth at the tick just left, t_k: Bullet's semi-implicit Euler (v+ = v + a dt, then
+  // p+ = p + v+ dt) makes (v_k+1 - v_k) / dt the second difference of the true positions at t_k
+  // (contacts included), and the rotation turns at omega_k before t_k and omega_k+1 after it.
+  ImuTruth imu;
+  imu.t_ns = truth_.t_ns;
+  imu.omega_B_rad_s =
+      0.5 * (truth_.omega_B_rad_s + truth_.T_W_B.quaternion().conjugate() * s.omega_W_rad_s);
+  imu.specific_force_B_m_s2 = specificForceB(
+      truth_.T_W_B.quaternion(), (s.v_W_m_s - truth_.v_W_m_s) / dt, config_.gravity_m_s2);
+  sensors_.emitImu(imu, sink);
+
   truth_.t_ns = world_->now();
   truth_.T_W_B = s.T_W_B;
   truth_.v_W_m_s = s.v_W_m_s;

@@ -128,7 +128,7 @@ TEST(SimCli, ReplaysTheV1_02Flight) {
   ro.strict = true;
   const AslDataset ds = AslDataset::open((out / "ds").string(), ro);
   EXPECT_TRUE(ds.report().problems.empty());
-  EXPECT_EQ(ds.imu().size(), 1000u);
+  EXPECT_EQ(ds.imu().size(), 1001u);  // point samples at 0, 5, ..., 5000 ms
 }
 
 TEST(SimCli, StatsHoldTheEstimatorsTiming) {

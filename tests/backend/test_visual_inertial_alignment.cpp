@@ -117,28 +117,30 @@ sim::SensorSuiteParams noiseFreeSensors() {
 TEST(VisualInertialAlignment, NoiseFreeMotionGivesGravityVelocityAndGyroBias) {
   const Streams s = simulate(noiseFreeSensors(), 0.0, 3);
   SlidingWindowOptions w = shippedOptions();
-  VisualInertialAlignmentOptions o = movingStartAlignmentOptions(w);
-  // The simulator's IMU sample holds over [t_k, t_k+1]: Euler integration is its exact model
-  // (midpoint adds ~dt/2 x the change of the specific force, ~1 mm/s over this span).
-  o.integration = ImuIntegrationMethod::kEuler;
+  // The simulator's IMU gives point samples (sim/sensors.hpp): the shipped midpoint integration
+  // is second order on them (measured gyro bias error 7.9e-6 rad/s at 200 Hz, 2.4e-7 at 1 kHz).
+  const VisualInertialAlignmentOptions o = movingStartAlignmentOptions(w);
   const auto r = alignVisualInertial(s.frames, makeSimSetup().rig, s.imu, o);
   ASSERT_TRUE(r.ok) << r.failure;
   const Errors e = errorsOf(r, s);
-  print("noise-free", r, e);
+  print("noise-free, midpoint", r, e);
   EXPECT_EQ(r.frames.size(), s.frames.size());
-  EXPECT_LT(e.gravity_deg, 0.01);
-  EXPECT_LT(e.max_velocity_m_s, 1e-3);
-  EXPECT_LT(e.gyro_bias_rad_s, 1e-4);
+  EXPECT_LT(e.gravity_deg, 0.001);
+  EXPECT_LT(e.max_velocity_m_s, 1e-4);
+  EXPECT_LT(e.gyro_bias_rad_s, 2e-5);
   EXPECT_LT(e.max_position_m, 1e-6);
   EXPECT_NEAR(r.gravity_norm_before_refinement_m_s2, w.gravity_m_s2, 1e-3);
   // W: yaw 0 and origin at the first frame.
   EXPECT_LT(std::abs(rollPitchYawFromRotation(r.frames.front().T_W_B.rotationMatrix()).z()), 1e-9);
   EXPECT_LT(r.frames.front().T_W_B.translation().norm(), 1e-12);
-  // The shipped (midpoint) integration: reported, looser.
-  const auto rm =
-      alignVisualInertial(s.frames, makeSimSetup().rig, s.imu, movingStartAlignmentOptions(w));
-  ASSERT_TRUE(rm.ok) << rm.failure;
-  print("noise-free, midpoint", rm, errorsOf(rm, s));
+  // Euler integration (first order on point samples): reported, looser.
+  VisualInertialAlignmentOptions euler = o;
+  euler.integration = ImuIntegrationMethod::kEuler;
+  const auto re = alignVisualInertial(s.frames, makeSimSetup().rig, s.imu, euler);
+  ASSERT_TRUE(re.ok) << re.failure;
+  const Errors ee = errorsOf(re, s);
+  print("noise-free, euler", re, ee);
+  EXPECT_GT(ee.gyro_bias_rad_s, e.gyro_bias_rad_s);
 }
 
 // Worst errors over 5 seeds x 2 start times (0 and 0.5 s into the motion).

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "imu_dead_reckoning.hpp"
 #include "quadvio/core/asl_dataset.hpp"
 #include "quadvio/core/error.hpp"
 #include "quadvio/core/trajectory_io.hpp"
@@ -39,17 +40,12 @@ struct ImuRecorder : SensorSink {
   void onRange(const RangeSample& s) override { range.push_back(s); }
 };
 
-// Dead reckoning of IMU samples from a start state, as in the closed-loop test.
-SE3 integrate(const std::vector<ImuSample>& imu, const TrueState& s0, double dt) {
-  Quat q = s0.T_W_B.quaternion();
-  Vec3 v = s0.v_W_m_s, p = s0.T_W_B.translation();
-  for (const ImuSample& s : imu) {
-    const Vec3 a_W = q * s.accel_m_s2 + Vec3(0, 0, -9.81);
-    p += v * dt + 0.5 * a_W * dt * dt;
-    v += a_W * dt;
-    q = (q * expSO3(s.gyro_rad_s * dt)).normalized();
-  }
-  return SE3(q, p);
+// Midpoint dead reckoning of the point samples from a start state at the first sample's stamp to
+// the last sample's.
+SE3 integrate(const std::vector<ImuSample>& imu, const TrueState& s0) {
+  const quadvio::test::DeadReckoned d = quadvio::test::deadReckonMidpoint(
+      imu, 0, imu.size() - 1, {s0.T_W_B.quaternion(), s0.v_W_m_s, s0.T_W_B.translation()});
+  return SE3(d.q_W_B, d.p_W_m);
 }
 
 }  // namespace
@@ -90,27 +86,39 @@ TEST(TrajectorySpline, RejectsBadInput) {
 }
 
 TEST(Replay, NoiseFreeImuReproducesTheReplayedV1_02Flight) {
+  // Point samples dead-reckoned by the midpoint rule: what is left is the rule's own
+  // discretisation error on the real motion, second order in the period (measured 0.138 mm at
+  // 200 Hz, 0.004 mm at 1000 Hz: 35x; asserted at least 10x).
   const std::string gt =
       quadvio::test::imuGtDataset() + "/mav0/state_groundtruth_estimate0/data.csv";
   QUADVIO_REQUIRE_DATA(gt);
   const auto poses = readTrajectoryFile(gt);
   ASSERT_EQ(poses.size(), 3340u);
   const TrajectorySpline sp(poses, 0.05);
-  ReplaySimulator rs(sp, noiseFreeSensors(), 1);
-  ImuRecorder rec;
-  const TrueState s0 = rs.truth();
-  while (rs.now() < 10 * kNsPerSecond) rs.step(&rec);
-  ASSERT_EQ(rec.imu.size(), 2000u);
-  const SE3 end = integrate(rec.imu, s0, 0.005);
-  const double dp = (end.translation() - rs.truth().T_W_B.translation()).norm();
-  const double dq = angularDistance(end.quaternion(), rs.truth().T_W_B.quaternion()) * 180 / M_PI;
-  const double moved = (rs.truth().T_W_B.translation() - s0.T_W_B.translation()).norm();
-  std::printf(
-      "[ figures  ] V1_02 replay, 10 s, moved %.2f m: IMU dead reckoning %.3f mm, %.5f deg\n",
-      moved, dp * 1e3, dq);
-  EXPECT_GT(moved, 0.5);
-  EXPECT_LT(dp, 1e-3);
-  EXPECT_LT(dq, 0.01);
+  double dp_at[2] = {0, 0};
+  for (int r = 0; r < 2; ++r) {
+    SensorSuiteParams s = noiseFreeSensors();
+    s.imu.rate_hz = r == 0 ? 200.0 : 1000.0;
+    ReplaySimulator rs(sp, s, 1);
+    ImuRecorder rec;
+    const TrueState s0 = rs.truth();
+    while (rs.now() < 10 * kNsPerSecond) rs.step(&rec);
+    ASSERT_EQ(rec.imu.size(), static_cast<size_t>(10 * s.imu.rate_hz) + 1);  // 0 .. 10 s
+    ASSERT_EQ(rec.imu.back().t_ns, rs.now());
+    const SE3 end = integrate(rec.imu, s0);
+    const double dp = (end.translation() - rs.truth().T_W_B.translation()).norm();
+    const double dq = angularDistance(end.quaternion(), rs.truth().T_W_B.quaternion()) * 180 / M_PI;
+    const double moved = (rs.truth().T_W_B.translation() - s0.T_W_B.translation()).norm();
+    std::printf(
+        "[ figures  ] V1_02 replay, 10 s, moved %.2f m, IMU at %.0f Hz: midpoint dead reckoning "
+        "%.3f mm, %.5f deg\n",
+        moved, s.imu.rate_hz, dp * 1e3, dq);
+    EXPECT_GT(moved, 0.5);
+    EXPECT_LT(dp, 1e-3);
+    EXPECT_LT(dq, 0.01);
+    dp_at[r] = dp;
+  }
+  EXPECT_LT(dp_at[1], 0.1 * dp_at[0]);
 }
 
 TEST(Replay, SynthesisedImuResemblesTheRealOne) {
@@ -123,21 +131,17 @@ TEST(Replay, SynthesisedImuResemblesTheRealOne) {
   std::vector<StampedPose> poses;
   for (const auto& g : ds.groundTruth()) poses.push_back({g.t_ns, g.T_W_B});
   const TrajectorySpline sp(poses, 0.05);
-  ImuSimulator ideal(noiseFreeSensors().imu, 1);
+  // The ideal point sample at the real sample's stamp: the spline's body rate there.
   double sq = 0, sq_sig = 0;
   int n = 0;
   const Vec3 bg = *ds.groundTruth().front().bias_gyro_rad_s;
+  const Duration h = fromMicroseconds(100);
   for (const ImuSample& s : ds.imu()) {
     if (s.t_ns < sp.startNs() + kNsPerSecond || s.t_ns + 2 * kNsPerSecond > sp.endNs()) continue;
-    TrueState a, b;
-    a.t_ns = s.t_ns - sp.startNs();
-    b.t_ns = a.t_ns + 5000000;
-    a.T_W_B = sp.pose(s.t_ns);
-    b.T_W_B = sp.pose(s.t_ns + 5000000);
-    a.v_W_m_s = sp.velocityW(s.t_ns);
-    b.v_W_m_s = sp.velocityW(s.t_ns + 5000000);
-    const ImuSample syn = ideal.ideal(a, b);
-    sq += (syn.gyro_rad_s - (s.gyro_rad_s - bg)).squaredNorm();
+    const Quat q = sp.pose(s.t_ns).quaternion();
+    const Quat qa = sp.pose(s.t_ns - h).quaternion(), qb = sp.pose(s.t_ns + h).quaternion();
+    const Vec3 w_B = q.conjugate() * (qa * logSO3(qa.conjugate() * qb)) / toSeconds(2 * h);
+    sq += (w_B - (s.gyro_rad_s - bg)).squaredNorm();
     sq_sig += (s.gyro_rad_s - bg).squaredNorm();
     ++n;
   }
@@ -190,7 +194,7 @@ TEST(Replay, TumAndEurocGroundTruthFilesReplayTheSameFlight) {
     a.step(&ra);
     b.step(&rb);
   }
-  ASSERT_EQ(ra.imu.size(), 1000u);
+  ASSERT_EQ(ra.imu.size(), 1001u);  // point samples at 0, 5, ..., 5000 ms
   ASSERT_EQ(ra.imu.size(), rb.imu.size());
   double worst_gyro = 0, worst_accel = 0;
   for (size_t i = 0; i < ra.imu.size(); ++i) {

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "imu_dead_reckoning.hpp"
 #include "quadvio/control/mixer.hpp"
 #include "quadvio/core/error.hpp"
 #include "quadvio/sim/simulator.hpp"
@@ -53,6 +54,36 @@ struct Recorder : SensorSink {
   void onRange(const RangeSample& s) override { range.push_back(s); }
   void onCameraTrigger(const TrueState& s) override { cam.push_back(s); }
 };
+
+// 10 s (or `steps` ticks) under a small truth-fed PD (attitude and height) tracking rocking
+// references, so the vehicle stays in the air and really moves on every axis. Returns the truth
+// at every tick (index = ms).
+std::vector<TrueState> flyRocking(const SensorSuiteParams& s, int steps, Recorder* rec) {
+  Simulator sim(airborne(1.5, s));
+  std::vector<TrueState> truth{sim.truth()};
+  const VehicleParams& vp = sim.config().vehicle;
+  control::XConfigGeometry g;
+  g.arm_length_m = vp.arm_length_m;
+  g.thrust_coeff = vp.thrust_coeff;
+  g.torque_coeff = vp.torque_coeff;
+  g.min_rotor_speed_rad_s = vp.min_rotor_speed_rad_s;
+  g.max_rotor_speed_rad_s = vp.max_rotor_speed_rad_s;
+  const control::XMixer mixer(g);
+  for (int i = 0; i < steps; ++i) {
+    const double t = i * 1e-3;
+    const TrueState& x = sim.truth();
+    const Vec3 rpy = rollPitchYawFromRotation(x.T_W_B.rotationMatrix());
+    const Vec3 ref(0.08 * std::sin(1.7 * t), 0.06 * std::sin(1.1 * t + 0.5),
+                   0.5 * std::sin(0.3 * t));
+    const Vec3 tau = vp.inertia_kg_m2.cwiseProduct(-36.0 * (rpy - ref) - 12.0 * x.omega_B_rad_s);
+    const double thrust =
+        vp.mass_kg * (9.81 + 4.0 * (1.5 + 0.3 * std::sin(0.8 * t) - x.T_W_B.translation().z()) -
+                      4.0 * x.v_W_m_s.z());
+    sim.step(mixer.mix(thrust, tau).rotor_speed_rad_s, rec);
+    truth.push_back(sim.truth());
+  }
+  return truth;
+}
 
 }  // namespace
 
@@ -143,17 +174,15 @@ TEST(Simulator, NoiseFreeImuIntegratesToTheTrueTrajectory) {
   EXPECT_GT(min_z, 0.5);
   EXPECT_GT(max_tilt, 2.0 * M_PI / 180.0);
   ASSERT_EQ(rec.imu.size(), 2000u);
-  // Integrate: R+ = R Exp(w dt), v+ = v + (R f + g) dt, p+ = p + v dt + (R f + g) dt^2 / 2.
-  Quat q = truth_at_imu[0].T_W_B.quaternion();
-  Vec3 v = truth_at_imu[0].v_W_m_s, p = truth_at_imu[0].T_W_B.translation();
-  const double dt = 0.005;
-  for (const ImuSample& s : rec.imu) {
-    const Vec3 a_W = q * s.accel_m_s2 + Vec3(0, 0, -9.81);
-    p += v * dt + 0.5 * a_W * dt * dt;
-    v += a_W * dt;
-    q = (q * expSO3(s.gyro_rad_s * dt)).normalized();
-  }
-  const TrueState& end = truth_at_imu.back();
+  // Midpoint dead reckoning of the point samples 0..1999 (stamps 0..9.995 s) from the truth.
+  const quadvio::test::DeadReckoned dr = quadvio::test::deadReckonMidpoint(
+      rec.imu, 0, 1999,
+      {truth_at_imu[0].T_W_B.quaternion(), truth_at_imu[0].v_W_m_s,
+       truth_at_imu[0].T_W_B.translation()});
+  const Quat q = dr.q_W_B;
+  const Vec3 p = dr.p_W_m;
+  const TrueState& end = truth_at_imu[1999];
+  ASSERT_EQ(rec.imu[1999].t_ns, end.t_ns);
   const double moved = (end.T_W_B.translation() - truth_at_imu[0].T_W_B.translation()).norm();
   std::printf(
       "[ figures  ] 10 s flight, moved %.3f m, max tilt %.1f deg: IMU dead reckoning error "
@@ -163,6 +192,101 @@ TEST(Simulator, NoiseFreeImuIntegratesToTheTrueTrajectory) {
   EXPECT_GT(moved, 0.05);  // it really flew somewhere
   EXPECT_LT((p - end.T_W_B.translation()).norm(), 1e-3);
   EXPECT_LT(angularDistance(q, end.T_W_B.quaternion()) * 180.0 / M_PI, 0.01);
+}
+
+TEST(Simulator, ImuSamplesAtAnyRateFrom100To1000Hz) {
+  // Point samples at stamps round(k 1e9 / rate): on the 1 ms ticks for 100, 250 and 1000 Hz,
+  // between them (interpolated) for 150 and 300 Hz. Midpoint dead reckoning over 5 s of the
+  // rocking flight: the error falls with the rate (second order) and stays small at 100 Hz.
+  double prev_err = 1e9;
+  for (const double rate : {100.0, 150.0, 250.0, 300.0, 1000.0}) {
+    SensorSuiteParams s = noiseFree();
+    s.imu.rate_hz = rate;
+    Recorder rec;
+    const std::vector<TrueState> truth = flyRocking(s, 5000, &rec);
+    ASSERT_GT(rec.imu.size(), 10u);
+    for (size_t k = 0; k < rec.imu.size(); ++k) {
+      ASSERT_EQ(rec.imu[k].t_ns, static_cast<Timestamp>(std::llround(k * 1e9 / rate)));
+    }
+    // Samples stamped up to 4.999 s reach the sink (each one tick after its stamp).
+    EXPECT_EQ(rec.imu.size(), static_cast<size_t>(std::floor(4.999 * rate)) + 1);
+    // The last sample on a tick, so the truth is known there.
+    size_t last = rec.imu.size() - 1;
+    while (rec.imu[last].t_ns % fromMilliseconds(1) != 0) --last;
+    const TrueState& end = truth[static_cast<size_t>(rec.imu[last].t_ns / fromMilliseconds(1))];
+    ASSERT_EQ(end.t_ns, rec.imu[last].t_ns);
+    const auto dr = quadvio::test::deadReckonMidpoint(
+        rec.imu, 0, last,
+        {truth[0].T_W_B.quaternion(), truth[0].v_W_m_s, truth[0].T_W_B.translation()});
+    const double err = (dr.p_W_m - end.T_W_B.translation()).norm();
+    const double rot = angularDistance(dr.q_W_B, end.T_W_B.quaternion()) * 180.0 / M_PI;
+    std::printf(
+        "[ figures  ] IMU at %.0f Hz, 5 s rocking flight: midpoint dead reckoning %.4f mm, "
+        "%.6f deg\n",
+        rate, err * 1e3, rot);
+    EXPECT_LT(err, 2e-3);
+    EXPECT_LT(rot, 0.01);
+    if (rate == 100.0 || rate == 250.0 || rate == 1000.0) {  // on-tick rates: monotone in rate
+      EXPECT_LT(err, prev_err);
+      prev_err = err;
+    }
+  }
+}
+
+TEST(Simulator, ImuSaturatesAtItsRange) {
+  ImuSimParams p = noiseFree().imu;
+  p.gyro_range_rad_s = 2.0;
+  p.accel_range_m_s2 = 20.0;
+  ImuSimulator imu(p, 1);
+  ImuTruth t;
+  t.omega_B_rad_s = Vec3(3.0, -1.0, -5.0);
+  t.specific_force_B_m_s2 = Vec3(0.0, 25.0, -30.0);
+  const ImuSample s = imu.measure(t);
+  EXPECT_EQ(s.gyro_rad_s, Vec3(2.0, -1.0, -2.0));
+  EXPECT_EQ(s.accel_m_s2, Vec3(0.0, 20.0, -20.0));
+  EXPECT_EQ(imu.saturatedSamples(), 1);
+  t.omega_B_rad_s = Vec3(1.0, 1.0, 1.0);
+  t.specific_force_B_m_s2 = Vec3(0.0, 0.0, 9.81);
+  EXPECT_EQ(imu.measure(t).gyro_rad_s, t.omega_B_rad_s);
+  EXPECT_EQ(imu.saturatedSamples(), 1);
+  // The shipped sensor: the 3DM-GX3-25's +-300 deg/s and +-5 g.
+  EXPECT_NEAR(sensors().imu.gyro_range_rad_s, 300.0 * M_PI / 180.0, 1e-12);
+  EXPECT_NEAR(sensors().imu.accel_range_m_s2, 49.0, 1e-12);
+}
+
+TEST(Simulator, ImuLowPassDelaysARampByItsGroupDelay) {
+  // A first-order filter at f_c: a ramp comes out late by 1 / (2 pi f_c) once settled, and a
+  // step reaches 1 - 1/e after the same time.
+  ImuSimParams p = noiseFree().imu;
+  p.lowpass_bandwidth_hz = 50.0;
+  p.rate_hz = 1000.0;
+  const double tau = 1.0 / (2.0 * M_PI * 50.0);
+  ImuSimulator ramp(p, 1);
+  EXPECT_NEAR(ramp.groupDelayS(), tau, 1e-15);
+  std::vector<ImuSample> out;
+  for (int k = 0; k <= 200; ++k) {
+    ImuTruth t;
+    t.t_ns = fromMilliseconds(k);
+    t.omega_B_rad_s = Vec3(2.0 * k * 1e-3, 0, 0);  // 2 rad/s^2
+    for (const ImuSample& s : ramp.addTick(t)) out.push_back(s);
+  }
+  ASSERT_EQ(out.size(), 201u);
+  const double lag_s = (2.0 * 0.2 - out.back().gyro_rad_s.x()) / 2.0;
+  EXPECT_NEAR(lag_s, tau, 1e-3 * tau);  // exact for a ramp, up to the start transient e^-63
+  ImuSimulator step(p, 1);
+  std::vector<ImuSample> st;
+  for (int k = 0; k <= 50; ++k) {
+    ImuTruth t;
+    t.t_ns = fromMilliseconds(k);
+    t.specific_force_B_m_s2 = Vec3(0, 0, k == 0 ? 0.0 : 1.0);
+    for (const ImuSample& s : step.addTick(t)) st.push_back(s);
+  }
+  // tau = 3.18 ms: at 3 ms below 1 - 1/e, at 4 ms above it (the step seen as a 1 ms ramp).
+  EXPECT_LT(st[3].accel_m_s2.z(), 1.0 - std::exp(-1.0));
+  EXPECT_GT(st[4].accel_m_s2.z(), 1.0 - std::exp(-1.0));
+  ImuSimParams none = p;
+  none.lowpass_bandwidth_hz = 0.0;
+  EXPECT_EQ(ImuSimulator(none, 1).groupDelayS(), 0.0);
 }
 
 TEST(Simulator, ImuNoiseGrowsAsTheDensitiesPredict) {
@@ -180,15 +304,15 @@ TEST(Simulator, ImuNoiseGrowsAsTheDensitiesPredict) {
     white.noise.gyro_random_walk = white.noise.accel_random_walk = 0.0;
     ImuSimulator imu(white, sensorSeed(seed, "imu0"));
     ImuSimulator walk(p, sensorSeed(seed, "imu0"));
-    TrueState a, b;
+    ImuTruth still;
+    still.specific_force_B_m_s2 = Vec3(0, 0, 9.81);
     Vec3 angle = Vec3::Zero(), vel = Vec3::Zero();
     for (int k = 0; k < n; ++k) {
-      a.t_ns = fromSeconds(k * dt);
-      b.t_ns = fromSeconds((k + 1) * dt);
-      const ImuSample s = imu.measure(a, b);
+      still.t_ns = fromSeconds(k * dt);
+      const ImuSample s = imu.measure(still);
       angle += s.gyro_rad_s * dt;
       vel += (s.accel_m_s2 - Vec3(0, 0, 9.81)) * dt;
-      walk.measure(a, b);
+      walk.measure(still);
     }
     sq_angle += angle.squaredNorm() / 3;
     sq_vel += vel.squaredNorm() / 3;
@@ -269,10 +393,11 @@ TEST(Simulator, SensorRatesAndCameraTimes) {
   EXPECT_EQ(rec.imu.size(), 200u);
   EXPECT_EQ(rec.att.size(), 101u);  // t = 0 .. 1 s inclusive
   EXPECT_EQ(rec.range.size(), 21u);
-  ASSERT_EQ(rec.cam.size(), 14u);                    // 13 Hz: k / 13 s for k = 0..13
-  EXPECT_EQ(rec.cam[1].t_ns, fromMilliseconds(77));  // first tick at or after 76.92 ms
-  EXPECT_EQ(rec.imu[0].t_ns, 0);                     // stamped at the start of its interval
-  EXPECT_TRUE(rec.down.empty());                     // the downward camera is off by default
+  ASSERT_EQ(rec.cam.size(), 14u);                         // 13 Hz: k / 13 s for k = 0..13
+  EXPECT_EQ(rec.cam[1].t_ns, fromMilliseconds(77));       // first tick at or after 76.92 ms
+  EXPECT_EQ(rec.imu[0].t_ns, 0);                          // a point sample at t = 0 ...
+  EXPECT_EQ(rec.imu.back().t_ns, fromMilliseconds(995));  // ... sent one tick after its stamp
+  EXPECT_TRUE(rec.down.empty());                          // the downward camera is off by default
 }
 
 TEST(Simulator, DownwardCameraTriggersAt15HzWhenEnabled) {
@@ -321,6 +446,9 @@ TEST(Simulator, WindGustPushesTheVehicle) {
 
 TEST(Simulator, RejectsRatesThatDoNotDivideThePhysicsClock) {
   SensorSuiteParams s = noiseFree();
-  s.imu.rate_hz = 300.0;
+  s.attitude.rate_hz = 300.0;
   EXPECT_THROW(Simulator sim(airborne(1.5, s)), Error);
+  SensorSuiteParams fast = noiseFree();
+  fast.imu.rate_hz = 2000.0;  // the IMU may take any rate, but not above the physics ticks
+  EXPECT_THROW(Simulator sim(airborne(1.5, fast)), Error);
 }

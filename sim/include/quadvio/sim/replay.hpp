@@ -29,6 +29,7 @@ class ReplaySimulator {
 
  private:
   TrueState stateAt(Timestamp t_sim_ns) const;
+  ImuTruth imuTruth(const TrueState& s) const;
 
   const TrajectorySpline& spline_;
   RayFn ray_;
