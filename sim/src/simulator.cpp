@@ -36,7 +36,8 @@ Simulator::Simulator(const SimulatorConfig& c)
   for (const auto& b : c.scene_boxes) world_->addStaticBox(b.T_W_box, b.half_extents_m);
   truth_ = initialState(c);
   const double idle = c.vehicle.min_rotor_speed_rad_s;
-  rotors_ = c.initial_rotor_speeds.value_or(RotorSpeeds{idle, idle, idle, idle});
+  motors_ = motorsAtSpeeds(c.vehicle,
+                           c.initial_rotor_speeds.value_or(RotorSpeeds{idle, idle, idle, idle}));
 }
 
 Simulator::~Simulator() = default;
@@ -58,10 +59,10 @@ void Simulator::step(const RotorSpeeds& command, SensorSink* sink) {
   // Measurements due at t = 0 come first, then physics advances.
   if (truth_.t_ns == 0) sensors_.emit(truth_, sink, ray);
   const double dt = toSeconds(config_.physics_step_ns);
-  rotors_ = stepMotors(config_.vehicle, rotors_, command, dt);
+  stepMotors(config_.vehicle, command, dt, &motors_);
   const Mat3 R_W_B = truth_.T_W_B.rotationMatrix();
   const Vec3 v_B = R_W_B.transpose() * truth_.v_W_m_s;
-  wrench_ = rotorWrench(config_.vehicle, rotors_, v_B, truth_.omega_B_rad_s,
+  wrench_ = rotorWrench(config_.vehicle, motors_, v_B, truth_.omega_B_rad_s,
                         batteryThrustScale(config_.vehicle, toSeconds(truth_.t_ns)));
   Vec3 force_W = R_W_B * wrench_.force_B_N;
   const double t_s = toSeconds(truth_.t_ns);

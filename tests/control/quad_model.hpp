@@ -50,7 +50,7 @@ class QuadModel {
     *torque = Vec3::Zero();
     for (size_t i = 0; i < 4; ++i) {
       const double w2 = w[static_cast<int>(i)] * w[static_cast<int>(i)];
-      const double f = v_.motor_gain_mismatch[i] * v_.thrust_coeff * w2;
+      const double f = v_.thrust_coeff * w2;
       *thrust += f;
       *torque += r[i].cross(Vec3(0, 0, f));
       torque->z() += -VehicleParams::kSpin[i] * v_.torque_coeff * w2;

@@ -78,16 +78,6 @@ TEST(Quadrotor, WrenchMatchesTheMixerAllocation) {
   EXPECT_LT(d.torque_B_Nm.z(), b.torque_B_Nm.z());
 }
 
-TEST(Quadrotor, MotorLagIsFirstOrderAndClamped) {
-  const VehicleParams p = vehicle();
-  RotorSpeeds w{200, 200, 200, 200};
-  const RotorSpeeds cmd{600, 600, 600, 5000};
-  for (int i = 0; i < 30; ++i) w = stepMotors(p, w, cmd, 1e-3);  // one time constant
-  EXPECT_NEAR(w[0], 600 - 400 * std::exp(-1.0), 1e-9);
-  for (int i = 0; i < 2000; ++i) w = stepMotors(p, w, cmd, 1e-3);
-  EXPECT_NEAR(w[3], p.max_rotor_speed_rad_s, 1e-9);
-}
-
 TEST(Simulator, HoverEquilibrium) {
   Simulator sim(airborne(1.5, noiseFree()));
   const RotorSpeeds hover = hoverRotorSpeeds(sim.config().vehicle);

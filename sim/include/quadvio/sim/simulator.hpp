@@ -34,7 +34,8 @@ struct SimulatorConfig {
   double gravity_m_s2 = 9.81;
   SE3 initial_T_W_B;  ///< resting pose (on the floor: z = collision half height)
   Vec3 initial_v_W_m_s = Vec3::Zero();
-  std::optional<RotorSpeeds> initial_rotor_speeds;  ///< default: idle (min speed)
+  /// Motors start in equilibrium at these speeds (motorsAtSpeeds); default: idle (min speed).
+  std::optional<RotorSpeeds> initial_rotor_speeds;
   std::vector<WindGust> wind;
   /// Turbulence: a first-order Gauss-Markov force per axis with this stationary standard
   /// deviation and correlation time (0: none); its own seeded stream.
@@ -62,7 +63,9 @@ class Simulator {
   Timestamp now() const { return truth_.t_ns; }
   const TrueState& truth() const { return truth_; }
   GroundTruthRecord groundTruth() const;
-  const RotorSpeeds& rotorSpeeds() const { return rotors_; }
+  RotorSpeeds rotorSpeeds() const { return speedsOf(motors_); }
+  /// Each motor's speed, current, voltage and ESC state (sim/quadrotor.hpp).
+  const MotorStates& motors() const { return motors_; }
   const BodyWrench& lastWrench() const { return wrench_; }
   /// True once the vehicle tipped over (|roll| or |pitch| > 80 deg), left the finite world,
   /// or produced a non-finite state; the simulation keeps running but the flight has failed.
@@ -76,7 +79,7 @@ class Simulator {
   std::unique_ptr<PhysicsWorld> world_;
   SensorSchedule sensors_;
   TrueState truth_;
-  RotorSpeeds rotors_{};
+  MotorStates motors_{};
   BodyWrench wrench_;
   std::mt19937_64 turbulence_rng_;
   Vec3 turbulence_W_N_ = Vec3::Zero();
