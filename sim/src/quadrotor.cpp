@@ -71,89 +71,117 @@ double clampCommand(const VehicleParams& p, double w_cmd) {
   return std::clamp(w_cmd, p.min_rotor_speed_rad_s, p.max_rotor_speed_rad_s);
 }
 
-/// What the power stage delivers for a commanded voltage: duty in [0, 1] (a one-quadrant
-/// bridge: it brakes by shorting, it cannot reverse), times the stage's gain and the bus.
-double deliveredVoltage(const VehicleParams& p, const MotorConstants& c, double v_cmd,
-                        bool* saturated_low, bool* saturated_high) {
-  const double duty = v_cmd / p.esc.bus_voltage_V;
-  *saturated_low = duty <= 0.0;
-  *saturated_high = duty >= 1.0;
-  return c.voltage_gain * std::clamp(duty, 0.0, 1.0) * p.esc.bus_voltage_V;
-}
-
-struct Deriv {
-  double di = 0.0, dw = 0.0;
+/// Motor integration over one ESC period of length h with the voltage held, for one motor:
+/// the current exactly (the armature equation is linear in i with w held over the period),
+/// i(h) = i_ss + (i0 - i_ss) e^(-h R / L), i_ss = (V - k_e w0) / R; the speed by one step with
+/// the period's mean current and the drag at w0 (the mechanical lag, ~30 ms, is 600 periods).
+/// The analytic equilibrium is an exact fixed point.
+struct MotorIntegrator {
+  MotorIntegrator(const MotorConstants& c, double h)
+      : k_(c.torque_constant_N_m_A), k_m_(c.drag_coeff_N_m_s2) {
+    const double x = h * c.resistance_ohm / c.inductance_H;
+    decay_ = std::exp(-x);
+    mean_ = -std::expm1(-x) / x;  // (1 - e^-x) / x, the mean of e^(-t R / L) over the period
+    inv_r_ = 1.0 / c.resistance_ohm;
+    h_inv_j_ = h / c.rotor_inertia_kg_m2;
+  }
+  void step(double V, MotorState* s) const {
+    const double k = k_;
+    const double w0 = s->speed_rad_s;
+    const double i_ss = (V - k * w0) * inv_r_;
+    const double di = s->current_A - i_ss;
+    const double i_mean = i_ss + di * mean_;
+    s->current_A = i_ss + di * decay_;
+    s->speed_rad_s = w0 + h_inv_j_ * (k * i_mean - k_m_ * w0 * std::abs(w0));
+    s->voltage_V = V;
+    s->shaft_torque_N_m = k * i_mean;  // this period's; stepMotors averages over the step
+  }
+  double k_, k_m_, decay_ = 0.0, mean_ = 0.0, inv_r_ = 0.0, h_inv_j_ = 0.0;
 };
-
-Deriv motorDeriv(const MotorConstants& c, double V, double i, double w) {
-  const double k = c.torque_constant_N_m_A;
-  return {(V - c.resistance_ohm * i - k * w) / c.inductance_H,
-          (k * i - c.drag_coeff_N_m_s2 * w * std::abs(w)) / c.rotor_inertia_kg_m2};
-}
 
 }  // namespace
 
 double openLoopVoltage(const VehicleParams& p, size_t i, double w_cmd) {
-  bool lo = false, hi = false;
-  return deliveredVoltage(p, motorConstants(p, i), p.nominalMotorVoltage(clampCommand(p, w_cmd)),
-                          &lo, &hi);
+  // The duty the nominal motor needs for the command, through this ESC's power stage (a
+  // one-quadrant bridge: duty in [0, 1]).
+  const double duty = p.nominalMotorVoltage(clampCommand(p, w_cmd)) / p.esc.bus_voltage_V;
+  return motorConstants(p, i).voltage_gain * std::clamp(duty, 0.0, 1.0) * p.esc.bus_voltage_V;
 }
 
 void integrateMotor(const MotorConstants& c, double V, double h, MotorState* s) {
-  const double i0 = s->current_A, w0 = s->speed_rad_s;
-  const Deriv k1 = motorDeriv(c, V, i0, w0);
-  const Deriv k2 = motorDeriv(c, V, i0 + 0.5 * h * k1.di, w0 + 0.5 * h * k1.dw);
-  const Deriv k3 = motorDeriv(c, V, i0 + 0.5 * h * k2.di, w0 + 0.5 * h * k2.dw);
-  const Deriv k4 = motorDeriv(c, V, i0 + h * k3.di, w0 + h * k3.dw);
-  s->current_A = i0 + h / 6.0 * (k1.di + 2.0 * k2.di + 2.0 * k3.di + k4.di);
-  s->speed_rad_s = w0 + h / 6.0 * (k1.dw + 2.0 * k2.dw + 2.0 * k3.dw + k4.dw);
-  s->voltage_V = V;
-}
-
-double escCurrentLoop(const VehicleParams& p, const MotorConstants& c, double i_ref, double h,
-                      MotorState* s) {
-  // Back-EMF feed-forward with the nominal k_e and the measured speed (a sensorless ESC knows
-  // it from the commutation period), PI on the armature current. With k_i / k_p = R / L the PI
-  // cancels the winding's pole: i / i_ref = (k_p / L) / (s + k_p / L) for the nominal motor.
-  const double e = i_ref - s->current_A;
-  const double v_cmd = p.motor.torque_constant_N_m_A * s->speed_rad_s + p.esc.current_kp_V_A * e +
-                       s->current_integral_V;
-  bool lo = false, hi = false;
-  const double V = deliveredVoltage(p, c, v_cmd, &lo, &hi);
-  // Anti-windup: no integration that would push further into a saturated duty.
-  if (!(hi && e > 0.0) && !(lo && e < 0.0)) s->current_integral_V += p.esc.current_ki_V_A_s * h * e;
-  s->current_ref_A = i_ref;
-  return V;
+  MotorIntegrator(c, h).step(V, s);
 }
 
 namespace {
 
-/// One ESC period with speed equalisation: a first-order reference model of the command (time
-/// constant motor_time_constant_s), torque feed-forward for it with the nominal constants, and
-/// a speed PI that removes what the feed-forward misses (the mismatch), giving the current
-/// reference; then the current loop.
-double escSpeedLoop(const VehicleParams& p, const MotorConstants& c, double w_cmd, double h,
-                    MotorState* s) {
-  const double tau = p.motor_time_constant_s;
-  const double a = tau > 0.0 ? 1.0 - std::exp(-h / tau) : 1.0;
-  const double ref0 = s->reference_rad_s;
-  const double ref1 = ref0 + a * (w_cmd - ref0);
-  const double ref_mid = 0.5 * (ref0 + ref1);
-  const double torque_ff =
-      p.torque_coeff * ref_mid * ref_mid + p.motor.rotor_inertia_kg_m2 * (ref1 - ref0) / h;
-  const double e = ref0 - s->speed_rad_s;
-  const double i_max = p.esc.max_current_A;
-  const double i_unclamped =
-      torque_ff / p.motor.torque_constant_N_m_A + p.esc.speed_kp_A_s_rad * e + s->speed_integral_A;
-  const double i_ref = std::clamp(i_unclamped, -i_max, i_max);
-  if (!(i_unclamped >= i_max && e > 0.0) && !(i_unclamped <= -i_max && e < 0.0)) {
-    s->speed_integral_A += p.esc.speed_ki_A_rad * h * e;
+/// The ESC's constants for one motor and period, copied out of VehicleParams once per step.
+struct EscLaw {
+  EscLaw(const VehicleParams& p, const MotorConstants& c, double h_s, double a_ref)
+      : k_nom(p.motor.torque_constant_N_m_A),
+        inv_k_nom(1.0 / p.motor.torque_constant_N_m_A),
+        k_m(p.torque_coeff),
+        j_over_h(p.motor.rotor_inertia_kg_m2 / h_s),
+        kp_i(p.esc.current_kp_V_A),
+        ki_i_h(p.esc.current_ki_V_A_s * h_s),
+        kp_w(p.esc.speed_kp_A_s_rad),
+        ki_w_h(p.esc.speed_ki_A_rad * h_s),
+        i_max(p.esc.max_current_A),
+        bus_V(p.esc.bus_voltage_V),
+        inv_bus(1.0 / p.esc.bus_voltage_V),
+        gain(c.voltage_gain),
+        a(a_ref) {}
+  double k_nom, inv_k_nom, k_m, j_over_h, kp_i, ki_i_h, kp_w, ki_w_h, i_max, bus_V, inv_bus, gain,
+      a;
+
+  /// The power stage: duty in [0, 1] (a one-quadrant bridge: it brakes by shorting, it cannot
+  /// reverse), times its gain and the bus voltage.
+  double deliver(double v_cmd, bool* low, bool* high) const {
+    const double duty = v_cmd * inv_bus;
+    *low = duty <= 0.0;
+    *high = duty >= 1.0;
+    return gain * std::clamp(duty, 0.0, 1.0) * bus_V;
   }
-  s->reference_rad_s = ref1;
-  return escCurrentLoop(p, c, i_ref, h, s);
-}
+
+  /// Back-EMF feed-forward with the nominal k_e and the measured speed (a sensorless ESC knows
+  /// it from the commutation period), PI on the armature current. With k_i / k_p = R / L the
+  /// PI cancels the winding's pole: i / i_ref = (k_p / L) / (s + k_p / L), nominal motor.
+  double currentLoop(double i_ref, MotorState* s) const {
+    const double e = i_ref - s->current_A;
+    const double v_cmd = k_nom * s->speed_rad_s + kp_i * e + s->current_integral_V;
+    bool lo = false, hi = false;
+    const double V = deliver(v_cmd, &lo, &hi);
+    // Anti-windup: no integration that would push further into a saturated duty.
+    if (!(hi && e > 0.0) && !(lo && e < 0.0)) s->current_integral_V += ki_i_h * e;
+    s->current_ref_A = i_ref;
+    return V;
+  }
+
+  /// With speed equalisation: a first-order reference model of the command (time constant
+  /// motor_time_constant_s, a = 1 - exp(-h / tau)), the torque feed-forward for it with the
+  /// nominal constants, and a speed PI that removes what the feed-forward misses (the
+  /// mismatch), giving the current reference; then the current loop.
+  double speedLoop(double w_cmd, MotorState* s) const {
+    const double ref0 = s->reference_rad_s;
+    const double ref1 = ref0 + a * (w_cmd - ref0);
+    const double ref_mid = 0.5 * (ref0 + ref1);
+    const double torque_ff = k_m * ref_mid * ref_mid + j_over_h * (ref1 - ref0);
+    const double e = ref0 - s->speed_rad_s;
+    const double i_unclamped = torque_ff * inv_k_nom + kp_w * e + s->speed_integral_A;
+    const double i_ref = std::clamp(i_unclamped, -i_max, i_max);
+    if (!(i_unclamped >= i_max && e > 0.0) && !(i_unclamped <= -i_max && e < 0.0)) {
+      s->speed_integral_A += ki_w_h * e;
+    }
+    s->reference_rad_s = ref1;
+    return currentLoop(i_ref, s);
+  }
+};
 
 }  // namespace
+
+double escCurrentLoop(const VehicleParams& p, const MotorConstants& c, double i_ref, double h,
+                      MotorState* s) {
+  return EscLaw(p, c, h, 1.0).currentLoop(i_ref, s);
+}
 
 MotorStates motorsAtSpeeds(const VehicleParams& p, const RotorSpeeds& w) {
   MotorStates m;
@@ -177,20 +205,31 @@ MotorStates motorsAtSpeeds(const VehicleParams& p, const RotorSpeeds& w) {
 void stepMotors(const VehicleParams& p, const RotorSpeeds& w_cmd, double dt_s, MotorStates* m) {
   const int n = std::max(1, static_cast<int>(std::ceil(dt_s * p.esc.loop_rate_hz - 1e-9)));
   const double h = dt_s / n;
+  const double tau = p.motor_time_constant_s;
+  const double a = tau > 0.0 ? -std::expm1(-h / tau) : 1.0;
+  const bool loop = p.esc.speed_equalisation;
+  const std::array<MotorConstants, 4> c{motorConstants(p, 0), motorConstants(p, 1),
+                                        motorConstants(p, 2), motorConstants(p, 3)};
+  const std::array<MotorIntegrator, 4> motor{MotorIntegrator(c[0], h), MotorIntegrator(c[1], h),
+                                             MotorIntegrator(c[2], h), MotorIntegrator(c[3], h)};
+  const std::array<EscLaw, 4> esc{EscLaw(p, c[0], h, a), EscLaw(p, c[1], h, a),
+                                  EscLaw(p, c[2], h, a), EscLaw(p, c[3], h, a)};
+  std::array<double, 4> cmd{}, v_open{}, torque_sum{};
   for (size_t i = 0; i < 4; ++i) {
-    const MotorConstants c = motorConstants(p, i);
-    MotorState& s = (*m)[i];
-    const double cmd = clampCommand(p, w_cmd[i]);
-    // Trapezoid over the sub-steps' end points: the mean shaft torque over dt.
-    double current_sum = 0.5 * s.current_A;
-    for (int k = 0; k < n; ++k) {
-      const double V =
-          p.esc.speed_equalisation ? escSpeedLoop(p, c, cmd, h, &s) : openLoopVoltage(p, i, cmd);
-      integrateMotor(c, V, h, &s);
-      current_sum += (k + 1 < n ? 1.0 : 0.5) * s.current_A;
-    }
-    s.shaft_torque_N_m = c.torque_constant_N_m_A * current_sum / n;
+    cmd[i] = clampCommand(p, w_cmd[i]);
+    v_open[i] = loop ? 0.0 : openLoopVoltage(p, i, cmd[i]);
   }
+  // Local copies, the four motors interleaved in the inner loop: their dependency chains are
+  // independent, so the processor overlaps them.
+  MotorStates s = *m;
+  for (int k = 0; k < n; ++k) {
+    for (size_t i = 0; i < 4; ++i) {
+      motor[i].step(loop ? esc[i].speedLoop(cmd[i], &s[i]) : v_open[i], &s[i]);
+      torque_sum[i] += s[i].shaft_torque_N_m;
+    }
+  }
+  for (size_t i = 0; i < 4; ++i) s[i].shaft_torque_N_m = torque_sum[i] / n;  // what the body feels
+  *m = s;
 }
 
 RotorSpeeds speedsOf(const MotorStates& m) {

@@ -5,3 +5,4 @@ quadvio_test(test_sim_render SOURCES test_scene.cpp test_renderer.cpp
              LIBS quadvio::sim opencv_core opencv_imgproc opencv_calib3d)
 quadvio_benchmark(bench_renderer SOURCES bench_renderer.cpp LIBS quadvio::sim)
 quadvio_benchmark(bench_feature_camera SOURCES bench_feature_camera.cpp LIBS quadvio::sim)
+quadvio_benchmark(bench_motors SOURCES bench_motors.cpp LIBS quadvio::sim)

@@ -469,10 +469,13 @@ TEST(MotorMismatch, WithTheEscLoopRollAndPitchStayWithinHalfADegreeOfTheReferenc
     const AttitudeTrace a = fly(off, law, false, false, off.duration_s);
     ASSERT_FALSE(b.crashed);
     const Window w = window(b, 0.0, on.duration_s), wa = window(a, 0.0, off.duration_s);
+    const Window steady = window(b, 10.0, on.duration_s);
     std::printf(
         "[ figures  ] %s, 0-%.0f s, max |attitude - reference| (roll, pitch, yaw): "
-        "motor_mismatch_esc %.3f %.3f %.3f deg; motor_mismatch %.3f %.3f %.3f deg\n",
+        "motor_mismatch_esc %.3f %.3f %.3f deg (mean over 10-20 s %.3f %.3f %.3f: the attitude "
+        "sensor's bias); motor_mismatch %.3f %.3f %.3f deg\n",
         law, on.duration_s, w.max_abs_err_deg.x(), w.max_abs_err_deg.y(), w.max_abs_err_deg.z(),
+        steady.mean_err_deg.x(), steady.mean_err_deg.y(), steady.mean_err_deg.z(),
         wa.max_abs_err_deg.x(), wa.max_abs_err_deg.y(), wa.max_abs_err_deg.z());
     EXPECT_LT(w.max_abs_err_deg.x(), 0.5) << law;
     EXPECT_LT(w.max_abs_err_deg.y(), 0.5) << law;

@@ -65,7 +65,7 @@ MotorStates motorsAtSpeeds(const VehicleParams& p, const RotorSpeeds& w);
 
 /// Advances motors and ESCs by dt_s with the speed commands held (clamped to the rotor's speed
 /// range first), in ceil(dt * esc.loop_rate_hz) ESC periods; each period the ESC sets the
-/// voltage and the motor is integrated with it (RK4).
+/// voltage and the motor is integrated with it (integrateMotor).
 void stepMotors(const VehicleParams& p, const RotorSpeeds& w_cmd, double dt_s, MotorStates* m);
 RotorSpeeds speedsOf(const MotorStates& m);
 
@@ -74,7 +74,10 @@ RotorSpeeds speedsOf(const MotorStates& m);
 /// what the power stage delivers (duty clamped to [0, 1], times the gain and V_bus).
 double escCurrentLoop(const VehicleParams& p, const MotorConstants& c, double i_ref_A,
                       double period_s, MotorState* s);
-/// Integrates the motor ODE over h_s with the voltage held (one RK4 step).
+/// Integrates the motor over h_s with the voltage held: the current exactly with the speed held
+/// (i -> i_ss = (V - k_e w) / R with time constant L / R), then the speed by one step with the
+/// period's mean current (h_s must be small against the mechanical lag, ~30 ms; the ESC period
+/// is 50 us). The equilibrium k_t i = k_m w^2, V = R i + k_e w is an exact fixed point.
 void integrateMotor(const MotorConstants& c, double voltage_V, double h_s, MotorState* s);
 /// Steady speed of a motor with constant applied voltage V: the positive root of
 /// k_m R w^2 + k_t k_e w - k_t V = 0.
