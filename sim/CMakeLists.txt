@@ -8,6 +8,7 @@ quadvio_module(sim
     src/quadrotor.cpp
     src/replay.cpp
     src/trajectory_spline.cpp
+    src/replay_track.cpp
     src/scenario.cpp
     src/sensors.cpp
     src/simulator.cpp

@@ -229,7 +229,7 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   }
   const auto wall0 = std::chrono::steady_clock::now();
   sim::SimulatorConfig sc = o.scenario.simulatorConfig(o.seed);
-  const sim::Scene scene = sim::makeIndoorRoom(sim::SceneOptions{});
+  const sim::Scene scene = sim::makeIndoorRoom(o.scenario.scene);
   for (const sim::SceneBox& b : scene.collisionBoxes()) {
     sc.scene_boxes.push_back({b.T_W_box, b.half_extents_m});
   }
@@ -283,14 +283,8 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   // A replay's motion, fitted before the estimators start: its first pose is their gauge.
   std::unique_ptr<sim::TrajectorySpline> replay_spline;
   if (o.scenario.kind == "replay") {
-    std::vector<StampedPose> poses = sim::readTrajectoryFile(o.scenario.trajectory_file);
-    if (o.scenario.start_at_origin && !poses.empty()) {
-      const Vec3 shift(-poses.front().T_W_B.translation().x(),
-                       -poses.front().T_W_B.translation().y(), 0.0);
-      for (auto& p : poses) p.T_W_B = SE3(p.T_W_B.quaternion(), p.T_W_B.translation() + shift);
-    }
-    for (auto& p : poses) p.T_W_B = p.T_W_B * o.scenario.T_Btraj_B;
-    replay_spline = std::make_unique<sim::TrajectorySpline>(poses, o.scenario.knot_spacing_s);
+    replay_spline = std::make_unique<sim::TrajectorySpline>(sim::replayPoses(o.scenario),
+                                                            o.scenario.knot_spacing_s);
   }
   // Every estimator starts from the same gauge, the pose at the first frame (§7.2.4): the take-off
   // pose, or the replay's first pose (its heading is the recording's, not 0).

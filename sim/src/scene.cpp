@@ -447,8 +447,13 @@ Scene makeIndoorRoom(const SceneOptions& o) {
   const double floor_z = o.room_min_W.z();
 
   // Regions boxes avoid: the flight area, the pad and the road.
-  std::vector<Footprint> keep_clear = {
-      {o.keep_clear_min_W.head<2>(), o.keep_clear_max_W.head<2>()}};
+  std::vector<Footprint> keep_clear;
+  for (const auto& [lo_W, hi_W] : o.keep_clear_W) {
+    if (!(hi_W - lo_W).allFinite() || (hi_W - lo_W).minCoeff() < 0.0) {
+      throw Error("makeIndoorRoom: a keep-clear region needs finite corners with min <= max");
+    }
+    keep_clear.push_back({lo_W, hi_W});
+  }
 
   if (o.landing_pad) {
     const LandingPadPattern pattern = defaultLandingPad();
@@ -483,17 +488,59 @@ Scene makeIndoorRoom(const SceneOptions& o) {
          o.road_origin_W + Eigen::Vector2d(o.road_pattern.width_m, o.road_pattern.length_m)});
   }
 
-  // Boxes: rejection sampling inside the room, clear of the walls, the regions above and each
-  // other (footprints by their bounding squares, so any yaw is safe).
-  std::uniform_real_distribution<double> half_xy(0.15, 0.45);
-  std::uniform_real_distribution<double> height(0.3, 1.4);
+  // Boxes placed by hand: inside the room, resting on the floor; random boxes avoid them.
+  std::vector<Footprint> placed;
+  for (const FixedBox& f : o.fixed_boxes) {
+    const Vec3 h = 0.5 * f.size_m;
+    if (!(h.minCoeff() > 0.0) || !h.allFinite() || !f.centre_W.allFinite() ||
+        !std::isfinite(f.yaw_rad)) {
+      throw Error("makeIndoorRoom: box '" + f.name +
+                  "' needs a positive, finite size and a finite "
+                  "centre and yaw");
+    }
+    const double r = h.head<2>().norm();
+    const Footprint fp{f.centre_W - Eigen::Vector2d::Constant(r),
+                       f.centre_W + Eigen::Vector2d::Constant(r)};
+    // The rotated footprint's corners and the top must lie inside the room.
+    const Mat3 R = Eigen::AngleAxisd(f.yaw_rad, Vec3::UnitZ()).toRotationMatrix();
+    for (int sx = -1; sx <= 1; sx += 2) {
+      for (int sy = -1; sy <= 1; sy += 2) {
+        const Vec3 c = R * Vec3(sx * h.x(), sy * h.y(), 0.0);
+        const Eigen::Vector2d p = f.centre_W + c.head<2>();
+        if ((p - o.room_min_W.head<2>()).minCoeff() < 0.0 ||
+            (o.room_max_W.head<2>() - p).minCoeff() < 0.0) {
+          throw Error("makeIndoorRoom: box '" + f.name + "' does not fit inside the room");
+        }
+      }
+    }
+    if (floor_z + f.size_m.z() > o.room_max_W.z() + 1e-9) {
+      throw Error("makeIndoorRoom: box '" + f.name + "' is taller than the room");
+    }
+    placed.push_back(fp);
+    SceneBox box;
+    box.name = f.name;
+    box.T_W_box = SE3(Quat(Eigen::AngleAxisd(f.yaw_rad, Vec3::UnitZ())),
+                      Vec3(f.centre_W.x(), f.centre_W.y(), floor_z + h.z()));
+    box.half_extents_m = h;
+    scene.addBox(box, o.texels_per_m, o.box_mosaic, rng);
+  }
+
+  // Random boxes: rejection sampling inside the room, clear of the walls, the regions above and
+  // each other (footprints by their bounding squares, so any yaw is safe).
+  if (!(o.box_half_width_m.x() > 0.0) || !(o.box_half_width_m.y() >= o.box_half_width_m.x()) ||
+      !(o.box_height_m.x() > 0.0) || !(o.box_height_m.y() >= o.box_height_m.x()) ||
+      !o.box_half_width_m.allFinite() || !o.box_height_m.allFinite()) {
+    throw Error("makeIndoorRoom: box sizes need 0 < min <= max");
+  }
+  std::uniform_real_distribution<double> half_xy(o.box_half_width_m.x(), o.box_half_width_m.y());
+  std::uniform_real_distribution<double> height(o.box_height_m.x(), o.box_height_m.y());
   const double kPi = std::acos(-1.0);
   std::uniform_real_distribution<double> yaw(-kPi, kPi);
   std::uniform_real_distribution<double> ux(o.room_min_W.x(), o.room_max_W.x());
   std::uniform_real_distribution<double> uy(o.room_min_W.y(), o.room_max_W.y());
-  std::vector<Footprint> placed;
+  const size_t fixed = placed.size();
   int attempts = 0;
-  while (static_cast<int>(placed.size()) < o.num_boxes) {
+  while (static_cast<int>(placed.size() - fixed) < o.num_boxes) {
     if (++attempts > 10000) {
       throw Error("makeIndoorRoom: could not place " + std::to_string(o.num_boxes) +
                   " boxes; use fewer boxes, a larger room or a smaller keep-clear region");
@@ -521,7 +568,7 @@ Scene makeIndoorRoom(const SceneOptions& o) {
     }
     placed.push_back(fp);
     SceneBox box;
-    box.name = "box" + std::to_string(placed.size() - 1);
+    box.name = "box" + std::to_string(placed.size() - fixed - 1);
     box.T_W_box =
         SE3(Quat(Eigen::AngleAxisd(a, Vec3::UnitZ())), Vec3(c.x(), c.y(), floor_z + h.z()));
     box.half_extents_m = h;

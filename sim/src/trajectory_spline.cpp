@@ -44,7 +44,7 @@ void cumulative(double u, double c[4]) {
 TrajectorySpline::TrajectorySpline(const std::vector<StampedPose>& poses, double knot_spacing_s)
     : dt_s_(knot_spacing_s) {
   if (!(knot_spacing_s > 0.0)) throw Error("TrajectorySpline: knot spacing must be positive");
-  if (poses.size() < 8) throw Error("TrajectorySpline: need at least 8 poses");
+  if (poses.size() < 4) throw Error("TrajectorySpline: need at least 4 poses");
   for (size_t i = 1; i < poses.size(); ++i) {
     if (poses[i].t_ns <= poses[i - 1].t_ns) {
       throw Error("TrajectorySpline: pose times must strictly increase (sample " +

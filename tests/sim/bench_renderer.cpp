@@ -7,6 +7,7 @@
 
 #include "quadvio/calib/rig_io.hpp"
 #include "quadvio/sim/renderer.hpp"
+#include "quadvio/sim/scenario.hpp"
 #include "quadvio/sim/scene.hpp"
 #include "quadvio/sim/sensors.hpp"
 
@@ -139,6 +140,50 @@ void BM_RenderHoverView(benchmark::State& state) {
   state.SetItemsProcessed(static_cast<int64_t>(state.iterations()));
 }
 BENCHMARK(BM_RenderHoverView)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+// The hall of config/scenes/hall.yaml seen by the shipped rig along `hall_loop`'s rectangle
+// (18 x 7 m at 1.5 m, facing along each leg, small rocking as in flight): 128 poses. The
+// issue's target is 100 stereo pairs/s at 376 x 240 on one core.
+void BM_RenderHallLoop(benchmark::State& state) {
+  const Scene scene = makeIndoorRoom(
+      loadSceneOptions(std::string(QUADVIO_SOURCE_DIR) + "/config/scenes/hall.yaml"));
+  const calib::StereoRig rig =
+      calib::loadStereoRig(std::string(QUADVIO_SOURCE_DIR) + "/config/rigs/book_uEye_stereo.yaml");
+  const StereoRenderer renderer(scene, rig);
+  // Corners of the loop and the yaw along each leg.
+  const Vec3 c[4] = {Vec3(0, -3.5, 1.5), Vec3(18, -3.5, 1.5), Vec3(18, 3.5, 1.5),
+                     Vec3(0, 3.5, 1.5)};
+  const double yaw[4] = {0.0, M_PI / 2, M_PI, -M_PI / 2};
+  const double len[4] = {18.0, 7.0, 18.0, 7.0};
+  std::vector<SE3> poses;
+  for (int i = 0; i < 128; ++i) {
+    double s = 50.0 * i / 128.0;
+    int leg = 0;
+    while (s > len[leg]) s -= len[leg++];
+    const Vec3 p = c[leg] + s / len[leg] * (c[(leg + 1) % 4] - c[leg]);
+    const double a = 2.0 * M_PI * i / 16.0;
+    poses.emplace_back(expSO3(Vec3(0.03 * std::sin(a), 0.03 * std::cos(a), yaw[leg])), p);
+  }
+  size_t i = 0;
+  for (auto _ : state) {
+    StereoFrame f = renderer.render(0, poses[i++ % poses.size()]);
+    benchmark::DoNotOptimize(f.left.pixels->data());
+    benchmark::DoNotOptimize(f.right.pixels->data());
+  }
+  state.SetItemsProcessed(static_cast<int64_t>(state.iterations()));
+  state.SetLabel("items/s = stereo pairs/s");
+}
+BENCHMARK(BM_RenderHallLoop)->Unit(benchmark::kMillisecond);
+
+void BM_BuildHall(benchmark::State& state) {
+  const SceneOptions o =
+      loadSceneOptions(std::string(QUADVIO_SOURCE_DIR) + "/config/scenes/hall.yaml");
+  for (auto _ : state) {
+    Scene scene = makeIndoorRoom(o);
+    benchmark::DoNotOptimize(scene.landmarks().data());
+  }
+}
+BENCHMARK(BM_BuildHall)->Unit(benchmark::kMillisecond);
 
 void BM_BuildIndoorRoom(benchmark::State& state) {
   for (auto _ : state) {

@@ -11,6 +11,7 @@
 
 #include "quadvio/core/error.hpp"
 #include "quadvio/sim/renderer.hpp"
+#include "quadvio/sim/scenario.hpp"
 #include "quadvio/sim/scene.hpp"
 #include "test_util.hpp"
 
@@ -66,8 +67,9 @@ TEST(Scene, RoomAndBoxesGiveCollisionGeometry) {
     EXPECT_LE(c.x() + r, o.room_max_W.x());
     EXPECT_GE(c.y() - r, o.room_min_W.y());
     EXPECT_LE(c.y() + r, o.room_max_W.y());
-    const bool clear = c.x() + r <= o.keep_clear_min_W.x() || c.x() - r >= o.keep_clear_max_W.x() ||
-                       c.y() + r <= o.keep_clear_min_W.y() || c.y() - r >= o.keep_clear_max_W.y();
+    const auto& [lo, hi] = o.keep_clear_W.front();
+    const bool clear =
+        c.x() + r <= lo.x() || c.x() - r >= hi.x() || c.y() + r <= lo.y() || c.y() - r >= hi.y();
     EXPECT_TRUE(clear) << b.name;
     for (size_t j = 0; j < i; ++j) {
       const SceneBox& a = scene.boxes()[j];
@@ -300,4 +302,110 @@ TEST(Texture, MipLevelsAverageAndSamplingIsCentred) {
 }
 
 }  // namespace
+// ---- scenes from files (issue 15, item 4) ----
+
+namespace {
+
+/// FNV-1a over every byte that defines a scene's appearance and geometry.
+std::uint64_t sceneDigest(const Scene& scene) {
+  std::uint64_t h = 1469598103934665603ull;
+  const auto add = [&h](const void* data, size_t n) {
+    const auto* b = static_cast<const unsigned char*>(data);
+    for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
+  };
+  for (const Quad& q : scene.quads()) {
+    add(q.origin_W.data(), sizeof(double) * 3);
+    add(q.axis_u_W.data(), sizeof(double) * 3);
+    add(q.axis_v_W.data(), sizeof(double) * 3);
+    add(&q.size_u_m, sizeof(double));
+    add(&q.size_v_m, sizeof(double));
+    add(&q.texture, sizeof(int));
+    add(&q.texels_per_m, sizeof(double));
+  }
+  for (const auto& t : scene.textures()) add(t->level(0).texels.data(), t->level(0).texels.size());
+  for (const Landmark& l : scene.landmarks()) add(l.p_W.data(), sizeof(double) * 3);
+  for (const SceneBox& b : scene.collisionBoxes()) {
+    add(b.T_W_box.translation().data(), sizeof(double) * 3);
+    add(b.half_extents_m.data(), sizeof(double) * 3);
+  }
+  return h;
+}
+
+}  // namespace
+
+TEST(Scene, ShippedRoomFileIsTheDefaultRoomByteForByte) {
+  const SceneOptions file =
+      loadSceneOptions(std::string(QUADVIO_SOURCE_DIR) + "/config/scenes/room.yaml");
+  const Scene a = makeIndoorRoom(SceneOptions{});
+  const Scene b = makeIndoorRoom(file);
+  ASSERT_EQ(a.quads().size(), b.quads().size());
+  ASSERT_EQ(a.landmarks().size(), b.landmarks().size());
+  const std::uint64_t da = sceneDigest(a);
+  std::printf("[ figures  ] default room: %zu quads, %zu landmarks, %zu boxes, digest %016llx\n",
+              a.quads().size(), a.landmarks().size(), a.boxes().size(),
+              static_cast<unsigned long long>(da));
+  EXPECT_EQ(da, sceneDigest(b));
+}
+
+TEST(Scene, HallHasPillarsClutterAndCornersEverywhere) {
+  const SceneOptions o =
+      loadSceneOptions(std::string(QUADVIO_SOURCE_DIR) + "/config/scenes/hall.yaml");
+  const Scene hall = makeIndoorRoom(o);
+  ASSERT_TRUE(hall.roomBoundsW().has_value());
+  const Vec3 size = hall.roomBoundsW()->second - hall.roomBoundsW()->first;
+  EXPECT_EQ(size, Vec3(30, 20, 8));
+  int pillars = 0;
+  for (const SceneBox& b : hall.boxes()) {
+    if (b.name.rfind("pillar", 0) != 0) continue;
+    ++pillars;
+    EXPECT_NEAR(b.T_W_box.translation().z() + b.half_extents_m.z(), 8.0, 1e-12) << b.name;
+  }
+  EXPECT_EQ(pillars, 9);
+  EXPECT_EQ(hall.boxes().size(), 9u + 40u);
+  std::printf("[ figures  ] hall: %zu quads, %zu landmarks, %zu boxes\n", hall.quads().size(),
+              hall.landmarks().size(), hall.boxes().size());
+  EXPECT_GT(hall.landmarks().size(), 10000u);
+  // Along the loop's legs, facing forward at 1.5 m: a textured view with corners in every
+  // quadrant, and the far wall's distance within the feature camera's 20 m.
+  const Renderer r(hall, bookLeftCamera());
+  const std::vector<std::pair<Vec3, double>> views = {{Vec3(0, -3.5, 1.5), 0.0},
+                                                      {Vec3(18, -3.5, 1.5), M_PI / 2},
+                                                      {Vec3(18, 3.5, 1.5), M_PI},
+                                                      {Vec3(0, 3.5, 1.5), -M_PI / 2}};
+  for (const auto& [p, yaw] : views) {
+    DepthImage depth;
+    const GrayImage img = r.render(forwardCamera(p, yaw), &depth);
+    const cv::Mat m(img.height, img.width, CV_8UC1, const_cast<std::uint8_t*>(img.pixels->data()));
+    int hit = 0;
+    for (float z : depth.z_m) hit += std::isfinite(z) ? 1 : 0;
+    EXPECT_EQ(hit, img.width * img.height);  // closed hall: every pixel sees a surface
+    for (int q = 0; q < 4; ++q) {
+      const cv::Rect rect((q % 2) * img.width / 2, (q / 2) * img.height / 2, img.width / 2,
+                          img.height / 2);
+      std::vector<cv::Point2f> corners;
+      cv::goodFeaturesToTrack(m(rect), corners, 150, 0.01, 8.0);
+      EXPECT_GE(corners.size(), 30u) << "view at " << p.transpose() << " quadrant " << q;
+    }
+  }
+}
+
+TEST(Scene, HandPlacedBoxesMustFit) {
+  SceneOptions o;
+  o.fixed_boxes.push_back({"out", Eigen::Vector2d(4.9, 0.0), Vec3(0.5, 0.5, 1.0), 0.0});
+  EXPECT_THROW(makeIndoorRoom(o), Error);
+  o.fixed_boxes = {{"tall", Eigen::Vector2d(4.0, 0.0), Vec3(0.5, 0.5, 3.5), 0.0}};
+  EXPECT_THROW(makeIndoorRoom(o), Error);
+  o.fixed_boxes = {{"ok", Eigen::Vector2d(4.0, 0.0), Vec3(0.5, 0.5, 3.0), 0.3}};
+  const Scene s = makeIndoorRoom(o);
+  EXPECT_EQ(s.boxes().front().name, "ok");
+  EXPECT_EQ(s.boxes().size(), 9u);  // and the 8 random ones, clear of it
+  const SceneBox& f = s.boxes().front();
+  for (size_t i = 1; i < s.boxes().size(); ++i) {
+    const SceneBox& b = s.boxes()[i];
+    const double gap = (b.T_W_box.translation() - f.T_W_box.translation()).head<2>().norm() -
+                       b.half_extents_m.head<2>().norm() - f.half_extents_m.head<2>().norm();
+    EXPECT_GT(gap, 0.0) << b.name;
+  }
+}
+
 }  // namespace quadvio::sim

@@ -167,6 +167,15 @@ class ViewRayIndex {
 /// for float depth tests to separate them, far below the 1 mm the simulator's tests allow.
 constexpr double kDecalOffsetM = 2e-4;
 
+/// A box placed by hand: footprint centre in W, size (x, y, z of the box frame), yaw about z_W;
+/// its bottom rests on the floor.
+struct FixedBox {
+  std::string name;
+  Eigen::Vector2d centre_W = Eigen::Vector2d::Zero();
+  Vec3 size_m = Vec3::Constant(1.0);
+  double yaw_rad = 0.0;
+};
+
 struct SceneOptions {
   std::uint32_t seed = 1;
   /// Room corners. Default: 8 x 6 x 3 m around the take-off point with room for the book's
@@ -176,11 +185,19 @@ struct SceneOptions {
   double texels_per_m = 100.0;  // 1 cm texels: sharper costs render speed (docs/sim.md)
   MosaicOptions wall_mosaic{0.2, 0.35, 60};
   MosaicOptions box_mosaic{0.1, 0.35, 60};
+  /// Random boxes on the floor: how many, their half width (x and y, each uniform in
+  /// [min, max]) and height (uniform in [min, max], at most the room's height less 0.2 m).
   int num_boxes = 8;
-  /// Boxes stay out of this region (the flight area) and keep box_wall_gap_m from the walls.
-  Vec3 keep_clear_min_W = Vec3(-1.0, -3.8, 0.0);
-  Vec3 keep_clear_max_W = Vec3(2.5, 0.8, 3.0);
+  Eigen::Vector2d box_half_width_m = Eigen::Vector2d(0.15, 0.45);
+  Eigen::Vector2d box_height_m = Eigen::Vector2d(0.3, 1.4);
+  /// Random boxes stay out of these x-y regions (min, max corners in W: the flight area) and
+  /// keep box_wall_gap_m from the walls.
+  std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> keep_clear_W = {
+      {Eigen::Vector2d(-1.0, -3.8), Eigen::Vector2d(2.5, 0.8)}};
   double box_wall_gap_m = 0.05;
+  /// Boxes placed by hand (pillars, furniture), resting on the floor, painted like the random
+  /// ones; random boxes keep clear of them.
+  std::vector<FixedBox> fixed_boxes;
   bool landing_pad = false;
   Eigen::Vector2d landing_pad_centre_W = Eigen::Vector2d(0.0, 0.0);
   double landing_pad_yaw_rad = 0.0;
