@@ -221,12 +221,14 @@ std::vector<StampedPose> flatnessPoses(const std::vector<StampedPose>& positions
         break;
       case YawRule::Kind::kVelocity: {
         // Along the horizontal velocity; below min_speed the yaw eases towards it by the
-        // fraction (speed / min_speed)^2 per sample, so it holds still while hovering.
+        // fraction (speed / min_speed)^2 per sample, so it holds still while hovering; and it
+        // turns at most max_rate (the heading of a slow, turning flight can swing fast).
         const double speed = v.head<2>().norm();
         if (speed > 0.0) {
           const double heading = std::atan2(v.y(), v.x());
           const double w = std::min(1.0, std::pow(speed / yaw.min_speed_m_s, 2));
-          psi = wrapAngle(psi + w * wrapAngle(heading - psi));
+          const double step_max = yaw.max_rate_rad_s * toSeconds(h);
+          psi = wrapAngle(psi + std::clamp(w * wrapAngle(heading - psi), -step_max, step_max));
         }
         break;
       }

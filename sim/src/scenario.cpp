@@ -293,9 +293,10 @@ Scenario loadScenario(const std::string& path) {
         y.requireOnlyKeys({"rule", "yaw_deg"});
         s.yaw.kind = YawRule::Kind::kConstant;
       } else if (rule == "velocity") {
-        y.requireOnlyKeys({"rule", "yaw_deg", "min_speed_m_s"});
+        y.requireOnlyKeys({"rule", "yaw_deg", "min_speed_m_s", "max_rate_deg_s"});
         s.yaw.kind = YawRule::Kind::kVelocity;
         s.yaw.min_speed_m_s = y.getDouble("min_speed_m_s", 1e-3, 100.0);
+        s.yaw.max_rate_rad_s = y.getDouble("max_rate_deg_s", 1.0, 3600.0) * kDeg;
       } else {
         y.requireOnlyKeys({"rule", "yaw_deg", "amplitude_deg", "period_s"});
         s.yaw.kind = YawRule::Kind::kSinusoid;

@@ -399,7 +399,8 @@ TEST(Flatness, PositionsOnlyTrackRecoversRollAndPitch) {
   EXPECT_LT(tilt_c, 0.1 * M_PI / 180.0);
   EXPECT_LT(yaw_err, 1e-3);
   // Along the velocity: the circle's heading is w t + 90 deg.
-  const TrajectorySpline vel = load("{rule: velocity, yaw_deg: 90, min_speed_m_s: 0.2}");
+  const TrajectorySpline vel =
+      load("{rule: velocity, yaw_deg: 90, min_speed_m_s: 0.2, max_rate_deg_s: 90}");
   const double tilt_v = worstTilt(
       vel, 20.0, [&](double t) { return c.w * t + M_PI / 2; }, &yaw_err);
   EXPECT_LT(tilt_v, 0.1 * M_PI / 180.0);
@@ -497,4 +498,25 @@ TEST(Flatness, ReplayKeysAreStrict) {
                 .find("'yaw.period_s'"),
             std::string::npos);
   EXPECT_NE(error(kFlatYaw + "smoothing: 0.1\n").find("'smoothing'"), std::string::npos);
+}
+
+TEST(Scenario, ReplayV1_02PosesAreTheOnesBeforeFlatnessExisted) {
+  // replay_v1_02 (attitude trajectory, no smoothing, time_scale 1) replays the poses the closed
+  // loop built before replayPoses existed: core's EuRoC reader, the shift, T_Btraj_B; bit for bit.
+  QUADVIO_REQUIRE_DATA(quadvio::test::imuGtDataset());
+  const Scenario s = loadScenario(configDir() + "scenarios/replay_v1_02.yaml");
+  std::vector<StampedPose> old;
+  for (const GroundTruthSample& g : readGroundTruthCsv(s.trajectory_file)) {
+    old.push_back({g.t_ns, g.T_W_B});
+  }
+  const Vec3 shift(-old.front().T_W_B.translation().x(), -old.front().T_W_B.translation().y(), 0);
+  for (auto& p : old) p.T_W_B = SE3(p.T_W_B.quaternion(), p.T_W_B.translation() + shift);
+  for (auto& p : old) p.T_W_B = p.T_W_B * s.T_Btraj_B;
+  const std::vector<StampedPose> now = replayPoses(s);
+  ASSERT_EQ(now.size(), old.size());
+  for (size_t i = 0; i < old.size(); ++i) {
+    ASSERT_EQ(now[i].t_ns, old[i].t_ns);
+    ASSERT_EQ(now[i].T_W_B.translation(), old[i].T_W_B.translation());
+    ASSERT_EQ(now[i].T_W_B.quaternion().coeffs(), old[i].T_W_B.quaternion().coeffs());
+  }
 }

@@ -2,8 +2,8 @@
 // Tracks to replay (issue 15, item 5): reading TUM, EuRoC ground-truth CSV and plain t,x,y,z
 // files with errors that name file and line; smoothing noisy positions; playing a track faster
 // or slower; and the orientation of a positions-only track by differential flatness: a
-// quad-rotor's thrust is along z_B, so z_B is the direction of a_W - g_W (the specific force,
-// book (4.1)-(4.3): m a = R f e_3 + m g), and the yaw is free (a rule chooses it).
+// quad-rotor's thrust is along z_B, so z_B is the direction of a_W - g_W (the specific force;
+// m a = R f e_3 + m g, the model behind the book's (6.13)-(6.15)), and the yaw is free.
 #include <string>
 #include <vector>
 
@@ -47,6 +47,7 @@ struct YawRule {
   double amplitude_rad = 0.0;  ///< sinusoid
   double period_s = 10.0;      ///< sinusoid
   double min_speed_m_s = 0.2;  ///< velocity: below this horizontal speed the yaw is held
+  double max_rate_rad_s = 1.5707963267948966;  ///< velocity: the yaw turns at most this fast
 };
 
 /// The rotation R_W_B with z_B along a_W - g_W (g_W = (0, 0, -g)) and the yaw `yaw_rad`: x_B is
