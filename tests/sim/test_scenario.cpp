@@ -1,7 +1,14 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <random>
+
+#include "quadvio/core/asl_dataset.hpp"
 #include "quadvio/core/error.hpp"
+#include "quadvio/sim/replay_track.hpp"
 #include "quadvio/sim/scenario.hpp"
+#include "quadvio/sim/simulator.hpp"
+#include "quadvio/sim/trajectory_spline.hpp"
 #include "test_util.hpp"
 
 using namespace quadvio;
@@ -74,13 +81,6 @@ TEST(Scenario, BadFilesNameTheKey) {
 }
 
 // ---- scenes from the scenario, replays from positions only (issue 15, items 4 and 5) ----
-
-#include <cmath>
-#include <random>
-
-#include "quadvio/core/asl_dataset.hpp"
-#include "quadvio/sim/replay_track.hpp"
-#include "quadvio/sim/trajectory_spline.hpp"
 
 namespace {
 
@@ -519,4 +519,43 @@ TEST(Scenario, ReplayV1_02PosesAreTheOnesBeforeFlatnessExisted) {
     ASSERT_EQ(now[i].T_W_B.translation(), old[i].T_W_B.translation());
     ASSERT_EQ(now[i].T_W_B.quaternion().coeffs(), old[i].T_W_B.quaternion().coeffs());
   }
+}
+
+TEST(Scenario, TheHallsBoxesAreInTheBulletWorldToo) {
+  // The closed loop gives the Bullet world the scene's collision boxes (apps/closed_loop.cpp);
+  // in the hall, a vehicle dropped at idle over the widest clutter box comes to rest on its top,
+  // and without the boxes on the floor.
+  const Scenario s = loadScenario(configDir() + "scenarios/hall_loop.yaml");
+  const Scene scene = makeIndoorRoom(s.scene);
+  const SceneBox* widest = nullptr;
+  for (const SceneBox& b : scene.boxes()) {
+    if (b.name.rfind("box", 0) != 0) continue;
+    if (!widest ||
+        b.half_extents_m.head<2>().minCoeff() > widest->half_extents_m.head<2>().minCoeff())
+      widest = &b;
+  }
+  ASSERT_NE(widest, nullptr);
+  const double top = widest->T_W_box.translation().z() + widest->half_extents_m.z();
+  const auto drop = [&](bool with_boxes) {
+    SimulatorConfig c = s.simulatorConfig(1);
+    c.turbulence_force_std_N.setZero();
+    const Vec3 p = widest->T_W_box.translation();
+    c.initial_T_W_B = SE3(Quat::Identity(), Vec3(p.x(), p.y(), top + 0.3));
+    if (with_boxes) {
+      for (const SceneBox& b : scene.collisionBoxes())
+        c.scene_boxes.push_back({b.T_W_box, b.half_extents_m});
+    }
+    Simulator sim(c);
+    SensorSink none;
+    const RotorSpeeds idle = sim.rotorSpeeds();
+    while (sim.now() < 3 * kNsPerSecond) sim.step(idle, &none);
+    return sim.truth().T_W_B.translation().z();
+  };
+  const double hz = s.vehicle.collision_half_extents_m.z();
+  std::printf(
+      "[ figures  ] dropped over %s (top at %.2f m): rests at %.3f m with the hall's boxes, "
+      "%.3f m without\n",
+      widest->name.c_str(), top, drop(true), drop(false));
+  EXPECT_NEAR(drop(true), top + hz, 0.03);
+  EXPECT_NEAR(drop(false), hz, 0.03);
 }
