@@ -67,7 +67,7 @@ class LoopSink : public sim::SensorSink {
       const FrameTracks tracks = features_->observe(s);
       feature_sum_ += static_cast<double>(tracks.features.size());
       stack_->addTracks(tracks, truth);
-    } else if (renderer_) {
+    } else if (renderer_ && (writer_ || stack_->name() != "truth")) {
       const StereoFrame f = renderer_->render(s.t_ns, s.T_W_B);
       if (writer_) writer_->writeStereo(f);
       if (stack_->name() != "truth") {
@@ -76,6 +76,7 @@ class LoopSink : public sim::SensorSink {
         stack_->addTracks(FrameTracks{s.t_ns, {}}, truth);
       }
     } else {
+      // No camera data needed (truth, nothing saved): the images would be rendered for nobody.
       stack_->addTracks(FrameTracks{s.t_ns, {}}, truth);
     }
     collect();
@@ -321,6 +322,7 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   if (writer) writer->close();
   r.camera_frames = sink.frames();
   r.update_ms = stack.updateMs();
+  r.frontend_ms = stack.frontendMs();
   r.backend_stage_ms = stack.backendStageMs();
   r.mean_features = sink.meanFeatures();
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();

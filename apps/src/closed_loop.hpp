@@ -63,6 +63,9 @@ struct ClosedLoopResult {
   std::vector<control::FlightSample> samples;   ///< every log period, for the metrics
   std::vector<EstimatePair> estimate_vs_truth;  ///< every camera frame
   std::vector<double> update_ms;                ///< estimator update wall time per frame
+  /// Images mode: the frontend's tracking wall time per frame (ms, without the book VO, which
+  /// update_ms charges to the estimators using it); empty in features mode and for truth.
+  std::vector<double> frontend_ms;
   /// The sliding window's own stage timing per update (EstimatorStack::backendStageMs).
   std::map<std::string, std::vector<double>> backend_stage_ms;
   int camera_frames = 0;

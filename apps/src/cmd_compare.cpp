@@ -1,6 +1,8 @@
 // quadvio compare: the book's estimator comparison (§7.2.4, Tables 7.1-7.2) with one more
 // contestant, in the simulated closed loop on identical sensor noise, against ground truth.
-// quadvio compare --cell runs one cell (scenario x seed x estimator) and writes it as JSON;
+// --mode features projects landmarks with pixel noise; --mode images renders the stereo pair and
+// runs the real frontend (tracker and the book VO, §7.1.4) on it.
+// quadvio compare --cell runs one cell (scenario x seed x estimator x mode) and writes it as JSON;
 // quadvio compare-merge turns cell files into the same table, JSON and report as one compare run
 // (docs/campaigns.md). Both paths go through the same cell JSON, so they agree by construction.
 #include <algorithm>
@@ -32,7 +34,8 @@ namespace {
 using Json = nlohmann::ordered_json;
 
 // Format tag of a cell file; bump when the layout changes.
-constexpr int kCellFormat = 1;
+// 2: the set-up carries the camera mode, the cell the frontend's per-frame times.
+constexpr int kCellFormat = 2;
 
 struct Options {
   std::string scenario;
@@ -43,8 +46,11 @@ struct Options {
   double settle_s = 10.0;
   double latency_ms = -1.0;
   bool open_loop = false;
-  std::string frontend_config;  // empty: the camera mode's file in config/frontend/
-  std::string cell;             // SCENARIO:SEED:ESTIMATOR
+  std::string mode = "features";  // camera simulation: features | images
+  int render_threads = 1;         // images mode: same images with 1 or 2
+  std::string frontend_config;    // empty: the camera mode's file in config/frontend/
+  std::string cell;               // SCENARIO:SEED:ESTIMATOR[:MODE]
+  bool mode_given = false;        // --mode on the command line (a cell's own mode must agree)
   std::string json_path;
   std::string report_dir;
 };
@@ -97,10 +103,12 @@ struct Setup {
   double latency_s = 0.0;
   double settle_s = 10.0;
   bool open_loop = false;
+  std::string camera_mode = "features";
   std::string frontend_config;
+  int render_threads = 1;  // not part of the set-up's identity: the images do not depend on it
 };
 
-Setup makeSetup(const std::string& scenario, const Options& o) {
+Setup makeSetup(const std::string& scenario, const std::string& mode, const Options& o) {
   Setup s;
   s.scenario = sim::loadScenario(resolveConfig("scenarios", scenario));
   if (o.open_loop && s.scenario.kind != "replay") {
@@ -114,7 +122,9 @@ Setup makeSetup(const std::string& scenario, const Options& o) {
   s.latency_s = o.latency_ms >= 0 ? o.latency_ms * 1e-3 : 1.0 / s.scenario.sensors.camera.rate_hz;
   s.settle_s = o.settle_s;
   s.open_loop = o.open_loop;
+  s.camera_mode = mode;
   s.frontend_config = o.frontend_config;
+  s.render_threads = o.render_threads;
   return s;
 }
 
@@ -125,6 +135,7 @@ Json setupJson(const Setup& s) {
   j["latency_s"] = s.latency_s;
   j["settle_s"] = s.settle_s;
   j["open_loop"] = s.open_loop;
+  j["camera_mode"] = s.camera_mode;
   j["frontend_config"] = s.frontend_config;
   return j;
 }
@@ -146,7 +157,8 @@ Json runCell(const Setup& s, const std::string& estimator, std::uint64_t seed) {
   lo.controller = s.controller;
   lo.estimator = estimator;
   lo.config_dir = configDir();
-  lo.camera_mode = "features";
+  lo.camera_mode = s.camera_mode;
+  lo.render_threads = s.render_threads;
   lo.frontend_config = s.frontend_config;
   lo.estimate_latency_ns = fromSeconds(s.latency_s);
   const ClosedLoopResult r = runClosedLoop(lo);
@@ -237,6 +249,9 @@ Json runCell(const Setup& s, const std::string& estimator, std::uint64_t seed) {
   for (const auto& k : runKeys()) f[k] = number(v[k]);
   j["figures"] = f;
   j["update_ms"] = r.update_ms;
+  // The image frontend's time per frame (tracking, without the book VO, which update_ms charges
+  // to the estimators that use it); empty in features mode and for truth.
+  j["frontend_ms"] = r.frontend_ms;
   Json sj;
   for (size_t c = 0; c < series.size(); ++c) {
     Json col = Json::array();
@@ -275,6 +290,8 @@ int summarise(std::vector<Json> cells, const std::string& json_path,
   const double settle_s = setup["settle_s"].get<double>();
   const std::string scenario = setup["scenario"].get<std::string>();
   const std::string controller = setup["controller"].get<std::string>();
+  const std::string mode = setup["camera_mode"].get<std::string>();
+  const bool images = mode == "images";
 
   // Means over seeds of each run's figures (failed runs excluded); failures counted; update
   // times pooled.
@@ -286,17 +303,19 @@ int summarise(std::vector<Json> cells, const std::string& json_path,
   j["latency_s"] = latency_s;
   j["settle_s"] = settle_s;
   j["open_loop"] = setup["open_loop"];
+  j["camera_mode"] = mode;
   std::map<std::string, std::map<std::string, double>> table;
   for (const auto& n : names) {
     std::map<std::string, double> sum;
     std::map<std::string, int> cnt;
     int failures = 0;
-    std::vector<double> ms;
+    std::vector<double> ms, fe_ms;
     for (const Json& c : cells) {
       if (c["estimator"] != n) continue;
       const bool failed = c["failed"].get<bool>();
       if (failed) ++failures;
       for (const Json& x : c["update_ms"]) ms.push_back(x.get<double>());
+      for (const Json& x : c["frontend_ms"]) fe_ms.push_back(x.get<double>());
       if (failed) continue;
       for (const auto& k : runKeys()) {
         const double x = fromJson(c["figures"][k]);
@@ -316,6 +335,12 @@ int summarise(std::vector<Json> cells, const std::string& json_path,
     table[n]["failures"] = failures;
     e["update_ms_median"] = table[n]["update_ms_median"];
     e["update_ms_p99"] = table[n]["update_ms_p99"];
+    // Images mode: the frontend's tracking time per frame (wall, ms); null where no frontend ran
+    // (features mode, truth).
+    table[n]["frontend_ms_median"] = fe_ms.empty() ? NAN : percentile(fe_ms, 0.5);
+    table[n]["frontend_ms_p99"] = fe_ms.empty() ? NAN : percentile(fe_ms, 0.99);
+    e["frontend_ms_median"] = number(table[n]["frontend_ms_median"]);
+    e["frontend_ms_p99"] = number(table[n]["frontend_ms_p99"]);
     e["failures"] = failures;
     j["estimators"][n] = e;
   }
@@ -333,9 +358,10 @@ int summarise(std::vector<Json> cells, const std::string& json_path,
   j["failed_runs"] = failed_runs;
 
   std::ostringstream t;
-  t << "scenario " << scenario << ", " << seeds.size() << " seed(s), controller " << controller
-    << ", latency " << latency_s * 1e3 << " ms, figures after " << settle_s << " s\n";
-  const std::vector<std::pair<std::string, std::string>> cols = {
+  t << "scenario " << scenario << ", " << mode << " mode, " << seeds.size()
+    << " seed(s), controller " << controller << ", latency " << latency_s * 1e3
+    << " ms, figures after " << settle_s << " s\n";
+  std::vector<std::pair<std::string, std::string>> cols = {
       {"roll_std_deg", "roll_sd"}, {"pitch_std_deg", "pitch_sd"},
       {"yaw_std_deg", "yaw_sd"},   {"x_mean_m", "x_mean"},
       {"x_std_m", "x_sd"},         {"y_mean_m", "y_mean"},
@@ -344,6 +370,10 @@ int summarise(std::vector<Json> cells, const std::string& json_path,
       {"pos_rmse_m", "pos_rmse"},  {"ate_m", "ate"},
       {"nees_pos", "nees_pos"},    {"update_ms_median", "ms_med"},
       {"update_ms_p99", "ms_p99"}, {"failures", "fail"}};
+  if (images) {
+    cols.insert(cols.end() - 1,
+                {{"frontend_ms_median", "fe_ms_med"}, {"frontend_ms_p99", "fe_ms_p99"}});
+  }
   char buf[64];
   std::snprintf(buf, sizeof(buf), "%-14s", "estimator");
   t << buf;
@@ -381,22 +411,34 @@ int summarise(std::vector<Json> cells, const std::string& json_path,
   if (report_dir.empty()) return 0;
 
   writeCompareReport(report_dir, {cells, names, seeds, table, failed_runs, scenario, controller,
-                                  latency_s, settle_s});
+                                  mode, latency_s, settle_s});
   return 0;
 }
 
-// SCENARIO:SEED:ESTIMATOR (the scenario may itself contain ':', e.g. a path).
-void parseCell(const std::string& spec, std::string* scenario, std::uint64_t* seed,
-               std::string* estimator) {
+bool isMode(const std::string& m) {
+  return m == "features" || m == "images";
+}
+
+// SCENARIO:SEED:ESTIMATOR[:MODE] (the scenario may itself contain ':', e.g. a path; no estimator
+// is called like a mode). Without MODE, *mode is left as it is (the --mode option).
+void parseCell(const std::string& spec_in, std::string* scenario, std::uint64_t* seed,
+               std::string* estimator, std::string* mode) {
+  std::string spec = spec_in;
+  const size_t m = spec.rfind(':');
+  if (m != std::string::npos && isMode(spec.substr(m + 1))) {
+    *mode = spec.substr(m + 1);
+    spec.resize(m);
+  }
   const size_t b = spec.rfind(':');
   const size_t a = b == std::string::npos || b == 0 ? std::string::npos : spec.rfind(':', b - 1);
   if (a == std::string::npos || a == 0 || b == a + 1 || b + 1 == spec.size()) {
-    throw Error("--cell '" + spec + "': expected SCENARIO:SEED:ESTIMATOR, e.g. hover:2:kalman");
+    throw Error("--cell '" + spec_in +
+                "': expected SCENARIO:SEED:ESTIMATOR[:MODE], e.g. hover:2:kalman:images");
   }
   *scenario = spec.substr(0, a);
   const std::string s = spec.substr(a + 1, b - a - 1);
   if (s.find_first_not_of("0123456789") != std::string::npos || s.size() > 18) {
-    throw Error("--cell '" + spec + "': seed '" + s + "' is not a non-negative integer");
+    throw Error("--cell '" + spec_in + "': seed '" + s + "' is not a non-negative integer");
   }
   *seed = std::stoull(s);
   *estimator = spec.substr(b + 1);
@@ -404,25 +446,28 @@ void parseCell(const std::string& spec, std::string* scenario, std::uint64_t* se
 
 int run(const Options& o) {
   if (!o.cell.empty()) {
-    std::string scenario, estimator;
+    std::string scenario, estimator, mode = o.mode;
     std::uint64_t seed = 0;
-    parseCell(o.cell, &scenario, &seed, &estimator);
+    parseCell(o.cell, &scenario, &seed, &estimator, &mode);
+    if (mode != o.mode && o.mode_given) {
+      throw Error("--cell '" + o.cell + "' is a " + mode + "-mode cell but --mode is " + o.mode);
+    }
     checkEstimatorName(estimator);
     if (o.json_path.empty()) throw Error("--cell needs --json FILE (the cell's result)");
-    const Setup s = makeSetup(scenario, o);
-    std::fprintf(stderr, "compare: cell %s seed %llu %s\n", s.scenario.name.c_str(),
-                 static_cast<unsigned long long>(seed), estimator.c_str());
+    const Setup s = makeSetup(scenario, mode, o);
+    std::fprintf(stderr, "compare: cell %s seed %llu %s, %s mode\n", s.scenario.name.c_str(),
+                 static_cast<unsigned long long>(seed), estimator.c_str(), mode.c_str());
     const Json cell = runCell(s, estimator, seed);
     std::ofstream f(o.json_path);
     f << cell.dump() << "\n";
     if (!f) throw Error(o.json_path + ": cannot write");
-    std::printf("cell %s seed %llu %s: %s, written to %s\n", s.scenario.name.c_str(),
-                static_cast<unsigned long long>(seed), estimator.c_str(),
+    std::printf("cell %s seed %llu %s %s: %s, written to %s\n", s.scenario.name.c_str(),
+                static_cast<unsigned long long>(seed), estimator.c_str(), mode.c_str(),
                 cell["failed"].get<bool>() ? "failed" : "ok", o.json_path.c_str());
     return 0;
   }
   if (o.scenario.empty()) throw Error("compare needs --scenario (or --cell)");
-  const Setup s = makeSetup(o.scenario, o);
+  const Setup s = makeSetup(o.scenario, o.mode, o);
   std::vector<std::string> names = o.estimators;
   if (names.empty()) {
     for (const auto& n : estimatorNames())
@@ -492,13 +537,19 @@ int merge(const MergeOptions& o) {
                   "reads " +
                   std::to_string(kCellFormat));
     }
-    for (const char* key : {"setup", "seed", "estimator", "failed", "crashed",
-                            "max_position_error_m", "figures", "update_ms", "series"}) {
+    for (const char* key :
+         {"setup", "seed", "estimator", "failed", "crashed", "max_position_error_m", "figures",
+          "update_ms", "frontend_ms", "series"}) {
       if (!c.contains(key)) throw Error(path + ": key '" + key + "' missing");
     }
     if (first_file.empty()) {
       setup = c["setup"];
       first_file = path;
+    } else if (c["setup"]["camera_mode"] != setup["camera_mode"]) {
+      // The most likely mix-up, named as such: features- and images-mode cells of one scenario.
+      throw Error(path + ": a " + c["setup"]["camera_mode"].get<std::string>() + "-mode cell, " +
+                  first_file + " is a " + setup["camera_mode"].get<std::string>() +
+                  "-mode cell: cells of different camera modes do not merge");
     } else if (c["setup"] != setup) {
       throw Error(path + ": set-up " + c["setup"].dump() + " differs from " + first_file + "'s " +
                   setup.dump() + " (cells of different campaigns)");
@@ -569,19 +620,34 @@ Command addCompare(CLI::App& app) {
   sub->add_flag("--open-loop", o->open_loop,
                 "Replay a recorded trajectory (scenario kind replay): every estimator sees the "
                 "very same data");
+  CLI::Option* mode =
+      sub->add_option("--mode", o->mode,
+                      "Camera simulation: features (landmark projections with pixel noise) or "
+                      "images (rendered stereo pairs through the real frontend and book VO)")
+          ->check(CLI::IsMember({"features", "images"}))
+          ->capture_default_str();
+  sub->add_option("--render-threads", o->render_threads,
+                  "Images mode: 2 renders the right camera on a second thread (same images and "
+                  "figures; use with --jobs 1 on two free cores)")
+      ->check(CLI::Range(1, 2))
+      ->capture_default_str();
   CLI::Option* report =
       sub->add_option("--report", o->report_dir, "Write PNG figures and index.html here");
   sub->add_option(
          "--cell", o->cell,
-         "Run one cell SCENARIO:SEED:ESTIMATOR (SEED = the noise seed, e.g. hover:2:kalman) "
-         "and write it to --json for `quadvio compare-merge`")
+         "Run one cell SCENARIO:SEED:ESTIMATOR[:MODE] (SEED = the noise seed, MODE features or "
+         "images, default --mode; e.g. hover:2:kalman:images) and write it to --json for "
+         "`quadvio compare-merge`")
       ->excludes(scenario)
       ->excludes(seeds)
       ->excludes(estimators)
       ->excludes(jobs)
       ->excludes(report);
   sub->add_option("--json", o->json_path, "Write the figures as JSON (with --cell: the cell)");
-  return [o] { return run(*o); };
+  return [o, mode] {
+    o->mode_given = mode->count() > 0;
+    return run(*o);
+  };
 }
 
 Command addCompareMerge(CLI::App& app) {

@@ -106,7 +106,10 @@ void writeCompareReport(const std::string& report_dir, const CompareSummary& s) 
     << "figure{margin:0 0 1.5em 0}figcaption{font-weight:bold;margin-bottom:4px}"
     << "img{max-width:100%;border:1px solid #ccc}.grid{display:grid;"
     << "grid-template-columns:repeat(auto-fit,minmax(900px,1fr));gap:8px}</style></head><body>\n"
-    << "<h1>Estimator comparison: " << scenario << "</h1>\n<p>" << seeds.size() << " seed(s) (";
+    << "<h1>Estimator comparison: " << scenario << "</h1>\n<p>" << s.camera_mode << " mode ("
+    << (s.camera_mode == "images" ? "rendered stereo images, real frontend"
+                                  : "projected landmarks with pixel noise")
+    << "), " << seeds.size() << " seed(s) (";
   for (auto it = seeds.begin(); it != seeds.end(); ++it)
     h << (it == seeds.begin() ? "" : ", ") << *it;
   std::snprintf(buf, sizeof(buf), "%.1f", latency_s * 1e3);
@@ -147,13 +150,19 @@ void writeCompareReport(const std::string& report_dir, const CompareSummary& s) 
                                                         {"x_std_m", "X [m]"},
                                                         {"y_std_m", "Y [m]"},
                                                         {"ez_std_m", "e<sub>z</sub> [m]"}});
-  htmlTable("Against ground truth", {{"vel_rmse_mps", "velocity RMSE [m/s]"},
-                                     {"pos_rmse_m", "position RMSE [m]"},
-                                     {"ate_m", "ATE (pos+yaw) [m]"},
-                                     {"nees_pos", "NEES (position)"},
-                                     {"update_ms_median", "update median [ms]"},
-                                     {"update_ms_p99", "update p99 [ms]"},
-                                     {"failures", "failures"}});
+  std::vector<std::pair<std::string, std::string>> truth_cols = {
+      {"vel_rmse_mps", "velocity RMSE [m/s]"},
+      {"pos_rmse_m", "position RMSE [m]"},
+      {"ate_m", "ATE (pos+yaw) [m]"},
+      {"nees_pos", "NEES (position)"},
+      {"update_ms_median", "update median [ms]"},
+      {"update_ms_p99", "update p99 [ms]"}};
+  if (s.camera_mode == "images") {
+    truth_cols.push_back({"frontend_ms_median", "frontend median [ms]"});
+    truth_cols.push_back({"frontend_ms_p99", "frontend p99 [ms]"});
+  }
+  truth_cols.push_back({"failures", "failures"});
+  htmlTable("Against ground truth", truth_cols);
   if (!failed_runs.empty()) {
     h << "<p>Failed runs (vehicle crashed, or the estimate more than 2 m off the truth):";
     for (const Json& fr : failed_runs) {

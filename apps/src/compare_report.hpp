@@ -20,6 +20,7 @@ struct CompareSummary {
   const nlohmann::ordered_json& failed_runs;
   const std::string& scenario;
   const std::string& controller;
+  const std::string& camera_mode;  ///< features | images
   double latency_s;
   double settle_s;
 };

@@ -43,8 +43,10 @@ TEST(CompareCli, JobsDoNotChangeTheResultAndKeysAreComplete) {
   }
   auto a = nlohmann::json::parse(readFile(dir / "j1.json"));
   auto b = nlohmann::json::parse(readFile(dir / "j2.json"));
+  EXPECT_EQ(a["camera_mode"], "features");
   for (auto* j : {&a, &b}) {
     for (auto& [name, e] : (*j)["estimators"].items()) {
+      EXPECT_TRUE(e["frontend_ms_median"].is_null()) << name;  // no frontend in features mode
       e.erase("update_ms_median");  // wall time: the one thing that may differ
       e.erase("update_ms_p99");
     }
@@ -129,6 +131,84 @@ TEST(CompareCli, MergedCellsEqualOneRun) {
   EXPECT_NE(log.find("differs"), std::string::npos) << log;
   EXPECT_NE(runQuadvio("compare --cell hover:x:kalman --json " + other.string(), &log), 0);
   EXPECT_NE(log.find("not a non-negative integer"), std::string::npos) << log;
+}
+
+namespace {
+// Wall-clock figures: the only ones that may differ between runs of the same cells.
+void eraseTimes(nlohmann::json* j) {
+  for (auto& [name, e] : (*j)["estimators"].items()) {
+    for (const char* k :
+         {"update_ms_median", "update_ms_p99", "frontend_ms_median", "frontend_ms_p99"}) {
+      e.erase(k);
+    }
+  }
+}
+}  // namespace
+
+TEST(CompareCli, ImagesModeRunsTheFrontendAndItsCellsMergeOnlyWithTheirMode) {
+  // Rendered stereo pairs through the real frontend: a short flight keeps this fast.
+  const fs::path dir = scratchDir("cmp_images");
+  const fs::path scn = shortHover(dir, 5.0);
+  std::string log;
+  // --render-threads 2 in the one run, 1 in the cells: the images, hence the figures, agree.
+  ASSERT_EQ(runQuadvio("compare --scenario " + scn.string() +
+                           " --mode images --render-threads 2 --seeds 1 --settle 2 --estimators "
+                           "truth,kalman --json " +
+                           (dir / "one.json").string() + " --report " + (dir / "rep").string(),
+                       &log),
+            0)
+      << log;
+  EXPECT_NE(log.find("images mode"), std::string::npos) << log;
+  EXPECT_NE(log.find("fe_ms_med"), std::string::npos) << log;
+  auto one = nlohmann::json::parse(readFile(dir / "one.json"));
+  EXPECT_EQ(one["camera_mode"], "images");
+  // The frontend ran for kalman (tracker time per frame), not for truth (nothing to track).
+  EXPECT_GT(one["estimators"]["kalman"]["frontend_ms_median"].get<double>(), 0.0);
+  EXPECT_GE(one["estimators"]["kalman"]["frontend_ms_p99"].get<double>(),
+            one["estimators"]["kalman"]["frontend_ms_median"].get<double>());
+  EXPECT_TRUE(one["estimators"]["truth"]["frontend_ms_median"].is_null());
+  EXPECT_NEAR(one["estimators"]["truth"]["pos_rmse_m"].get<double>(), 0.0, 1e-12);
+  EXPECT_GT(one["estimators"]["kalman"]["pos_rmse_m"].get<double>(), 0.0);
+  EXPECT_NE(readFile(dir / "rep/index.html").find("frontend median"), std::string::npos);
+
+  std::string cells;
+  for (const char* est : {"truth", "kalman"}) {
+    const fs::path cell = dir / (std::string("cell_") + est + ".json");
+    ASSERT_EQ(runQuadvio("compare --cell " + scn.string() + ":1:" + est +
+                             ":images --settle 2 --json " + cell.string(),
+                         &log),
+              0)
+        << log;
+    cells += " " + cell.string();
+    EXPECT_EQ(nlohmann::json::parse(readFile(cell))["setup"]["camera_mode"], "images");
+  }
+  ASSERT_EQ(runQuadvio("compare-merge" + cells + " --json " + (dir / "merged.json").string(), &log),
+            0)
+      << log;
+  auto merged = nlohmann::json::parse(readFile(dir / "merged.json"));
+  EXPECT_TRUE(merged["estimators"]["kalman"]["frontend_ms_median"].is_number());
+  eraseTimes(&one);
+  eraseTimes(&merged);
+  EXPECT_EQ(one, merged);
+
+  // A features-mode cell of the same scenario and seed does not merge with an images-mode one.
+  const fs::path feat = dir / "cell_features.json";
+  ASSERT_EQ(
+      runQuadvio("compare --cell " + scn.string() + ":1:kalman --settle 2 --json " + feat.string(),
+                 &log),
+      0)
+      << log;
+  EXPECT_EQ(nlohmann::json::parse(readFile(feat))["setup"]["camera_mode"], "features");
+  EXPECT_NE(
+      runQuadvio("compare-merge " + (dir / "cell_truth.json").string() + " " + feat.string(), &log),
+      0);
+  EXPECT_NE(log.find("camera modes"), std::string::npos) << log;
+  // A cell's own mode and a contradicting --mode.
+  EXPECT_NE(runQuadvio("compare --cell hover:1:kalman:images --mode features --json " +
+                           (dir / "x.json").string(),
+                       &log),
+            0);
+  EXPECT_NE(log.find("--mode is features"), std::string::npos) << log;
 }
 
 TEST(CompareCli, ReportHasTablesAndFigures) {
