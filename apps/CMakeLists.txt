@@ -1,3 +1,14 @@
+# The build's version in every `quadvio compare` cell (docs/campaigns.md): `git describe` of the
+# source tree at configure time, or the project version outside a git checkout.
+execute_process(COMMAND git describe --always --dirty --tags
+                WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                OUTPUT_VARIABLE QUADVIO_GIT_DESCRIBE OUTPUT_STRIP_TRAILING_WHITESPACE
+                RESULT_VARIABLE QUADVIO_GIT_DESCRIBE_RC ERROR_QUIET)
+if(QUADVIO_GIT_DESCRIBE_RC EQUAL 0 AND NOT QUADVIO_GIT_DESCRIBE STREQUAL "")
+  set(QUADVIO_BUILD_VERSION "${PROJECT_VERSION}-${QUADVIO_GIT_DESCRIBE}")
+else()
+  set(QUADVIO_BUILD_VERSION "${PROJECT_VERSION}")
+endif()
 configure_file(src/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/quadvio/version.hpp @ONLY)
 
 add_executable(quadvio

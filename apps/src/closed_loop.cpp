@@ -215,13 +215,19 @@ void runLoop(const ClosedLoopOptions& o, Plant& plant, LoopSink& sink, AslWriter
 
 }  // namespace
 
-frontend::FrontendOptions frontendOptionsFor(const ClosedLoopOptions& o,
-                                             const std::string& camera_mode) {
-  if (!o.frontend_config.empty()) return frontend::FrontendOptions::loadFile(o.frontend_config);
+std::string frontendConfigPath(const std::string& config_dir, const std::string& frontend_config,
+                               const std::string& camera_mode) {
+  if (!frontend_config.empty()) return frontend_config;
   // Features carry the sensor file's pixel noise (0.5 px), rendered images KLT's ~0.05 px: each
   // mode has its own file (docs/frontend.md, "Settings per input").
   const std::string file = camera_mode == "images" ? "book_376x240.yaml" : "sim_features.yaml";
-  return frontend::FrontendOptions::loadFile(o.config_dir + "/frontend/" + file);
+  return config_dir + "/frontend/" + file;
+}
+
+frontend::FrontendOptions frontendOptionsFor(const ClosedLoopOptions& o,
+                                             const std::string& camera_mode) {
+  return frontend::FrontendOptions::loadFile(
+      frontendConfigPath(o.config_dir, o.frontend_config, camera_mode));
 }
 
 ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {

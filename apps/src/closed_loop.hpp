@@ -53,6 +53,11 @@ struct GroundTruthRow {
   Vec3 bias_accel_m_s2 = Vec3::Zero();
 };
 
+/// The frontend options file a closed loop reads: `frontend_config` if given, else the camera
+/// mode's file in config_dir/frontend/.
+std::string frontendConfigPath(const std::string& config_dir, const std::string& frontend_config,
+                               const std::string& camera_mode);
+
 /// The frontend options a closed loop uses (see ClosedLoopOptions::frontend_config).
 frontend::FrontendOptions frontendOptionsFor(const ClosedLoopOptions& o,
                                              const std::string& camera_mode);

@@ -26,6 +26,7 @@
 #include "plot.hpp"
 #include "quadvio/core/error.hpp"
 #include "quadvio/core/trajectory_eval.hpp"
+#include "quadvio/version.hpp"
 
 namespace quadvio::apps {
 
@@ -35,7 +36,8 @@ using Json = nlohmann::ordered_json;
 
 // Format tag of a cell file; bump when the layout changes.
 // 2: the set-up carries the camera mode, the cell the frontend's per-frame times.
-constexpr int kCellFormat = 2;
+// 3: the cell carries the build (version and id) and the hash of its configuration files.
+constexpr int kCellFormat = 3;
 
 struct Options {
   std::string scenario;
@@ -50,6 +52,7 @@ struct Options {
   int render_threads = 1;         // images mode: same images with 1 or 2
   std::string frontend_config;    // empty: the camera mode's file in config/frontend/
   std::string cell;               // SCENARIO:SEED:ESTIMATOR[:MODE]
+  bool list_cells = false;        // print the cells of the campaign, one --cell argument a line
   bool mode_given = false;        // --mode on the command line (a cell's own mode must agree)
   std::string json_path;
   std::string report_dir;
@@ -95,6 +98,73 @@ double fromJson(const Json& j) {
   return j.is_number() ? j.get<double>() : NAN;
 }
 
+// 64-bit FNV-1a: a fingerprint of files (not a cryptographic hash: it tells builds and
+// configurations apart, it does not guard against forgery).
+std::uint64_t fnv1a64(const std::string& bytes, std::uint64_t h = 1469598103934665603ull) {
+  for (unsigned char c : bytes) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+std::string hex64(std::uint64_t v) {
+  char buf[17];
+  std::snprintf(buf, sizeof(buf), "%016llx", static_cast<unsigned long long>(v));
+  return buf;
+}
+std::string readBytes(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw Error(path + ": cannot read (to fingerprint it)");
+  return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+}
+
+// What produced a cell: the build (its version string and a fingerprint of the running binary,
+// so two builds of one commit with different compilers or flags differ too) and every
+// configuration file the run reads (scenario, vehicle, sensors, rig, replay track, controller,
+// frontend, the estimators' files), each fingerprinted; the configuration's hash covers them all.
+struct Provenance {
+  std::string version = QUADVIO_BUILD_VERSION;
+  std::string build_id;
+  std::vector<std::pair<std::string, std::string>> files;  // role, path
+  std::vector<std::string> file_hashes;
+  std::string config_hash;
+};
+
+Provenance makeProvenance(const sim::Scenario& sc, const std::string& controller_file,
+                          const std::string& frontend_file) {
+  Provenance p;
+  p.build_id = hex64(fnv1a64(readBytes("/proc/self/exe")));
+  p.files = {{"scenario", sc.file},
+             {"vehicle", sc.vehicle_file},
+             {"sensors", sc.sensors_file},
+             {"rig", sc.sensors.camera.rig_file}};
+  if (sc.kind == "replay") p.files.push_back({"trajectory", sc.trajectory_file});
+  p.files.push_back({"controller", controller_file});
+  p.files.push_back({"frontend", frontend_file});
+  // Every estimator's file, whichever the cell runs: one hash for all cells of a campaign.
+  for (const auto& n : estimatorNames()) {
+    const std::string f = configDir() + "/estimators/" + n + ".yaml";
+    if (std::filesystem::is_regular_file(f)) p.files.push_back({"estimator " + n, f});
+  }
+  std::uint64_t all = fnv1a64("quadvio config");
+  for (const auto& [role, path] : p.files) {
+    const std::string h = hex64(fnv1a64(readBytes(path)));
+    p.file_hashes.push_back(h);
+    all = fnv1a64(role + "=" + h + ";", all);
+  }
+  p.config_hash = hex64(all);
+  return p;
+}
+
+Json provenanceFilesJson(const Provenance& p) {
+  Json files = Json::array();
+  for (size_t i = 0; i < p.files.size(); ++i) {
+    files.push_back(
+        {{"role", p.files[i].first}, {"path", p.files[i].second}, {"fnv1a64", p.file_hashes[i]}});
+  }
+  return files;
+}
+
 // Everything a cell's figures depend on besides its seed and estimator: cells merge only when
 // these agree.
 struct Setup {
@@ -106,6 +176,7 @@ struct Setup {
   std::string camera_mode = "features";
   std::string frontend_config;
   int render_threads = 1;  // not part of the set-up's identity: the images do not depend on it
+  Provenance provenance;
 };
 
 Setup makeSetup(const std::string& scenario, const std::string& mode, const Options& o) {
@@ -118,13 +189,16 @@ Setup makeSetup(const std::string& scenario, const std::string& mode, const Opti
   if (!o.open_loop && s.scenario.kind == "replay") {
     throw Error("scenario '" + s.scenario.name + "' is a replay: pass --open-loop");
   }
-  s.controller = control::loadFlightControllerConfig(resolveConfig("controllers", o.controller));
+  const std::string controller_file = resolveConfig("controllers", o.controller);
+  s.controller = control::loadFlightControllerConfig(controller_file);
   s.latency_s = o.latency_ms >= 0 ? o.latency_ms * 1e-3 : 1.0 / s.scenario.sensors.camera.rate_hz;
   s.settle_s = o.settle_s;
   s.open_loop = o.open_loop;
   s.camera_mode = mode;
   s.frontend_config = o.frontend_config;
   s.render_threads = o.render_threads;
+  s.provenance = makeProvenance(s.scenario, controller_file,
+                                frontendConfigPath(configDir(), o.frontend_config, mode));
   return s;
 }
 
@@ -239,6 +313,9 @@ Json runCell(const Setup& s, const std::string& estimator, std::uint64_t seed) {
 
   Json j;
   j["quadvio_compare_cell"] = kCellFormat;
+  j["build"] = {{"version", s.provenance.version}, {"id", s.provenance.build_id}};
+  j["config_hash"] = s.provenance.config_hash;
+  j["config_files"] = provenanceFilesJson(s.provenance);
   j["setup"] = setupJson(s);
   j["seed"] = seed;
   j["estimator"] = estimator;
@@ -304,6 +381,9 @@ int summarise(std::vector<Json> cells, const std::string& json_path,
   j["settle_s"] = settle_s;
   j["open_loop"] = setup["open_loop"];
   j["camera_mode"] = mode;
+  j["build"] = cells.front()["build"];
+  j["config_hash"] = cells.front()["config_hash"];
+  j["cells"] = cells.size();
   std::map<std::string, std::map<std::string, double>> table;
   for (const auto& n : names) {
     std::map<std::string, double> sum;
@@ -444,7 +524,20 @@ void parseCell(const std::string& spec_in, std::string* scenario, std::uint64_t*
   *estimator = spec.substr(b + 1);
 }
 
+// The cells of a campaign, as `compare` runs them (seed-major, estimators in the given order),
+// one `--cell` argument a line with its mode.
+std::vector<std::string> campaignCells(const Options& o, const Setup& s,
+                                       const std::vector<std::string>& names) {
+  std::vector<std::string> cells;
+  for (int k = 0; k < o.seeds; ++k)
+    for (const auto& n : names)
+      cells.push_back(o.scenario + ":" + std::to_string(s.scenario.seed + k) + ":" + n + ":" +
+                      s.camera_mode);
+  return cells;
+}
+
 int run(const Options& o) {
+  if (o.list_cells && !o.cell.empty()) throw Error("--list-cells and --cell: choose one");
   if (!o.cell.empty()) {
     std::string scenario, estimator, mode = o.mode;
     std::uint64_t seed = 0;
@@ -474,6 +567,10 @@ int run(const Options& o) {
       if (n != "vo") names.push_back(n);
   }
   for (const auto& n : names) checkEstimatorName(n);
+  if (o.list_cells) {
+    for (const std::string& c : campaignCells(o, s, names)) std::printf("%s\n", c.c_str());
+    return 0;
+  }
 
   // Cells: seed x estimator, each an independent deterministic run.
   struct Cell {
@@ -517,7 +614,7 @@ int run(const Options& o) {
 int merge(const MergeOptions& o) {
   std::vector<Json> cells;
   std::set<std::pair<std::uint64_t, std::string>> seen;
-  Json setup;
+  Json setup, build, config_hash, config_files;
   std::string first_file;
   for (const std::string& path : o.cells) {
     std::ifstream f(path);
@@ -538,18 +635,50 @@ int merge(const MergeOptions& o) {
                   std::to_string(kCellFormat));
     }
     for (const char* key :
-         {"setup", "seed", "estimator", "failed", "crashed", "max_position_error_m", "figures",
-          "update_ms", "frontend_ms", "series"}) {
+         {"build", "config_hash", "config_files", "setup", "seed", "estimator", "failed", "crashed",
+          "max_position_error_m", "figures", "update_ms", "frontend_ms", "series"}) {
       if (!c.contains(key)) throw Error(path + ": key '" + key + "' missing");
     }
     if (first_file.empty()) {
       setup = c["setup"];
+      build = c["build"];
+      config_hash = c["config_hash"];
+      config_files = c["config_files"];
       first_file = path;
+    } else if (c["build"] != build) {
+      throw Error(path + ": made by quadvio " + c["build"]["version"].get<std::string>() +
+                  " (build " + c["build"]["id"].get<std::string>() + "), " + first_file +
+                  " by quadvio " + build["version"].get<std::string>() + " (build " +
+                  build["id"].get<std::string>() + "): cells of different builds do not merge");
     } else if (c["setup"]["camera_mode"] != setup["camera_mode"]) {
       // The most likely mix-up, named as such: features- and images-mode cells of one scenario.
       throw Error(path + ": a " + c["setup"]["camera_mode"].get<std::string>() + "-mode cell, " +
                   first_file + " is a " + setup["camera_mode"].get<std::string>() +
                   "-mode cell: cells of different camera modes do not merge");
+    } else if (c["config_hash"] != config_hash) {
+      // Name the files that differ (by role), with both paths.
+      std::string diff;
+      for (const Json& f : c["config_files"]) {
+        const Json* other = nullptr;
+        for (const Json& g : config_files)
+          if (g["role"] == f["role"]) other = &g;
+        if (other == nullptr || (*other)["fnv1a64"] != f["fnv1a64"]) {
+          diff += (diff.empty() ? "" : "; ") + f["role"].get<std::string>() + " " +
+                  f["path"].get<std::string>() +
+                  (other ? " vs " + (*other)["path"].get<std::string>() : " (not in the other)");
+        }
+      }
+      for (const Json& g : config_files) {
+        bool found = false;
+        for (const Json& f : c["config_files"]) found = found || f["role"] == g["role"];
+        if (!found)
+          diff += (diff.empty() ? "" : "; ") + g["role"].get<std::string>() + " " +
+                  g["path"].get<std::string>() + " (only in " + first_file + ")";
+      }
+      throw Error(path + ": configuration " + c["config_hash"].get<std::string>() + ", " +
+                  first_file + "'s " + config_hash.get<std::string>() +
+                  ": cells of different configurations do not merge (differing files: " + diff +
+                  ")");
     } else if (c["setup"] != setup) {
       throw Error(path + ": set-up " + c["setup"].dump() + " differs from " + first_file + "'s " +
                   setup.dump() + " (cells of different campaigns)");
@@ -644,6 +773,9 @@ Command addCompare(CLI::App& app) {
       ->excludes(jobs)
       ->excludes(report);
   sub->add_option("--json", o->json_path, "Write the figures as JSON (with --cell: the cell)");
+  sub->add_flag("--list-cells", o->list_cells,
+                "Print the campaign's cells (from --scenario, --seeds, --estimators, --mode), one "
+                "exact --cell argument a line, and run nothing (scripts/campaign)");
   return [o, mode] {
     o->mode_given = mode->count() > 0;
     return run(*o);
