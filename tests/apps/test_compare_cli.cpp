@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <nlohmann/json.hpp>
@@ -211,6 +212,71 @@ TEST(CompareCli, ImagesModeRunsTheFrontendAndItsCellsMergeOnlyWithTheirMode) {
   EXPECT_NE(log.find("--mode is features"), std::string::npos) << log;
 }
 
+TEST(CompareCli, ListCellsPrintsTheExactCellArguments) {
+  std::string log;
+  ASSERT_EQ(runQuadvio("compare --list-cells --scenario hover --seeds 2 --estimators "
+                       "kalman,sliding_window --mode images",
+                       &log),
+            0)
+      << log;
+  EXPECT_EQ(log,
+            "hover:1:kalman:images\nhover:1:sliding_window:images\nhover:2:kalman:images\n"
+            "hover:2:sliding_window:images\n");
+  ASSERT_EQ(runQuadvio("compare --list-cells --scenario hover --seeds 1 --estimators truth", &log),
+            0);
+  EXPECT_EQ(log, "hover:1:truth:features\n");
+  EXPECT_NE(runQuadvio("compare --list-cells --scenario hover --estimators nope", &log), 0);
+  EXPECT_NE(log.find("nope"), std::string::npos) << log;
+}
+
+TEST(CompareCli, CellsOfDifferentBuildsOrConfigurationsDoNotMerge) {
+  const fs::path dir = scratchDir("cmp_prov");
+  const fs::path scn = shortHover(dir, 4.0);
+  std::string log;
+  const auto cell = [&](const std::string& spec, const std::string& extra, const fs::path& out) {
+    return runQuadvio("compare --cell " + scn.string() + ":" + spec + " --settle 1 " + extra +
+                          " --json " + out.string(),
+                      &log);
+  };
+  const fs::path a = dir / "a.json", b = dir / "b.json";
+  ASSERT_EQ(cell("1:truth", "", a), 0) << log;
+  ASSERT_EQ(cell("1:kalman", "", b), 0) << log;
+  const auto ca = nlohmann::json::parse(readFile(a));
+  EXPECT_EQ(ca["build"]["id"].get<std::string>().size(), 16u);
+  EXPECT_FALSE(ca["build"]["version"].get<std::string>().empty());
+  EXPECT_EQ(ca["config_hash"], nlohmann::json::parse(readFile(b))["config_hash"]);
+  ASSERT_EQ(runQuadvio("compare-merge " + a.string() + " " + b.string() + " --json " +
+                           (dir / "m.json").string(),
+                       &log),
+            0)
+      << log;
+  const auto m = nlohmann::json::parse(readFile(dir / "m.json"));
+  EXPECT_EQ(m["build"], ca["build"]);
+  EXPECT_EQ(m["config_hash"], ca["config_hash"]);
+
+  // Another build: the same cell as written by a different binary.
+  auto other_build = nlohmann::json::parse(readFile(b));
+  other_build["build"]["id"] = "0123456789abcdef";
+  other_build["build"]["version"] = "0.1.0-other";
+  writeFile(dir / "other_build.json", other_build.dump());
+  EXPECT_NE(
+      runQuadvio("compare-merge " + a.string() + " " + (dir / "other_build.json").string(), &log),
+      0);
+  EXPECT_NE(log.find("different builds"), std::string::npos) << log;
+  EXPECT_NE(log.find("0.1.0-other"), std::string::npos) << log;
+  EXPECT_NE(log.find("other_build.json"), std::string::npos) << log;
+  EXPECT_NE(log.find("a.json"), std::string::npos) << log;
+
+  // Another configuration: a different controller file changes the hash, named by its role.
+  const fs::path c = dir / "c.json";
+  ASSERT_EQ(cell("1:kalman", "--controller pd", c), 0) << log;
+  EXPECT_NE(nlohmann::json::parse(readFile(c))["config_hash"], ca["config_hash"]);
+  EXPECT_NE(runQuadvio("compare-merge " + a.string() + " " + c.string(), &log), 0);
+  EXPECT_NE(log.find("different configurations"), std::string::npos) << log;
+  EXPECT_NE(log.find("controller"), std::string::npos) << log;
+  EXPECT_NE(log.find("pd.yaml"), std::string::npos) << log;
+}
+
 TEST(CompareCli, ReportHasTablesAndFigures) {
   const fs::path dir = scratchDir("cmp_report");
   const fs::path scn = shortHover(dir, 12.0);
@@ -263,4 +329,74 @@ TEST(CompareControllersCli, TableJsonAndFigures) {
   }
   EXPECT_GT(fs::file_size(dir / "rep/positions.png"), 10000u);
   EXPECT_GT(fs::file_size(dir / "rep/angles.png"), 10000u);
+}
+
+namespace {
+// A shell command's exit status and output (stdout and stderr).
+int runShell(const std::string& cmd, std::string* out) {
+  out->clear();
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  if (!p) return -1;
+  std::array<char, 4096> buf;
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out->append(buf.data(), n);
+  const int status = pclose(p);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+}  // namespace
+
+TEST(CampaignScript, SixCellsThroughGnuParallelEqualOneCompare) {
+  // scripts/campaign: the cells of --list-cells through GNU parallel (scripts/setup installs it),
+  // then compare-merge; the merged JSON must be that of one `quadvio compare` over the same cells.
+  std::string log;
+  ASSERT_EQ(runShell("command -v parallel", &log), 0)
+      << "GNU parallel is not installed (Debian package parallel; scripts/setup installs it)";
+  const fs::path dir = scratchDir("campaign");
+  const fs::path scn = shortHover(dir, 6.0);
+  const std::string spec =
+      "--scenario " + scn.string() + " --seeds 2 --estimators truth,kalman,complementary";
+  const std::string script = std::string(QUADVIO_SOURCE_DIR) + "/scripts/campaign --quadvio " +
+                             QUADVIO_BINARY + " --jobs 2 --out " + (dir / "camp").string();
+  ASSERT_EQ(runShell(script + " -- " + spec + " --settle 2", &log), 0) << log;
+  ASSERT_EQ(
+      runQuadvio("compare " + spec + " --settle 2 --json " + (dir / "one.json").string(), &log), 0)
+      << log;
+  EXPECT_EQ(readFile(dir / "camp/cells.txt").size() > 0, true);
+  auto one = nlohmann::json::parse(readFile(dir / "one.json"));
+  auto merged = nlohmann::json::parse(readFile(dir / "camp/merged.json"));
+  EXPECT_EQ(merged["cells"], 6);
+  eraseTimes(&one);
+  eraseTimes(&merged);
+  EXPECT_EQ(one, merged);
+
+  // A cell that fails is reported by name and nothing is merged; once its line is right,
+  // --resume reruns only that cell.
+  std::string cells = readFile(dir / "camp/cells.txt");
+  const std::string good = scn.string() + ":2:kalman:features";
+  const size_t at = cells.find(good);
+  ASSERT_NE(at, std::string::npos) << cells;
+  std::string bad_cells = cells;
+  bad_cells.replace(at, good.size(), scn.string() + ":x:kalman:features");
+  writeFile(dir / "bad_cells.txt", bad_cells);
+  writeFile(dir / "good_cells.txt", cells);
+  const std::string script2 = std::string(QUADVIO_SOURCE_DIR) + "/scripts/campaign --quadvio " +
+                              QUADVIO_BINARY + " --jobs 2 --out " + (dir / "camp2").string();
+  EXPECT_NE(
+      runShell(script2 + " --cells " + (dir / "bad_cells.txt").string() + " -- --settle 2", &log),
+      0);
+  EXPECT_NE(log.find("FAILED cell " + scn.string() + ":x:kalman:features"), std::string::npos)
+      << log;
+  EXPECT_NE(log.find("nothing merged"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(dir / "camp2/merged.json"));
+  ASSERT_EQ(runShell(script2 + " --resume --cells " + (dir / "good_cells.txt").string() +
+                         " -- --settle 2",
+                     &log),
+            0)
+      << log;
+  // The joblog: 6 cells the first time, and the one rerun.
+  const std::string joblog = readFile(dir / "camp2/joblog");
+  EXPECT_EQ(std::count(joblog.begin(), joblog.end(), '\n'), 1 + 6 + 1) << joblog;
+  auto merged2 = nlohmann::json::parse(readFile(dir / "camp2/merged.json"));
+  eraseTimes(&merged2);
+  EXPECT_EQ(one, merged2);
 }
