@@ -740,8 +740,9 @@ Command addCompare(CLI::App& app) {
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   sub->add_option("--frontend-config", o->frontend_config,
-                  "Frontend options file for the book VO (default: config/frontend/"
-                  "sim_features.yaml)")
+                  "Frontend options file: the book VO's, and in images mode the tracker's "
+                  "(default: config/frontend/sim_features.yaml in features mode, "
+                  "book_376x240.yaml in images mode)")
       ->check(CLI::ExistingFile);
   sub->add_option("--latency-ms", o->latency_ms,
                   "Delay of each estimate before the controller sees it (default: one camera "
