@@ -67,7 +67,7 @@ class LoopSink : public sim::SensorSink {
       const FrameTracks tracks = features_->observe(s);
       feature_sum_ += static_cast<double>(tracks.features.size());
       stack_->addTracks(tracks, truth);
-    } else if (renderer_) {
+    } else if (renderer_ && (writer_ || stack_->name() != "truth")) {
       const StereoFrame f = renderer_->render(s.t_ns, s.T_W_B);
       if (writer_) writer_->writeStereo(f);
       if (stack_->name() != "truth") {
@@ -76,6 +76,7 @@ class LoopSink : public sim::SensorSink {
         stack_->addTracks(FrameTracks{s.t_ns, {}}, truth);
       }
     } else {
+      // No camera data needed (truth, nothing saved): the images would be rendered for nobody.
       stack_->addTracks(FrameTracks{s.t_ns, {}}, truth);
     }
     collect();
@@ -214,13 +215,19 @@ void runLoop(const ClosedLoopOptions& o, Plant& plant, LoopSink& sink, AslWriter
 
 }  // namespace
 
-frontend::FrontendOptions frontendOptionsFor(const ClosedLoopOptions& o,
-                                             const std::string& camera_mode) {
-  if (!o.frontend_config.empty()) return frontend::FrontendOptions::loadFile(o.frontend_config);
+std::string frontendConfigPath(const std::string& config_dir, const std::string& frontend_config,
+                               const std::string& camera_mode) {
+  if (!frontend_config.empty()) return frontend_config;
   // Features carry the sensor file's pixel noise (0.5 px), rendered images KLT's ~0.05 px: each
   // mode has its own file (docs/frontend.md, "Settings per input").
   const std::string file = camera_mode == "images" ? "book_376x240.yaml" : "sim_features.yaml";
-  return frontend::FrontendOptions::loadFile(o.config_dir + "/frontend/" + file);
+  return config_dir + "/frontend/" + file;
+}
+
+frontend::FrontendOptions frontendOptionsFor(const ClosedLoopOptions& o,
+                                             const std::string& camera_mode) {
+  return frontend::FrontendOptions::loadFile(
+      frontendConfigPath(o.config_dir, o.frontend_config, camera_mode));
 }
 
 ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
@@ -315,6 +322,7 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   if (writer) writer->close();
   r.camera_frames = sink.frames();
   r.update_ms = stack.updateMs();
+  r.frontend_ms = stack.frontendMs();
   r.backend_stage_ms = stack.backendStageMs();
   r.mean_features = sink.meanFeatures();
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();

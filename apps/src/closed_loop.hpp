@@ -53,6 +53,11 @@ struct GroundTruthRow {
   Vec3 bias_accel_m_s2 = Vec3::Zero();
 };
 
+/// The frontend options file a closed loop reads: `frontend_config` if given, else the camera
+/// mode's file in config_dir/frontend/.
+std::string frontendConfigPath(const std::string& config_dir, const std::string& frontend_config,
+                               const std::string& camera_mode);
+
 /// The frontend options a closed loop uses (see ClosedLoopOptions::frontend_config).
 frontend::FrontendOptions frontendOptionsFor(const ClosedLoopOptions& o,
                                              const std::string& camera_mode);
@@ -63,6 +68,9 @@ struct ClosedLoopResult {
   std::vector<control::FlightSample> samples;   ///< every log period, for the metrics
   std::vector<EstimatePair> estimate_vs_truth;  ///< every camera frame
   std::vector<double> update_ms;                ///< estimator update wall time per frame
+  /// Images mode: the frontend's tracking wall time per frame (ms, without the book VO, which
+  /// update_ms charges to the estimators using it); empty in features mode and for truth.
+  std::vector<double> frontend_ms;
   /// The sliding window's own stage timing per update (EstimatorStack::backendStageMs).
   std::map<std::string, std::vector<double>> backend_stage_ms;
   int camera_frames = 0;
