@@ -3,9 +3,18 @@ include(GoogleTest)
 set(QUADVIO_OPENCV_SAMPLES "/usr/share/doc/opencv-doc/examples/data" CACHE PATH
     "OpenCV's sample data (Debian package opencv-doc)")
 
-# quadvio_test(<name> SOURCES ... LIBS ...): one GoogleTest binary, each test registered with ctest.
+# quadvio_test(<name> SOURCES ... LIBS ... [LABEL unit|integration|slow]): one GoogleTest binary,
+# each test registered with ctest under the label (default unit). unit: a module's code on its
+# own, seconds in all (`scripts/test --fast` runs these); integration: the quadvio binary, rendered
+# flights, the installed package; slow: Monte Carlo studies (tens of seconds a test).
 function(quadvio_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "" "LABEL" "SOURCES;LIBS" ${ARGN})
+  if(NOT ARG_LABEL)
+    set(ARG_LABEL unit)
+  endif()
+  if(NOT ARG_LABEL MATCHES "^(unit|integration|slow)$")
+    message(FATAL_ERROR "quadvio_test(${name}): LABEL must be unit, integration or slow")
+  endif()
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
@@ -16,7 +25,7 @@ function(quadvio_test name)
     QUADVIO_BINARY="$<TARGET_FILE:quadvio>")
   quadvio_target_defaults(${name})
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS ${ARG_LABEL})
 endfunction()
 
 # Benchmarks (Google Benchmark): they measure speed and are not part of ctest.
@@ -56,6 +65,6 @@ add_test(NAME install_and_find_package
                  -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/downstream
                  -DWORK_DIR=${CMAKE_BINARY_DIR}/downstream_test
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/downstream/run_downstream_test.cmake)
-set_tests_properties(install_and_find_package PROPERTIES TIMEOUT 900)
+set_tests_properties(install_and_find_package PROPERTIES TIMEOUT 900 LABELS integration)
 endif()
 

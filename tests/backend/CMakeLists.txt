@@ -12,5 +12,6 @@ quadvio_test(test_sliding_window SOURCES test_sliding_window.cpp
 quadvio_test(test_visual_inertial_alignment SOURCES test_visual_inertial_alignment.cpp
   LIBS quadvio::backend quadvio::sim)
 quadvio_test(test_sliding_window_consistency SOURCES test_sliding_window_consistency.cpp
-  LIBS quadvio::backend quadvio::sim)
+  LIBS quadvio::backend quadvio::sim
+             LABEL slow)
 quadvio_benchmark(bench_sliding_window SOURCES bench_sliding_window.cpp LIBS quadvio::backend quadvio::sim)

@@ -5,5 +5,6 @@ quadvio_test(test_calib
 # Runs the quadvio binary (`quadvio calibrate`); separate so that test_calib needs only calib.
 quadvio_test(test_calibrate_cli
   SOURCES test_calibrate_cli.cpp
-  LIBS quadvio::calib opencv_core opencv_imgproc opencv_imgcodecs nlohmann_json::nlohmann_json)
+  LIBS quadvio::calib opencv_core opencv_imgproc opencv_imgcodecs nlohmann_json::nlohmann_json
+             LABEL integration)
 add_dependencies(test_calibrate_cli quadvio)

@@ -4,5 +4,6 @@ quadvio_test(test_frontend
   LIBS quadvio::frontend opencv_imgcodecs opencv_calib3d)
 # The frontend on rendered simulator flights (links sim and control: tests may use everything).
 quadvio_test(test_frontend_sim SOURCES test_rendered_sim.cpp
-             LIBS quadvio::frontend quadvio::sim quadvio::control)
+             LIBS quadvio::frontend quadvio::sim quadvio::control
+             LABEL integration)
 quadvio_benchmark(bench_frontend SOURCES bench_frontend.cpp LIBS quadvio::frontend)
