@@ -564,7 +564,7 @@ int run(const Options& o) {
   std::vector<std::string> names = o.estimators;
   if (names.empty()) {
     for (const auto& n : estimatorNames())
-      if (n != "vo") names.push_back(n);
+      if (n != "vo" && n != "full_batch") names.push_back(n);  // full_batch: on request (slow)
   }
   for (const auto& n : names) checkEstimatorName(n);
   if (o.list_cells) {
@@ -725,9 +725,10 @@ Command addCompare(CLI::App& app) {
           ->check(CLI::Range(1, 1000))
           ->capture_default_str();
   CLI::Option* estimators =
-      sub->add_option("--estimators", o->estimators,
-                      "Comma-separated list (default: every available one but vo; see "
-                      "docs/estimators.md)")
+      sub->add_option(
+             "--estimators", o->estimators,
+             "Comma-separated list (default: every available one but vo and full_batch; see "
+             "docs/estimators.md)")
           ->delimiter(',');
   sub->add_option("--controller", o->controller,
                   "Position controller (book §7.2.4: nested_saturation)")

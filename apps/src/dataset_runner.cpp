@@ -77,8 +77,11 @@ std::unique_ptr<backend::Estimator> makeEstimator(const DatasetRunOptions& o, co
   if (o.estimator_config.empty()) {
     throw Error("estimator '" + o.estimator + "' needs its configuration file (--config)");
   }
-  if (o.estimator == "sliding_window") {
+  if (o.estimator == "sliding_window" || o.estimator == "full_batch") {
     backend::SlidingWindowOptions swo = backend::loadSlidingWindowOptions(o.estimator_config);
+    if (o.estimator == "full_batch" && !swo.full_batch) {
+      throw Error(o.estimator_config + ": estimator 'full_batch' needs window.full_batch: true");
+    }
     if (const auto& imu = ds.imuCalibration()) {
       // The recording's own IMU noise densities (imu0/sensor.yaml) replace the file's.
       swo.imu_noise = imu->noise;
@@ -94,7 +97,7 @@ std::unique_ptr<backend::Estimator> makeEstimator(const DatasetRunOptions& o, co
 
 std::vector<std::string> runEstimatorNames() {
   // The sliding window (the default) first, then the book's filters and the bare VO.
-  std::vector<std::string> names = {"sliding_window"};
+  std::vector<std::string> names = {"sliding_window", "full_batch"};
   for (const auto& n : backend::bookFilterNames()) names.push_back(n);
   names.push_back("vo");
   return names;

@@ -18,6 +18,7 @@ std::vector<std::string> estimatorNames() {
   std::vector<std::string> n = {"truth", "vo"};
   for (const auto& b : backend::bookFilterNames()) n.push_back(b);
   n.push_back("sliding_window");
+  n.push_back("full_batch");  // the window with nothing marginalised: its accuracy limit
   return n;
 }
 
@@ -31,9 +32,14 @@ EstimatorStack::EstimatorStack(const std::string& name, const calib::StereoRig& 
     for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
     throw Error("estimator '" + name + "' is not available (choose one of: " + list + ")");
   }
-  if (name == "sliding_window") {
-    auto sw = std::make_unique<backend::SlidingWindowEstimator>(
-        backend::loadSlidingWindowOptions(config_dir + "/estimators/sliding_window.yaml"), rig);
+  if (name == "sliding_window" || name == "full_batch") {
+    const std::string file = config_dir + "/estimators/" + name + ".yaml";
+    const backend::SlidingWindowOptions options = backend::loadSlidingWindowOptions(file);
+    if ((name == "full_batch") != options.full_batch) {
+      throw Error(file + ": estimator '" + name +
+                  "' needs window.full_batch: " + (name == "full_batch" ? "true" : "false"));
+    }
+    auto sw = std::make_unique<backend::SlidingWindowEstimator>(options, rig);
     sw->setStartGauge(T_W_B0);  // the same take-off pose the book's VO and filters start from
     estimator_ = std::move(sw);
   } else if (name != "truth" && name != "vo") {

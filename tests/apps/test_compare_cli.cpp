@@ -70,6 +70,35 @@ TEST(CompareCli, JobsDoNotChangeTheResultAndKeysAreComplete) {
   EXPECT_TRUE(a["estimators"]["kalman"]["nees_pos"].is_number());
 }
 
+TEST(CompareCli, FullBatchIsANamedEstimatorBesideTheWindow) {
+  // `--estimators sliding_window,full_batch` (issue 23): the batch from its shipped file, the
+  // same flight and noise as the window; not in the default list (its update grows with the run).
+  const fs::path dir = scratchDir("cmp_batch");
+  const fs::path scn = shortHover(dir, 14.0);
+  std::string log;
+  ASSERT_EQ(runQuadvio("compare --scenario " + scn.string() +
+                           " --seeds 1 --settle 5 --estimators sliding_window,full_batch --json " +
+                           (dir / "b.json").string(),
+                       &log),
+            0)
+      << log;
+  const auto j = nlohmann::json::parse(readFile(dir / "b.json"));
+  for (const char* name : {"sliding_window", "full_batch"}) {
+    const auto& e = j["estimators"][name];
+    EXPECT_EQ(e["failures"].get<int>(), 0) << name;
+    EXPECT_GT(e["pos_rmse_m"].get<double>(), 0.0) << name;
+    EXPECT_LT(e["pos_rmse_m"].get<double>(), 0.05) << name;
+    EXPECT_TRUE(e["nees_pos"].is_number()) << name;
+  }
+  // Different estimators on the same data: the batch keeps everything the window marginalises.
+  EXPECT_NE(j["estimators"]["sliding_window"]["pos_rmse_m"],
+            j["estimators"]["full_batch"]["pos_rmse_m"]);
+  ASSERT_EQ(runQuadvio("compare --scenario " + scn.string() + " --list-cells --seeds 1", &log), 0)
+      << log;
+  EXPECT_EQ(log.find("full_batch"), std::string::npos) << log;
+  EXPECT_NE(log.find("sliding_window"), std::string::npos) << log;
+}
+
 TEST(CompareCli, MergedCellsEqualOneRun) {
   // A campaign spread over processes (docs/campaigns.md): one `compare --cell` per seed and
   // estimator, then `compare-merge`, must give the JSON of one `compare` run.

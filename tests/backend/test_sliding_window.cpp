@@ -135,6 +135,28 @@ void print(const char* what, const RunResult& r) {
       r.mean_nees_pose);
 }
 
+TEST(SlidingWindowOptions, ShippedFullBatchDiffersFromTheWindowInTheBatchKeysOnly) {
+  // config/estimators/full_batch.yaml (the `full_batch` estimator of `quadvio compare`) is the
+  // window's file with nothing marginalised, every landmark, and a solve to convergence.
+  const SlidingWindowOptions w =
+      loadSlidingWindowOptions(sourcePath("config/estimators/sliding_window.yaml"));
+  const SlidingWindowOptions b =
+      loadSlidingWindowOptions(sourcePath("config/estimators/full_batch.yaml"));
+  EXPECT_FALSE(w.full_batch);
+  EXPECT_TRUE(b.full_batch);
+  EXPECT_EQ(b.max_landmarks, 0);
+  EXPECT_EQ(b.max_iterations, 10);
+  EXPECT_DOUBLE_EQ(b.function_tolerance, 1e-6);
+  EXPECT_DOUBLE_EQ(b.max_solver_time_s, 30.0);
+  SlidingWindowOptions patched = w;
+  patched.full_batch = b.full_batch;
+  patched.max_landmarks = b.max_landmarks;
+  patched.max_iterations = b.max_iterations;
+  patched.function_tolerance = b.function_tolerance;
+  patched.max_solver_time_s = b.max_solver_time_s;
+  EXPECT_EQ(patched.describe(), b.describe());
+}
+
 TEST(SlidingWindowOptions, ShippedFileLoadsAndIsStrict) {
   const auto o = shippedOptions();
   EXPECT_EQ(o.window_size, 10);
