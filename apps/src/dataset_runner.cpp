@@ -61,7 +61,7 @@ class VoEstimator : public backend::Estimator {
 };
 
 bool isBookFilter(const std::string& name) {
-  const auto names = backend::bookFilterNames();
+  const auto names = backend::bookFilterVariantNames();
   return std::find(names.begin(), names.end(), name) != names.end();
 }
 
@@ -95,7 +95,7 @@ std::unique_ptr<backend::Estimator> makeEstimator(const DatasetRunOptions& o, co
 std::vector<std::string> runEstimatorNames() {
   // The sliding window (the default) first, then the book's filters and the bare VO.
   std::vector<std::string> names = {"sliding_window"};
-  for (const auto& n : backend::bookFilterNames()) names.push_back(n);
+  for (const auto& n : backend::bookFilterVariantNames()) names.push_back(n);
   names.push_back("vo");
   return names;
 }

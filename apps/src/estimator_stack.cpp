@@ -16,7 +16,7 @@ double msSince(std::chrono::steady_clock::time_point t0) {
 
 std::vector<std::string> estimatorNames() {
   std::vector<std::string> n = {"truth", "vo"};
-  for (const auto& b : backend::bookFilterNames()) n.push_back(b);
+  for (const auto& b : backend::bookFilterVariantNames()) n.push_back(b);
   n.push_back("sliding_window");
   return n;
 }

@@ -30,3 +30,4 @@ kalman:
   p0_velocity_m2_s2: 1.0
   p0_acceleration_m2_s4: 1.0
   attitude_std_deg: 0.5       # rotation block of the output covariance (attitude not estimated)
+  accel_update: per_sample    # IMU acceleration: every sample updates (per_vo: the book's one mean per VO step)

@@ -431,3 +431,140 @@ INSTANTIATE_TEST_SUITE_P(Filters, BookFilterRobustness,
 
 }  // namespace
 }  // namespace quadvio::backend
+
+namespace quadvio::backend {
+namespace {
+using namespace book_filter_test;
+
+// ---------------------------------------------------------------------------------------------
+// The book's filters as printed (config/estimators/*_book.yaml, §7.2)
+
+class BookVariant : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(BookVariant, LoadsWithTheBookModelAndGains) {
+  const std::string kind = GetParam();
+  const std::string variant = kind + "_book";
+  EXPECT_EQ(bookFilterKind(variant), kind);
+  const auto names = bookFilterVariantNames();
+  EXPECT_NE(std::find(names.begin(), names.end(), variant), names.end());
+  const auto f = makeFromShippedFile(variant);
+  EXPECT_EQ(f->name(), kind);
+  EXPECT_EQ(loadBookFilter(configPath(variant))->describe(), f->describe());
+  EXPECT_FALSE(f->inputOptions().ultrasonic.enabled);
+  // The file of a variant is not the file of another kind.
+  EXPECT_THROW(makeBookFilter(kind == "kalman" ? "luenberger_book" : "kalman_book",
+                              ConfigNode::loadFile(configPath(variant))),
+               ConfigError);
+  if (kind == "kalman") {
+    const auto& o = dynamic_cast<const KalmanFilter&>(*f).options();
+    EXPECT_EQ(o.accel_update, "per_vo");
+    EXPECT_EQ(o.w_position_m2, 0.150);
+    EXPECT_EQ(o.w_velocity_m2_s2, 0.150);
+    EXPECT_EQ(o.w_acceleration_m2_s4, 0.150);
+    EXPECT_EQ(o.v_vo_m2, 0.100);
+    EXPECT_EQ(o.v_accel_m2_s4, 0.100);
+    EXPECT_EQ(o.reference_rate_hz, 13.0);
+  } else if (kind == "luenberger") {
+    const auto& o = dynamic_cast<const LuenbergerObserver&>(*f).options();
+    const std::array<double, 6> book = {0.210, 0.005, 0.020, 0.100, 0.000, 0.300};
+    EXPECT_EQ(o.l, book);
+    EXPECT_EQ(o.accel_offset_gain, 0.0);
+    EXPECT_EQ(o.ultrasonic_weight, 0.0);
+  } else {
+    EXPECT_EQ(dynamic_cast<const ComplementaryFilter&>(*f).options().ultrasonic_weight, 0.0);
+  }
+}
+
+TEST_P(BookVariant, RangesHaveNoEffect) {
+  // Two runs whose ranges differ (1 cm against 1 m of noise on the same draws, so every other
+  // sensor sees the same random numbers): the book variant's estimates are identical, the tuned
+  // filter's are not (so the comparison can fail).
+  const std::string kind = GetParam();
+  RunOptions ro;
+  ro.duration_s = 15.0;
+  for (const std::string& name : {kind + "_book", kind}) {
+    std::vector<Record> runs[2];
+    int used = 0;
+    for (int k = 0; k < 2; ++k) {
+      SensorNoise noise;
+      noise.range_m = k == 0 ? 0.01 : 1.0;
+      const auto f = makeFromShippedFile(name);
+      runs[k] = run(*f, Truth{}, noise, ro, 21);
+      used += f->diagnostics().range_used;
+    }
+    ASSERT_EQ(runs[0].size(), runs[1].size());
+    double max_diff = 0.0;
+    for (size_t i = 0; i < runs[0].size(); ++i) {
+      max_diff = std::max(
+          max_diff,
+          (runs[0][i].est.T_W_B.translation() - runs[1][i].est.T_W_B.translation()).norm());
+      max_diff = std::max(max_diff, (runs[0][i].est.v_W_m_s - runs[1][i].est.v_W_m_s).norm());
+    }
+    std::cout << name << ": ranges used " << used << ", largest change of the estimate " << max_diff
+              << "\n";
+    if (name == kind) {
+      EXPECT_GT(used, 0) << name;
+      EXPECT_GT(max_diff, 1e-3) << name;
+    } else {
+      EXPECT_EQ(used, 0) << name;
+      EXPECT_EQ(max_diff, 0.0) << name;
+    }
+  }
+}
+
+TEST_P(BookVariant, TracksAKnownTrajectoryFromVoAndImuAlone) {
+  const std::string name = GetParam() + "_book";
+  const auto f = makeFromShippedFile(name);
+  const std::vector<Record> recs = run(*f, Truth{}, SensorNoise{}, RunOptions{}, 5);
+  const Errors e = errorsBetween(recs, 10.0, 40.0);
+  std::cout << name << ": position RMSE " << e.pos_rmse_m << " m, velocity RMSE " << e.vel_rmse_m_s
+            << " m/s\n";
+  EXPECT_GT(e.n, 1000);
+  EXPECT_LT(e.pos_rmse_m, 0.05);  // VO noise 2 cm per axis
+  EXPECT_LT(e.vel_rmse_m_s, 0.25);
+}
+
+INSTANTIATE_TEST_SUITE_P(Filters, BookVariant,
+                         ::testing::Values("kalman", "luenberger", "complementary"));
+
+TEST(BookVariant, LuenbergerHasNoOffsetState) {
+  // An accelerometer bias: the tuned observer's offset estimate follows it, the book's stays 0.
+  SensorNoise noise;
+  noise.accel_bias_m_s2 = Vec3(0.2, -0.1, 0.15);
+  for (const std::string& name : {std::string("luenberger_book"), std::string("luenberger")}) {
+    const auto f = makeFromShippedFile(name);
+    run(*f, Truth{}, noise, RunOptions{}, 9);
+    const Vec3 b = dynamic_cast<const LuenbergerObserver&>(*f).accelOffsetEstimate();
+    std::cout << name << ": offset estimate " << b.transpose() << " m/s^2\n";
+    if (name == "luenberger_book") {
+      EXPECT_EQ(b, Vec3::Zero());
+    } else {
+      EXPECT_GT(b.norm(), 0.05);
+    }
+  }
+}
+
+TEST(BookVariant, KalmanPerVoStepUsesOneAccelerationPerStep) {
+  // With accel_update per_vo the IMU samples between two VO steps change nothing until the step:
+  // the estimate right after a sample equals the prediction from the last VO.
+  const auto f = makeFromShippedFile("kalman_book");
+  auto& kf = dynamic_cast<KalmanFilter&>(*f);
+  RunOptions ro;
+  ro.duration_s = 5.0;
+  run(*f, Truth{}, SensorNoise{}, ro, 3);
+  const auto x_before = kf.state();
+  ImuSample s;
+  s.t_ns = fromSeconds(5.001);
+  s.accel_m_s2 = Vec3(3.0, 0.0, kG);
+  s.gyro_rad_s.setZero();
+  f->addImu(s);
+  EXPECT_EQ(kf.state(), x_before);
+  const auto g = makeFromShippedFile("kalman");
+  run(*g, Truth{}, SensorNoise{}, ro, 3);
+  const auto y_before = dynamic_cast<KalmanFilter&>(*g).state();
+  g->addImu(s);
+  EXPECT_NE(dynamic_cast<KalmanFilter&>(*g).state(), y_before);
+}
+
+}  // namespace
+}  // namespace quadvio::backend

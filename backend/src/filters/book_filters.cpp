@@ -12,11 +12,31 @@ std::vector<std::string> bookFilterNames() {
   return {"kalman", "luenberger", "complementary"};
 }
 
-std::unique_ptr<BookFilterBase> makeBookFilter(const std::string& name, const ConfigNode& root) {
+std::vector<std::string> bookFilterVariantNames() {
+  std::vector<std::string> names;
+  for (const auto& n : bookFilterNames()) {
+    names.push_back(n);
+    names.push_back(n + "_book");
+  }
+  return names;
+}
+
+std::string bookFilterKind(const std::string& variant) {
+  const std::string suffix = "_book";
+  if (variant.size() > suffix.size() &&
+      variant.compare(variant.size() - suffix.size(), suffix.size(), suffix) == 0) {
+    return variant.substr(0, variant.size() - suffix.size());
+  }
+  return variant;
+}
+
+std::unique_ptr<BookFilterBase> makeBookFilter(const std::string& requested,
+                                               const ConfigNode& root) {
+  const std::string name = bookFilterKind(requested);
   const std::string in_file = root.getChoice("estimator", bookFilterNames());
   if (in_file != name) {
     throw ConfigError(root.where("estimator") + ": the file configures '" + in_file +
-                      "', not the requested '" + name + "'");
+                      "', not the requested '" + requested + "'");
   }
   root.requireOnlyKeys({"estimator", "inputs", name});
   const BookFilterInputOptions inputs = BookFilterInputOptions::fromConfig(root.child("inputs"));

@@ -19,7 +19,7 @@ KalmanFilterOptions KalmanFilterOptions::fromConfig(const ConfigNode& node) {
   node.requireOnlyKeys({"reference_rate_hz", "w_position_m2", "w_velocity_m2_s2",
                         "w_acceleration_m2_s4", "v_vo_m2", "v_accel_m2_s4", "v_ultrasonic_m2",
                         "p0_position_m2", "p0_velocity_m2_s2", "p0_acceleration_m2_s4",
-                        "attitude_std_deg"});
+                        "attitude_std_deg", "accel_update"});
   KalmanFilterOptions o;
   o.reference_rate_hz = node.getDouble("reference_rate_hz", 0.1, 10000.0);
   // Q may be 0 on a state (then only P0 and the measurements move it); R must be positive.
@@ -33,6 +33,7 @@ KalmanFilterOptions KalmanFilterOptions::fromConfig(const ConfigNode& node) {
   o.p0_velocity_m2_s2 = node.getDouble("p0_velocity_m2_s2", 1e-12, 1e6);
   o.p0_acceleration_m2_s4 = node.getDouble("p0_acceleration_m2_s4", 1e-12, 1e6);
   o.attitude_std_deg = node.getDouble("attitude_std_deg", 0.0, 180.0);
+  o.accel_update = node.getChoice("accel_update", {"per_sample", "per_vo"});
   return o;
 }
 
@@ -42,7 +43,7 @@ std::string KalmanFilterOptions::describe() const {
      << w_velocity_m2_s2 << ", " << w_acceleration_m2_s4 << "] per reference step, v_vo_m2 "
      << v_vo_m2 << ", v_accel_m2_s4 " << v_accel_m2_s4 << ", v_ultrasonic_m2 " << v_ultrasonic_m2
      << ", p0 [" << p0_position_m2 << ", " << p0_velocity_m2_s2 << ", " << p0_acceleration_m2_s4
-     << "], attitude_std_deg " << attitude_std_deg << "\n";
+     << "], attitude_std_deg " << attitude_std_deg << ", accel_update " << accel_update << "\n";
   return os.str();
 }
 
@@ -99,6 +100,11 @@ void KalmanFilter::updateScalar(int index, double z, double r) {
 void KalmanFilter::onAccel(Timestamp t_ns, const Vec3& a_W_m_s2) {
   last_a_W_ = a_W_m_s2;
   if (!initialised_) return;
+  if (options_.accel_update == "per_vo") {
+    accel_sum_W_ += a_W_m_s2;  // used once, at the next VO step (7.45)
+    ++accel_count_;
+    return;
+  }
   predictTo(t_ns);
   for (int a = 0; a < 3; ++a) updateScalar(idx(a, kAcc), a_W_m_s2[a], options_.v_accel_m2_s4);
 }
@@ -128,6 +134,13 @@ void KalmanFilter::onVo(Timestamp t_ns, const Vec3& p_W_m, bool /*after_loss*/) 
   // After a VO loss nothing special is needed: P grew during the gap, so the update trusts VO.
   predictTo(t_ns);
   for (int a = 0; a < 3; ++a) updateScalar(idx(a, kPos), p_W_m[a], options_.v_vo_m2);
+  if (options_.accel_update == "per_vo" && accel_count_ > 0) {
+    // The acceleration rows of the book's z[k] (7.45): the step's mean IMU acceleration in W.
+    const Vec3 a_mean = accel_sum_W_ / accel_count_;
+    for (int a = 0; a < 3; ++a) updateScalar(idx(a, kAcc), a_mean[a], options_.v_accel_m2_s4);
+  }
+  accel_sum_W_.setZero();
+  accel_count_ = 0;
 }
 
 BookFilterBase::FilterOutput KalmanFilter::outputAt(Timestamp t_ns) const {

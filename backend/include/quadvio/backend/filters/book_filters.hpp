@@ -14,11 +14,18 @@ class ConfigNode;
 
 namespace quadvio::backend {
 
-/// "kalman", "luenberger", "complementary".
+/// "kalman", "luenberger", "complementary": the filter kinds (a file's `estimator:` value).
 std::vector<std::string> bookFilterNames();
+/// The names of the shipped files: each kind and its `<kind>_book` variant (the book's §7.2
+/// filters as printed: VO position and IMU acceleration only, the book's gains, no offset state;
+/// config/estimators/<kind>_book.yaml, docs/estimators.md).
+std::vector<std::string> bookFilterVariantNames();
+/// The kind of a variant name: "kalman_book" -> "kalman"; a kind maps to itself.
+std::string bookFilterKind(const std::string& variant);
 
-/// Builds the filter `name` from a file's root node. Throws ConfigError if the file's
-/// `estimator:` is not `name`, on unknown or missing keys and on out-of-range values.
+/// Builds the filter `name` (a kind or a variant) from a file's root node. Throws ConfigError if
+/// the file's `estimator:` is not `name`'s kind, on unknown or missing keys and on out-of-range
+/// values.
 std::unique_ptr<BookFilterBase> makeBookFilter(const std::string& name, const ConfigNode& root);
 /// The same, the name read from the root's `estimator:` key.
 std::unique_ptr<BookFilterBase> makeBookFilter(const ConfigNode& root);

@@ -30,6 +30,11 @@ struct KalmanFilterOptions {
   /// Not estimated (the attitude comes from the attitude sensor): the variance the output
   /// covariance states for the rotation block.
   double attitude_std_deg = 0.5;
+  /// How the IMU acceleration enters: "per_sample" updates the acceleration states with every
+  /// IMU sample (R = v_accel_m2_s4 each); "per_vo" is the book's synchronous model (7.45): one
+  /// measurement vector z[k] = [x a_x y a_y z a_z] per vision step, the acceleration being the
+  /// mean of the IMU samples since the previous step, with R = v_accel_m2_s4 once per step.
+  std::string accel_update = "per_sample";
 
   /// Reads a `kalman:` mapping; every key is required (docs/config.md).
   static KalmanFilterOptions fromConfig(const ConfigNode& node);
@@ -74,7 +79,9 @@ class KalmanFilter final : public BookFilterBase {
   Timestamp t_ns_ = 0;
   Vector9 x_ = Vector9::Zero();
   Matrix9 P_ = Matrix9::Zero();
-  Vec3 last_a_W_ = Vec3::Zero();  // before initialisation: seeds the acceleration states
+  Vec3 last_a_W_ = Vec3::Zero();     // before initialisation: seeds the acceleration states
+  Vec3 accel_sum_W_ = Vec3::Zero();  // accel_update per_vo: IMU accelerations since the last VO
+  int accel_count_ = 0;
 };
 
 }  // namespace quadvio::backend

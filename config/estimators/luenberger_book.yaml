@@ -1,0 +1,26 @@
+# The book's Luenberger observer exactly as §7.2 uses it: (7.33)-(7.43) on VO position and IMU
+# acceleration only, the gains l1..l6 of §7.2.4, no acceleration-offset state (l7 = 0) and no
+# ultrasonic. The tuned luenberger.yaml blends the ultrasonic into z and estimates an offset.
+# docs/estimators.md ("The book's filters as printed"), keys in docs/config.md.
+estimator: luenberger
+inputs:                      # shared by the three book filters (docs/config.md)
+  gravity_m_s2: 9.81
+  attitude_max_age_s: 0.1     # IMU/range samples need an attitude sample at most this old
+  vo_use_degraded: true       # use VO poses with status degraded
+  vo_degraded_after_s: 0.5    # no usable VO for this long: estimate status degraded
+  vo_lost_after_s: 2.0        # ... for this long: lost (Luenberger/complementary restart on the next VO)
+  ultrasonic:                 # range along -z_B, converted to height with the attitude
+    enabled: false            # §7.2's model (7.30) has no ultrasonic
+    t_B_U_m: [0.0, 0.0, -0.05]   # sensor position in B (config/sensors/book.yaml)
+    floor_z_W_m: 0.0          # floor height in W (sim: 0)
+    min_range_m: 0.15
+    max_range_m: 4.0
+    max_tilt_deg: 30.0
+    max_innovation_m: 0.5     # heights farther than this from the estimate are outliers; 0 = off
+    relock_after_samples: 10  # ... unless this many in a row agree with each other (0 = never)
+    relock_consistency_m: 0.1 # "agree": each within this of the previous one
+    max_age_s: 0.2            # Luenberger/complementary: latest height used if not older
+luenberger:
+  l: [0.210, 0.005, 0.020, 0.100, 0.000, 0.300]   # l1..l6, per vision step
+  ultrasonic_weight: 0.0      # z output is the VO's (no ultrasonic in §7.2)
+  accel_offset_gain: 0.0      # l7 = 0: no acceleration-offset state, the book's observer
