@@ -67,9 +67,13 @@ struct MergeOptions {
 // Per-run figures: the keys, in table order.
 const std::vector<std::string>& runKeys() {
   static const std::vector<std::string> k = {
-      "vel_rmse_mps",  "pos_rmse_m",  "ate_m",     "x_mean_m", "x_std_m",
-      "y_mean_m",      "y_std_m",     "ez_mean_m", "ez_std_m", "roll_std_deg",
-      "pitch_std_deg", "yaw_std_deg", "nees_pos"};
+      "vel_rmse_mps", "pos_rmse_m", "ate_m", "x_mean_m", "x_std_m", "y_mean_m", "y_std_m",
+      "ez_mean_m", "ez_std_m", "roll_std_deg", "pitch_std_deg", "yaw_std_deg", "nees_pos",
+      "roll_mean_deg", "pitch_mean_deg", "yaw_mean_deg",
+      // Statistics of the estimate, as the book computed Tables 7.1-7.2 (it had no ground truth).
+      "est_x_mean_m", "est_x_std_m", "est_y_mean_m", "est_y_std_m", "est_ez_mean_m", "est_ez_std_m",
+      "est_roll_mean_deg", "est_roll_std_deg", "est_pitch_mean_deg", "est_pitch_std_deg",
+      "est_yaw_mean_deg", "est_yaw_std_deg"};
   return k;
 }
 
@@ -246,6 +250,26 @@ Json runCell(const Setup& s, const std::string& estimator, std::uint64_t seed) {
       {"ez_mean_m", m.ez_mean_m},       {"ez_std_m", m.ez_std_m},
       {"roll_std_deg", m.roll_std_deg}, {"pitch_std_deg", m.pitch_std_deg},
       {"yaw_std_deg", m.yaw_std_deg}};
+  // Euler-angle means of the true flight (Table 7.1), over the same samples as m.
+  const BookTableStats truth_stats = bookTableStats(r.samples, from);
+  v["roll_mean_deg"] = truth_stats.roll_mean_deg;
+  v["pitch_mean_deg"] = truth_stats.pitch_mean_deg;
+  v["yaw_mean_deg"] = truth_stats.yaw_mean_deg;
+  // The same statistics of the estimate at the camera frames (position and attitude as the
+  // estimator reports them, against the set-point of the time), as the book computed its tables.
+  std::vector<control::FlightSample> est_samples;
+  for (const EstimatePair& p : r.estimate_vs_truth) {
+    if (p.estimate.status == StateEstimate::Status::kNotInitialised) continue;
+    control::FlightSample fs;
+    fs.t_ns = p.truth.t_ns;
+    fs.p_W_m = p.estimate.T_W_B.translation();
+    fs.rpy_rad = rollPitchYawFromRotation(p.estimate.T_W_B.rotationMatrix());
+    const sim::ScenarioSetpoint& sp = s.scenario.setpointAt(toSeconds(p.truth.t_ns));
+    fs.setpoint.p_W_m = sp.p_W_m;
+    fs.setpoint.yaw_rad = sp.yaw_rad;
+    est_samples.push_back(fs);
+  }
+  for (const auto& [k, x] : bookTableFields(bookTableStats(est_samples, from), "est_")) v[k] = x;
   // Estimate against truth at the frames, once the estimator reports a state.
   double sq_p = 0, sq_v = 0, nees = 0, worst = 0;
   int n = 0, n_nees = 0;
@@ -398,7 +422,8 @@ int summarise(std::vector<Json> cells, const std::string& json_path,
       for (const Json& x : c["frontend_ms"]) fe_ms.push_back(x.get<double>());
       if (failed) continue;
       for (const auto& k : runKeys()) {
-        const double x = fromJson(c["figures"][k]);
+        // Cells written before a key existed lack it: that figure is not counted.
+        const double x = c["figures"].contains(k) ? fromJson(c["figures"][k]) : NAN;
         if (std::isfinite(x)) {
           sum[k] += x;
           ++cnt[k];
@@ -455,7 +480,7 @@ int summarise(std::vector<Json> cells, const std::string& json_path,
                 {{"frontend_ms_median", "fe_ms_med"}, {"frontend_ms_p99", "fe_ms_p99"}});
   }
   char buf[64];
-  std::snprintf(buf, sizeof(buf), "%-14s", "estimator");
+  std::snprintf(buf, sizeof(buf), "%-18s", "estimator");
   t << buf;
   for (const auto& c : cols) {
     std::snprintf(buf, sizeof(buf), " %9s", c.second.c_str());
@@ -463,7 +488,7 @@ int summarise(std::vector<Json> cells, const std::string& json_path,
   }
   t << "\n";
   for (const auto& n : names) {
-    std::snprintf(buf, sizeof(buf), "%-14s", n.c_str());
+    std::snprintf(buf, sizeof(buf), "%-18s", n.c_str());
     t << buf;
     for (const auto& c : cols) {
       const double v = table[n][c.first];
@@ -475,6 +500,39 @@ int summarise(std::vector<Json> cells, const std::string& json_path,
       t << buf;
     }
     t << "\n";
+  }
+  // Tables 7.1-7.2 side by side: the true flight (truth) and the estimate (est, as the book
+  // computed them), Euler-angle means included.
+  const std::vector<std::pair<std::string, std::string>> book_cols = {
+      {"roll_mean_deg", "roll_mean"}, {"pitch_mean_deg", "pitch_mean"},
+      {"yaw_mean_deg", "yaw_mean"},   {"roll_std_deg", "roll_sd"},
+      {"pitch_std_deg", "pitch_sd"},  {"yaw_std_deg", "yaw_sd"},
+      {"x_mean_m", "x_mean"},         {"x_std_m", "x_sd"},
+      {"y_mean_m", "y_mean"},         {"y_std_m", "y_sd"},
+      {"ez_mean_m", "ez_mean"},       {"ez_std_m", "ez_sd"}};
+  t << "Tables 7.1-7.2: statistics of the true flight (truth) and of the estimate (est)\n";
+  std::snprintf(buf, sizeof(buf), "%-24s", "estimator");
+  t << buf;
+  for (const auto& c : book_cols) {
+    std::snprintf(buf, sizeof(buf), " %10s", c.second.c_str());
+    t << buf;
+  }
+  t << "\n";
+  for (const auto& n : names) {
+    for (const char* prefix : {"", "est_"}) {
+      std::snprintf(buf, sizeof(buf), "%-24s", (n + (*prefix ? " est" : " truth")).c_str());
+      t << buf;
+      for (const auto& c : book_cols) {
+        const double v = table[n][prefix + c.first];
+        if (std::isfinite(v)) {
+          std::snprintf(buf, sizeof(buf), " %10.4f", v);
+        } else {
+          std::snprintf(buf, sizeof(buf), " %10s", "-");
+        }
+        t << buf;
+      }
+      t << "\n";
+    }
   }
   for (const Json& fr : failed_runs) {
     t << "failed: " << fr["estimator"].get<std::string>() << " seed " << fr["seed"]

@@ -1,5 +1,6 @@
 // quadvio compare-controllers: the book's controller comparison (§6.2.4, Tables 6.1-6.3) in the
 // simulated closed loop, over several noise seeds.
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -9,6 +10,7 @@
 
 #include "closed_loop.hpp"
 #include "commands.hpp"
+#include "compare_report.hpp"
 #include "config_paths.hpp"
 #include "plot.hpp"
 #include "quadvio/core/error.hpp"
@@ -29,14 +31,38 @@ struct Options {
 };
 
 // control::metricFields in the order; the issue's `effort` key is the mean |T - m g|
-// (effort_thrust_N), with the torque half kept beside it.
-std::vector<std::pair<std::string, double>> fields(const control::RunMetrics& m) {
+// (effort_thrust_N), with the torque half kept beside it. Then the Euler-angle means of the true
+// flight (Table 6.1) and the Tables 6.1-6.2 statistics of the estimate the controller flew on
+// (est_*, at the camera frames: the book's tables are of its own estimates).
+std::vector<std::pair<std::string, double>> fields(const control::RunMetrics& m,
+                                                   const ClosedLoopResult& r,
+                                                   const sim::Scenario& scenario, Timestamp from) {
   auto f = control::metricFields(m);
   for (auto& [k, v] : f) {
     if (k == "effort_thrust_N") k = "effort";
   }
+  const BookTableStats t = bookTableStats(r.samples, from);
+  f.push_back({"roll_mean_deg", t.roll_mean_deg});
+  f.push_back({"pitch_mean_deg", t.pitch_mean_deg});
+  f.push_back({"yaw_mean_deg", t.yaw_mean_deg});
+  std::vector<control::FlightSample> est;
+  for (const EstimatePair& p : r.estimate_vs_truth) {
+    if (p.estimate.status == StateEstimate::Status::kNotInitialised) continue;
+    control::FlightSample fs;
+    fs.t_ns = p.truth.t_ns;
+    fs.p_W_m = p.estimate.T_W_B.translation();
+    fs.rpy_rad = rollPitchYawFromRotation(p.estimate.T_W_B.rotationMatrix());
+    const sim::ScenarioSetpoint& sp = scenario.setpointAt(toSeconds(p.truth.t_ns));
+    fs.setpoint.p_W_m = sp.p_W_m;
+    fs.setpoint.yaw_rad = sp.yaw_rad;
+    est.push_back(fs);
+  }
+  for (const auto& kv : bookTableFields(bookTableStats(est, from), "est_")) f.push_back(kv);
   return f;
 }
+
+// The first table prints the control::metricFields columns (its header below).
+constexpr size_t kTruthFields = 14;
 
 int run(const Options& o) {
   const sim::Scenario scenario = sim::loadScenario(resolveConfig("scenarios", o.scenario));
@@ -71,8 +97,10 @@ int run(const Options& o) {
       if (r.crashed) {
         ++pc.failures;
       } else {
-        const auto f = fields(control::computeRunMetrics(r.samples, scenario.vehicle.mass_kg, 9.81,
-                                                         fromSeconds(o.settle_s)));
+        const Timestamp from = fromSeconds(o.settle_s);
+        const auto f =
+            fields(control::computeRunMetrics(r.samples, scenario.vehicle.mass_kg, 9.81, from), r,
+                   scenario, from);
         if (sums.empty()) sums.assign(f.size(), 0.0);
         for (size_t i = 0; i < f.size(); ++i) sums[i] += f[i].second;
         ++used;
@@ -98,9 +126,36 @@ int run(const Options& o) {
     if (pc.mean.empty()) {
       std::printf(" (every run crashed)");
     } else {
-      for (const auto& [k, v] : pc.mean) std::printf(" %9.5f", v);
+      for (size_t i = 0; i < kTruthFields && i < pc.mean.size(); ++i) {
+        std::printf(" %9.5f", pc.mean[i].second);
+      }
     }
     std::printf(" %4d\n", pc.failures);
+  }
+  // Tables 6.1-6.2 side by side: the true flight and the estimate (est, as the book computed
+  // them), with the Euler-angle means.
+  const char* book_keys[] = {"roll_mean_deg", "pitch_mean_deg", "yaw_mean_deg", "roll_std_deg",
+                             "pitch_std_deg", "yaw_std_deg",    "x_mean_m",     "x_std_m",
+                             "y_mean_m",      "y_std_m",        "ez_mean_m",    "ez_std_m"};
+  std::printf("Tables 6.1-6.2: statistics of the true flight (truth) and of the estimate (est)\n");
+  std::printf("%-24s", "controller");
+  for (const char* k : book_keys) std::printf(" %14s", k);
+  std::printf("\n");
+  for (const std::string& name : o.controllers) {
+    const PerController& pc = results[name];
+    if (pc.mean.empty()) continue;
+    for (const char* prefix_c : {"", "est_"}) {
+      const std::string prefix = prefix_c;
+      std::printf("%-24s", (name + (prefix.empty() ? " truth" : " est")).c_str());
+      for (const char* k : book_keys) {
+        double v = NAN;
+        for (const auto& [key, x] : pc.mean) {
+          if (key == prefix + k) v = x;
+        }
+        std::printf(" %14.5f", v);
+      }
+      std::printf("\n");
+    }
   }
 
   if (!o.json_path.empty()) {

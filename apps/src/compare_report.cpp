@@ -17,6 +17,52 @@ double fromJson(const Json& j) {
 }
 }  // namespace
 
+BookTableStats bookTableStats(const std::vector<control::FlightSample>& samples,
+                              Timestamp from_ns) {
+  BookTableStats b;
+  std::vector<double> v[6];
+  for (const auto& s : samples) {
+    if (s.t_ns < from_ns) continue;
+    const Vec3 e = s.p_W_m - s.setpoint.p_W_m;
+    const double yaw_err = std::remainder(s.rpy_rad.z() - s.setpoint.yaw_rad, 2.0 * M_PI);
+    const double row[6] = {e.x(),
+                           e.y(),
+                           e.z(),
+                           s.rpy_rad.x() * 180.0 / M_PI,
+                           s.rpy_rad.y() * 180.0 / M_PI,
+                           yaw_err * 180.0 / M_PI};
+    if (!std::isfinite(row[0] + row[1] + row[2] + row[3] + row[4] + row[5])) continue;
+    for (int i = 0; i < 6; ++i) v[i].push_back(row[i]);
+  }
+  b.samples = v[0].size();
+  if (b.samples == 0) return b;
+  double* mean[6] = {&b.x_mean_m,      &b.y_mean_m,       &b.ez_mean_m,
+                     &b.roll_mean_deg, &b.pitch_mean_deg, &b.yaw_mean_deg};
+  double* sd[6] = {&b.x_std_m,      &b.y_std_m,       &b.ez_std_m,
+                   &b.roll_std_deg, &b.pitch_std_deg, &b.yaw_std_deg};
+  for (int i = 0; i < 6; ++i) {
+    *mean[i] = control::mean(v[i]);
+    *sd[i] = control::standardDeviation(v[i]);
+  }
+  return b;
+}
+
+std::vector<std::pair<std::string, double>> bookTableFields(const BookTableStats& s,
+                                                            const std::string& prefix) {
+  return {{prefix + "x_mean_m", s.x_mean_m},
+          {prefix + "x_std_m", s.x_std_m},
+          {prefix + "y_mean_m", s.y_mean_m},
+          {prefix + "y_std_m", s.y_std_m},
+          {prefix + "ez_mean_m", s.ez_mean_m},
+          {prefix + "ez_std_m", s.ez_std_m},
+          {prefix + "roll_mean_deg", s.roll_mean_deg},
+          {prefix + "roll_std_deg", s.roll_std_deg},
+          {prefix + "pitch_mean_deg", s.pitch_mean_deg},
+          {prefix + "pitch_std_deg", s.pitch_std_deg},
+          {prefix + "yaw_mean_deg", s.yaw_mean_deg},
+          {prefix + "yaw_std_deg", s.yaw_std_deg}};
+}
+
 void writeCompareReport(const std::string& report_dir, const CompareSummary& s) {
   const auto& cells = s.cells;
   const auto& names = s.names;
@@ -142,14 +188,34 @@ void writeCompareReport(const std::string& report_dir, const CompareSummary& s) 
     }
     h << "</table>\n";
   };
-  htmlTable("Table 7.1 analogue: means",
-            {{"x_mean_m", "X [m]"}, {"y_mean_m", "Y [m]"}, {"ez_mean_m", "e<sub>z</sub> [m]"}});
-  htmlTable("Table 7.2 analogue: standard deviations", {{"roll_std_deg", "roll [deg]"},
-                                                        {"pitch_std_deg", "pitch [deg]"},
-                                                        {"yaw_std_deg", "yaw [deg]"},
-                                                        {"x_std_m", "X [m]"},
-                                                        {"y_std_m", "Y [m]"},
-                                                        {"ez_std_m", "e<sub>z</sub> [m]"}});
+  htmlTable("Table 7.1 analogue: means of the true flight", {{"roll_mean_deg", "roll [deg]"},
+                                                             {"pitch_mean_deg", "pitch [deg]"},
+                                                             {"yaw_mean_deg", "yaw [deg]"},
+                                                             {"x_mean_m", "X [m]"},
+                                                             {"y_mean_m", "Y [m]"},
+                                                             {"ez_mean_m", "e<sub>z</sub> [m]"}});
+  // As the book computed its tables (it had no ground truth): statistics of the estimate.
+  htmlTable("Table 7.1 as the book computed it: means of the estimate",
+            {{"est_roll_mean_deg", "roll [deg]"},
+             {"est_pitch_mean_deg", "pitch [deg]"},
+             {"est_yaw_mean_deg", "yaw [deg]"},
+             {"est_x_mean_m", "X [m]"},
+             {"est_y_mean_m", "Y [m]"},
+             {"est_ez_mean_m", "e<sub>z</sub> [m]"}});
+  htmlTable("Table 7.2 as the book computed it: standard deviations of the estimate",
+            {{"est_roll_std_deg", "roll [deg]"},
+             {"est_pitch_std_deg", "pitch [deg]"},
+             {"est_yaw_std_deg", "yaw [deg]"},
+             {"est_x_std_m", "X [m]"},
+             {"est_y_std_m", "Y [m]"},
+             {"est_ez_std_m", "e<sub>z</sub> [m]"}});
+  htmlTable("Table 7.2 analogue: standard deviations of the true flight",
+            {{"roll_std_deg", "roll [deg]"},
+             {"pitch_std_deg", "pitch [deg]"},
+             {"yaw_std_deg", "yaw [deg]"},
+             {"x_std_m", "X [m]"},
+             {"y_std_m", "Y [m]"},
+             {"ez_std_m", "e<sub>z</sub> [m]"}});
   std::vector<std::pair<std::string, std::string>> truth_cols = {
       {"vel_rmse_mps", "velocity RMSE [m/s]"},
       {"pos_rmse_m", "position RMSE [m]"},

@@ -2,6 +2,7 @@
 // The `quadvio compare` report: PNG figures like Figs. 7.13-7.21 for the first seed and an
 // index.html with the Table 7.1-7.2 analogues and the errors against ground truth. Written from
 // the cell JSON that `compare` and `compare-merge` share (cmd_compare.cpp).
+#include <cmath>
 #include <cstdint>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -9,7 +10,26 @@
 #include <string>
 #include <vector>
 
+#include "quadvio/control/metrics.hpp"
+
 namespace quadvio::apps {
+
+/// The statistics of the book's Tables 6.1-6.2 and 7.1-7.2 over one run's samples at or after
+/// from_ns: means and population standard deviations of X, Y (errors from the set-point), e_z =
+/// z - z_d, roll, pitch (from 0) and yaw (from the set-point yaw, wrapped), angles in degrees.
+/// NaN everywhere when no sample is left.
+struct BookTableStats {
+  double x_mean_m = NAN, x_std_m = NAN, y_mean_m = NAN, y_std_m = NAN, ez_mean_m = NAN,
+         ez_std_m = NAN;
+  double roll_mean_deg = NAN, roll_std_deg = NAN, pitch_mean_deg = NAN, pitch_std_deg = NAN,
+         yaw_mean_deg = NAN, yaw_std_deg = NAN;
+  std::size_t samples = 0;
+};
+BookTableStats bookTableStats(const std::vector<control::FlightSample>& samples, Timestamp from_ns);
+/// (key, value) of the statistics, keys `<prefix>x_mean_m`, ..., `<prefix>yaw_std_deg` in the
+/// order of the struct.
+std::vector<std::pair<std::string, double>> bookTableFields(const BookTableStats& s,
+                                                            const std::string& prefix);
 
 struct CompareSummary {
   const std::vector<nlohmann::ordered_json>& cells;  ///< seeds ascending, estimators in order

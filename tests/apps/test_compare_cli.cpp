@@ -63,6 +63,29 @@ TEST(CompareCli, JobsDoNotChangeTheResultAndKeysAreComplete) {
       EXPECT_TRUE(e.contains(key)) << name << " lacks " << key;
     }
   }
+  // Euler-angle means, and the Tables 7.1-7.2 statistics of the estimate (docs/estimators.md).
+  for (const char* name : {"truth", "kalman", "complementary"}) {
+    const auto& e = a["estimators"][name];
+    for (const char* key :
+         {"roll_mean_deg", "pitch_mean_deg", "yaw_mean_deg", "est_x_mean_m", "est_x_std_m",
+          "est_y_mean_m", "est_y_std_m", "est_ez_mean_m", "est_ez_std_m", "est_roll_mean_deg",
+          "est_roll_std_deg", "est_pitch_mean_deg", "est_pitch_std_deg", "est_yaw_mean_deg",
+          "est_yaw_std_deg"}) {
+      EXPECT_TRUE(e.contains(key) && e[key].is_number()) << name << " lacks " << key;
+    }
+  }
+  // The truth estimator's estimate is the true flight, sampled at the camera frames instead of
+  // every control step: its statistics agree with the truth-based ones to sampling noise.
+  const auto& tr = a["estimators"]["truth"];
+  for (const char* key : {"x_mean_m", "x_std_m", "y_std_m", "ez_std_m", "roll_std_deg",
+                          "pitch_std_deg", "roll_mean_deg", "pitch_mean_deg"}) {
+    const double truth_based = tr[key].get<double>();
+    const double est_based = tr[std::string("est_") + key].get<double>();
+    EXPECT_NEAR(est_based, truth_based, 0.1 * std::abs(truth_based) + 1e-3) << key;
+  }
+  // A filter's estimate is not the flight: its position statistics differ from the truth's.
+  const auto& kf = a["estimators"]["kalman"];
+  EXPECT_NE(kf["est_x_std_m"].get<double>(), kf["x_std_m"].get<double>());
   // The truth estimator is exact; the book filters are not.
   EXPECT_NEAR(a["estimators"]["truth"]["pos_rmse_m"].get<double>(), 0.0, 1e-12);
   EXPECT_GT(a["estimators"]["kalman"]["pos_rmse_m"].get<double>(), 0.0);
@@ -290,6 +313,8 @@ TEST(CompareCli, ReportHasTablesAndFigures) {
   const std::string html = readFile(dir / "report/index.html");
   EXPECT_NE(html.find("Table 7.1"), std::string::npos);
   EXPECT_NE(html.find("Table 7.2"), std::string::npos);
+  EXPECT_NE(html.find("means of the estimate"), std::string::npos);
+  EXPECT_NE(html.find("standard deviations of the estimate"), std::string::npos);
   for (const char* png : {"positions.png", "velocities.png", "angles.png", "kalman_positions.png",
                           "kalman_velocities.png", "kalman_angles.png"}) {
     EXPECT_NE(html.find(png), std::string::npos);
@@ -319,11 +344,40 @@ TEST(CompareControllersCli, TableJsonAndFigures) {
   EXPECT_EQ(j["seeds"], 2);
   for (const char* name : {"pd", "nested_saturation", "backstepping", "sliding_mode"}) {
     const auto& c = j["controllers"][name];
-    for (const char* key : {"x_mean_m", "x_std_m", "y_mean_m", "y_std_m", "ez_mean_m", "ez_std_m",
-                            "roll_std_deg", "pitch_std_deg", "yaw_std_deg", "roll_mse_deg2",
-                            "pitch_mse_deg2", "yaw_mse_deg2", "effort"}) {
+    for (const char* key : {"x_mean_m",
+                            "x_std_m",
+                            "y_mean_m",
+                            "y_std_m",
+                            "ez_mean_m",
+                            "ez_std_m",
+                            "roll_std_deg",
+                            "pitch_std_deg",
+                            "yaw_std_deg",
+                            "roll_mse_deg2",
+                            "pitch_mse_deg2",
+                            "yaw_mse_deg2",
+                            "effort",
+                            "roll_mean_deg",
+                            "pitch_mean_deg",
+                            "yaw_mean_deg",
+                            "est_x_mean_m",
+                            "est_x_std_m",
+                            "est_y_mean_m",
+                            "est_y_std_m",
+                            "est_ez_mean_m",
+                            "est_ez_std_m",
+                            "est_roll_mean_deg",
+                            "est_roll_std_deg",
+                            "est_pitch_mean_deg",
+                            "est_pitch_std_deg",
+                            "est_yaw_mean_deg",
+                            "est_yaw_std_deg"}) {
       EXPECT_TRUE(c.contains(key)) << name << " lacks " << key;
     }
+    // With truth feedback the estimate is the flight at the camera frames.
+    EXPECT_NEAR(c["est_x_std_m"].get<double>(), c["x_std_m"].get<double>(),
+                0.1 * c["x_std_m"].get<double>() + 1e-3)
+        << name;
     EXPECT_EQ(c["failures"], 0) << name;
     EXPECT_LT(c["ez_std_m"].get<double>(), 0.05) << name;  // holds its height
   }
