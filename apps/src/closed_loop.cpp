@@ -357,7 +357,9 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
   // Per camera frame: what the estimator said, what was true and what the VO measured.
   std::ofstream fr(dir + "/frames.csv");
   fr << "t_s,status,p_x_m,p_y_m,p_z_m,v_x_m_s,v_y_m_s,v_z_m_s,true_p_x_m,true_p_y_m,true_p_z_m,"
-        "true_v_x_m_s,true_v_y_m_s,true_v_z_m_s,vo_status,vo_p_x_m,vo_p_y_m,vo_p_z_m\n";
+        "true_v_x_m_s,true_v_y_m_s,true_v_z_m_s,vo_status,vo_p_x_m,vo_p_y_m,vo_p_z_m,"
+        "roll_deg,pitch_deg,yaw_deg,true_roll_deg,true_pitch_deg,true_yaw_deg,vo_roll_deg,"
+        "vo_pitch_deg,vo_yaw_deg\n";
   fr.precision(9);
   const auto statusName = [](StateEstimate::Status s) {
     switch (s) {
@@ -371,6 +373,11 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
         return "lost";
     }
   };
+  // Euler angles (roll, pitch, yaw of R = Rz Ry Rx) in degrees: Fig. 7.9 compares the VO's with
+  // the IMU's (the book filters' estimate carries the attitude sensor's).
+  const auto rpyDeg = [](const SE3& T) {
+    return Vec3(rollPitchYawFromRotation(T.rotationMatrix()) * 180.0 / M_PI);
+  };
   for (const EstimatePair& p : r.estimate_vs_truth) {
     fr << toSeconds(p.truth.t_ns) << "," << statusName(p.estimate.status);
     const Vec3 pe = p.estimate.T_W_B.translation(), pt = p.truth.T_W_B.translation();
@@ -382,9 +389,18 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
          << (p.vo->status == VoMeasurement::Status::kOk         ? "ok"
              : p.vo->status == VoMeasurement::Status::kDegraded ? "degraded"
                                                                 : "lost")
-         << "," << pv.x() << "," << pv.y() << "," << pv.z() << "\n";
+         << "," << pv.x() << "," << pv.y() << "," << pv.z();
     } else {
-      fr << ",none,,,\n";
+      fr << ",none,,,";
+    }
+    const Vec3 re = rpyDeg(p.estimate.T_W_B), rt = rpyDeg(p.truth.T_W_B);
+    fr << "," << re.x() << "," << re.y() << "," << re.z() << "," << rt.x() << "," << rt.y() << ","
+       << rt.z();
+    if (p.vo) {
+      const Vec3 rv = rpyDeg(p.vo->T_W_B);
+      fr << "," << rv.x() << "," << rv.y() << "," << rv.z() << "\n";
+    } else {
+      fr << ",,,\n";
     }
   }
   if (!fr) throw Error(dir + "/frames.csv: write failed");

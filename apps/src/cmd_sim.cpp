@@ -113,7 +113,9 @@ Command addSim(CLI::App& app) {
                   "controller YAML file")
       ->capture_default_str();
   sub->add_option("--estimator", o->estimator,
-                  "State source for the controller: truth, vo, kalman, luenberger, complementary")
+                  "State source for the controller: truth, vo, kalman, luenberger, complementary, "
+                  "their book variants kalman_book, luenberger_book, complementary_book, "
+                  "sliding_window")
       ->capture_default_str();
   sub->add_option("--mode", o->mode, "Camera simulation: features or images")
       ->check(CLI::IsMember({"features", "images"}))

@@ -5,8 +5,10 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iostream>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -252,4 +254,48 @@ TEST(SimCli, BadArgumentsFailClearly) {
   EXPECT_NE(runQuadvio("sim --scenario hover --estimator oracle --duration 1", &log), 0);
   EXPECT_NE(log.find("oracle"), std::string::npos) << log;
   EXPECT_NE(log.find("kalman"), std::string::npos) << log;  // the list of available ones
+}
+
+TEST(SimCli, FramesCsvLogsTheVoEulerAnglesBesideTheImuAndTheTruth) {
+  // Fig. 7.9 (§7.1.6) compares the VO's Euler angles with the IMU's: frames.csv carries the
+  // estimate's (for the book filters the attitude sensor's), the true and the VO's roll, pitch
+  // and yaw per camera frame (scripts/book-figures plots them).
+  const fs::path out = scratchDir("frames_euler");
+  std::string log;
+  ASSERT_EQ(runQuadvio("sim --scenario square --estimator kalman_book --duration 12 -q --out " +
+                           (out / "out").string(),
+                       &log),
+            0)
+      << log;
+  std::ifstream f(out / "out/frames.csv");
+  std::string line;
+  ASSERT_TRUE(std::getline(f, line));
+  const std::string tail =
+      "roll_deg,pitch_deg,yaw_deg,true_roll_deg,true_pitch_deg,true_yaw_deg,vo_roll_deg,"
+      "vo_pitch_deg,vo_yaw_deg";
+  ASSERT_GE(line.size(), tail.size());
+  EXPECT_EQ(line.substr(line.size() - tail.size()), tail) << line;
+  int rows = 0;
+  double worst_vo = 0.0, worst_imu = 0.0, largest_tilt = 0.0;
+  while (std::getline(f, line)) {
+    std::vector<std::string> c;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) c.push_back(x);
+    ASSERT_EQ(c.size(), 27u) << line;
+    if (c[14] == "none") continue;
+    for (int a = 0; a < 2; ++a) {  // roll, pitch
+      const double truth = std::stod(c[21 + a]);
+      worst_vo = std::max(worst_vo, std::abs(std::stod(c[24 + a]) - truth));
+      worst_imu = std::max(worst_imu, std::abs(std::stod(c[18 + a]) - truth));
+      largest_tilt = std::max(largest_tilt, std::abs(truth));
+    }
+    ++rows;
+  }
+  std::cout << rows << " frames with VO: largest tilt " << largest_tilt
+            << " deg, worst |VO - truth| " << worst_vo << " deg, worst |IMU - truth| " << worst_imu
+            << " deg\n";
+  EXPECT_GT(rows, 100);
+  EXPECT_GT(largest_tilt, 1.0);  // the square's first leg tilts the vehicle (at 8 s)
+  EXPECT_LT(worst_vo, 1.0);
+  EXPECT_LT(worst_imu, 2.0);
 }
