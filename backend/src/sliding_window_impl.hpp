@@ -11,6 +11,7 @@
 #include <ceres/problem.h>
 #include <ceres/solver.h>
 
+#include <array>
 #include <cstdint>
 #include <ctime>
 #include <deque>
@@ -196,6 +197,15 @@ struct SlidingWindowEstimator::Impl {
     std::unique_ptr<ceres::Problem> problem;
     std::vector<Record> records;
     std::vector<std::uint64_t> landmark_ids;  // in the problem, in order
+    // The problem's landmark blocks, one array in landmark_ids' order (reserved by build(),
+    // never reallocated): Ceres orders the blocks of an elimination group by address
+    // (ParameterBlockOrdering holds std::set<double*>), so the positions inside the landmarks'
+    // map nodes, spread over the heap, were eliminated in an order, and the Schur complement
+    // summed in one, that depended on the allocator's history (a longer file path changed the
+    // 10th digit). build() copies the positions in, solve() copies them back; in between
+    // nothing else writes them (docs/backend.md, "Determinism").
+    std::vector<std::array<double, 3>> points;
+    std::map<std::uint64_t, double*> point_of;  // landmark id -> its block in `points`
   };
   struct BuildSelection {
     bool prior = true, range = true, zero_velocity = true;

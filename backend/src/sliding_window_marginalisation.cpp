@@ -56,7 +56,7 @@ void SlidingWindowEstimator::Impl::marginaliseOldest(Built* b) {
     params.push_back(s->vel);
     params.push_back(s->bias);
   }
-  for (auto lid : marg_landmarks) params.push_back(landmarks.at(lid).p_W);
+  for (auto lid : marg_landmarks) params.push_back(b->point_of.at(lid));
   const int dense_size = kStateTangentSize * static_cast<int>(dense_states.size());
 
   // The linearisation point of each state: the previous prior's, or the current estimate.

@@ -132,10 +132,11 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
   const SE3 T_B_C[2] = {rig.T_B_C0, rig.T_B_C1()};
   const std::vector<WindowPose> poses = windowPoses();
   stats.num_reprojection_residuals = 0;
+  b.points.reserve(candidates.size());  // no reallocation: the problem points into it
   for (const auto& cand : candidates) {
     const std::uint64_t lid = cand.second;
     Landmark& l = landmarks.at(lid);
-    bool added = false;
+    double* block = nullptr;  // in b.points once the landmark is in the problem
     const Eigen::Map<const Vec3> p_W(l.p_W);
     for (auto& [uid, ob] : l.obs) {
       const WindowPose& wp = poseOf(poses, uid);
@@ -144,19 +145,23 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
         const auto& px = cam == 0 ? ob.left : ob.right;
         // In front of the camera by half the smallest triangulated depth.
         if (!px || !((R_C_B[cam] * (p_B - t_B_C[cam])).z() > o.min_depth_m * 0.5)) continue;
-        if (!added) b.problem->AddParameterBlock(l.p_W, 3);
-        added = true;
+        if (block == nullptr) {
+          b.points.push_back({l.p_W[0], l.p_W[1], l.p_W[2]});
+          block = b.points.back().data();
+          b.point_of[lid] = block;
+          b.problem->AddParameterBlock(block, 3);
+        }
         if (!ob.factor[cam]) {
           ob.factor[cam].reset(
               ReprojectionFactor::Create(cam == 0 ? rig.cam0 : rig.cam1, T_B_C[cam], *px, S));
         }
         auto id = b.problem->AddResidualBlock(ob.factor[cam].get(), visual_loss.get(),
-                                              wp.state->pose, l.p_W);
+                                              wp.state->pose, block);
         b.records.push_back({id, {uid}, lid, cam, false, false});
         ++stats.num_reprojection_residuals;
       }
     }
-    if (added) b.landmark_ids.push_back(lid);
+    if (block != nullptr) b.landmark_ids.push_back(lid);
   }
   stats.num_landmarks = static_cast<int>(b.landmark_ids.size());
   return b;
@@ -184,12 +189,18 @@ void SlidingWindowEstimator::Impl::configureSolver(ceres::Solver::Options* so, c
   so->jacobi_scaling = false;
   so->logging_type = ceres::SILENT;
   so->minimizer_progress_to_stdout = false;
+  // Landmarks first (eliminated), then the states, each in a group of its own in window order:
+  // Ceres orders a group's blocks by address, and the states' are scattered over the heap (one
+  // group would order them, and the reduced system's columns, by the allocator's history). A
+  // state's pose, vel and bias are members of one struct: their order is fixed. Without
+  // landmarks one group: Ceres then chooses the elimination from the problem's (insertion) order.
   auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-  for (auto lid : b.landmark_ids) ordering->AddElementToGroup(landmarks.at(lid).p_W, 0);
-  for (const auto& s : states) {
-    ordering->AddElementToGroup(s->pose, 1);
-    ordering->AddElementToGroup(s->vel, 1);
-    ordering->AddElementToGroup(s->bias, 1);
+  for (auto lid : b.landmark_ids) ordering->AddElementToGroup(b.point_of.at(lid), 0);
+  for (size_t k = 0; k < states.size(); ++k) {
+    const int group = b.landmark_ids.empty() ? 1 : 1 + static_cast<int>(k);
+    ordering->AddElementToGroup(states[k]->pose, group);
+    ordering->AddElementToGroup(states[k]->vel, group);
+    ordering->AddElementToGroup(states[k]->bias, group);
   }
   so->linear_solver_ordering = ordering;
 }
@@ -222,6 +233,7 @@ void SlidingWindowEstimator::Impl::solve(Built* b) {
   ceres::Solve(so, b->problem.get(), &summary);
   stats.solver_iterations = static_cast<int>(summary.iterations.size());
   stats.final_cost = summary.final_cost;
+  for (const auto& [lid, block] : b->point_of) std::copy(block, block + 3, landmarks.at(lid).p_W);
   // Re-normalise quaternions, re-integrate where the bias moved far (the problem's IMU factors
   // keep their first-order corrected copies for the rest of this update).
   for (auto& s : states) {
@@ -290,7 +302,8 @@ void SlidingWindowEstimator::Impl::removeOutliers(Built* b) {
   for (auto lid : b->landmark_ids) {
     auto it = remaining.find(lid);
     if (it != remaining.end() && it->second == 0) {
-      b->problem->RemoveParameterBlock(landmarks.at(lid).p_W);
+      b->problem->RemoveParameterBlock(b->point_of.at(lid));
+      b->point_of.erase(lid);
       if (landmarks.at(lid).obs.empty()) landmarks.erase(lid);
       continue;
     }
@@ -307,7 +320,7 @@ std::vector<double*> SlidingWindowEstimator::Impl::parameterOrder(const Built& b
     params.push_back(s->vel);
     params.push_back(s->bias);
   }
-  for (auto lid : b.landmark_ids) params.push_back(landmarks.at(lid).p_W);
+  for (auto lid : b.landmark_ids) params.push_back(b.point_of.at(lid));
   return params;
 }
 

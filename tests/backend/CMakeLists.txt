@@ -14,3 +14,5 @@ quadvio_test(test_visual_inertial_alignment SOURCES test_visual_inertial_alignme
 quadvio_test(test_sliding_window_consistency SOURCES test_sliding_window_consistency.cpp
   LIBS quadvio::backend quadvio::sim)
 quadvio_benchmark(bench_sliding_window SOURCES bench_sliding_window.cpp LIBS quadvio::backend quadvio::sim)
+quadvio_test(test_sliding_window_determinism SOURCES test_sliding_window_determinism.cpp
+  LIBS quadvio::backend quadvio::sim Threads::Threads)
