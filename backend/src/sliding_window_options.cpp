@@ -165,7 +165,7 @@ SlidingWindowOptions SlidingWindowOptions::fromConfig(const ConfigNode& node) {
                                          : SchurSolver::kDenseSchur;
     o.max_iterations = static_cast<int>(n.getInt("max_iterations", 1, 1000));
     o.function_tolerance = n.getDouble("function_tolerance", 1e-16, 0.1);
-    o.max_solver_time_s = n.getDouble("max_time_s", 1e-4, 1e4);
+    o.max_solver_time_s = n.getDouble("max_time_s", 0.0, 1e4);
     o.compute_covariance = n.getBool("covariance");
   }
   return o;
@@ -224,8 +224,13 @@ std::string SlidingWindowOptions::describe() const {
          : solver == SchurSolver::kSparseSchur ? "sparse_schur"
                                                : "iterative_schur")
      << ", <= " << max_iterations << " iterations (converged at a relative cost decrease below "
-     << function_tolerance << "), <= " << max_solver_time_s << " s, covariance "
-     << (compute_covariance ? "on" : "off") << "\n";
+     << function_tolerance << "), ";
+  if (max_solver_time_s > 0.0) {
+    os << "<= " << max_solver_time_s << " s";
+  } else {
+    os << "no time limit";
+  }
+  os << ", covariance " << (compute_covariance ? "on" : "off") << "\n";
   return os.str();
 }
 

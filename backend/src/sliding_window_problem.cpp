@@ -181,7 +181,9 @@ void SlidingWindowEstimator::Impl::configureSolver(ceres::Solver::Options* so, c
       break;
   }
   so->max_num_iterations = o.max_iterations;
-  so->max_solver_time_in_seconds = o.max_solver_time_s;
+  // Ceres' budget is wall-clock time: hit, it ends the solve after however many iterations the
+  // machine's load allowed, so only a set budget is passed (0: Ceres' default, 1e9 s).
+  if (o.max_solver_time_s > 0.0) so->max_solver_time_in_seconds = o.max_solver_time_s;
   so->num_threads = 1;
   // No Jacobi column scaling: Ceres' LM already damps with diag(J^T J), which makes the step
   // independent of the column scales, so the scaling changed no figure and cost 4 % of the

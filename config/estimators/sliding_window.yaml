@@ -78,5 +78,5 @@ sliding_window:
     linear_solver: dense_schur      # dense_schur | sparse_schur | iterative_schur
     max_iterations: 3               # the IMU-predicted start converges in 3-5; 3: 10.2 vs 11.6 ms, same NEES (docs/backend.md, Speed)
     function_tolerance: 1.0e-3      # converged when a step lowers the cost by less than this fraction (noise dominates the cost)
-    max_time_s: 1.0                 # per update; runs are deterministic while no update hits it
+    max_time_s: 0.0                 # wall-clock budget per update, 0: none (a budget makes results depend on load)
     covariance: true                # newest state's covariance after each update (landmark-eliminated Hessian)

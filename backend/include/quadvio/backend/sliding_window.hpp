@@ -117,8 +117,10 @@ struct SlidingWindowOptions {
   /// of it: the cost of thousands of whitened residuals is mostly noise, and 1e-3 of it is far
   /// below its own spread, so further steps change no figure (docs/backend.md, "Speed").
   double function_tolerance = 1e-3;
-  double max_solver_time_s = 1.0;  ///< time budget per update (a run is deterministic only while
-                                   ///< no update hits it)
+  /// Wall-clock budget per update; 0: none. A budget makes the results depend on the machine's
+  /// load (an update that hits it stops at another iteration), so the shipped file has none:
+  /// max_iterations bounds the work.
+  double max_solver_time_s = 0.0;
   bool compute_covariance = true;  ///< newest state's covariance after each update (from the
                                    ///< landmark-eliminated window Hessian)
 
