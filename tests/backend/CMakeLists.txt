@@ -15,3 +15,5 @@ quadvio_test(test_sliding_window_consistency SOURCES test_sliding_window_consist
   LIBS quadvio::backend quadvio::sim
              LABEL slow)
 quadvio_benchmark(bench_sliding_window SOURCES bench_sliding_window.cpp LIBS quadvio::backend quadvio::sim)
+quadvio_test(test_sliding_window_determinism SOURCES test_sliding_window_determinism.cpp
+  LIBS quadvio::backend quadvio::sim Threads::Threads)
