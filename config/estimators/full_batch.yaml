@@ -1,7 +1,7 @@
 # The full batch (`quadvio compare --estimators sliding_window,full_batch`): the sliding window's
 # factors, options and start with nothing marginalised, every keyframe and every landmark kept,
 # solved to convergence each frame: the accuracy limit the window is measured against (issue 23;
-# docs/backend.md "Full batch"). Only the five keys marked "batch" differ from sliding_window.yaml
+# docs/backend.md "Full batch"). Only the four keys marked "batch" differ from sliding_window.yaml
 # (tested). Its update grows with the run (0.75 s per frame after 10 s of V1_02): for short runs.
 estimator: sliding_window
 sliding_window:
@@ -79,5 +79,5 @@ sliding_window:
     linear_solver: dense_schur      # dense_schur | sparse_schur | iterative_schur
     max_iterations: 10              # batch: to convergence
     function_tolerance: 1.0e-6      # batch: converged when a step lowers the cost by less than this fraction
-    max_time_s: 30.0                # batch: per update (a run whose update hits it is not deterministic)
+    max_time_s: 0.0                 # as the window: no wall-clock budget (deterministic)
     covariance: true                # newest state's covariance after each update (landmark-eliminated Hessian)

@@ -147,13 +147,12 @@ TEST(SlidingWindowOptions, ShippedFullBatchDiffersFromTheWindowInTheBatchKeysOnl
   EXPECT_EQ(b.max_landmarks, 0);
   EXPECT_EQ(b.max_iterations, 10);
   EXPECT_DOUBLE_EQ(b.function_tolerance, 1e-6);
-  EXPECT_DOUBLE_EQ(b.max_solver_time_s, 30.0);
+  EXPECT_DOUBLE_EQ(b.max_solver_time_s, 0.0);  // no wall-clock budget: deterministic
   SlidingWindowOptions patched = w;
   patched.full_batch = b.full_batch;
   patched.max_landmarks = b.max_landmarks;
   patched.max_iterations = b.max_iterations;
   patched.function_tolerance = b.function_tolerance;
-  patched.max_solver_time_s = b.max_solver_time_s;
   EXPECT_EQ(patched.describe(), b.describe());
 }
 
