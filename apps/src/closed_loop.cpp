@@ -1,5 +1,6 @@
 #include "closed_loop.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <deque>
@@ -51,6 +52,7 @@ class LoopSink : public sim::SensorSink {
   }
   void onRange(const RangeSample& r) override {
     if (writer_) writer_->writeRange(r);
+    if (r.valid) ranges_.push_back(r);
     stack_->addRange(r);
     collect();
   }
@@ -90,8 +92,23 @@ class LoopSink : public sim::SensorSink {
   void collect() {
     for (FrameEstimate& f : stack_->takeReady()) {
       pending_.push_back({f.truth.t_ns + o_.estimate_latency_ns, f.estimate});
-      pairs_->push_back({std::move(f.estimate), std::move(f.truth), std::move(f.vo)});
+      const std::optional<double> z_us = ultrasonicHeight(f.truth.t_ns, f.estimate.T_W_B);
+      pairs_->push_back({std::move(f.estimate), std::move(f.truth), std::move(f.vo), z_us});
     }
+  }
+
+  // The floor z = 0 along the beam: p_U,z + range d_z = 0 with p_U = p_B + R t_B_U and
+  // d = R R_B_U e_z, so z_B = -range d_z - (R t_B_U)_z.
+  std::optional<double> ultrasonicHeight(Timestamp t_ns, const SE3& T_W_B) const {
+    auto it = std::upper_bound(ranges_.begin(), ranges_.end(), t_ns,
+                               [](Timestamp t, const RangeSample& r) { return t < r.t_ns; });
+    if (it == ranges_.begin()) return std::nullopt;
+    --it;
+    if (t_ns - it->t_ns > fromMilliseconds(500)) return std::nullopt;
+    const SE3& T_B_U = o_.scenario.sensors.ultrasonic.T_B_U;
+    const Vec3 d_W = T_W_B.quaternion() * (T_B_U.quaternion() * Vec3::UnitZ());
+    const Vec3 t_W = T_W_B.quaternion() * T_B_U.translation();
+    return -it->range_m * d_W.z() - t_W.z();
   }
 
   /// The newest estimate whose delivery time has come.
@@ -127,7 +144,8 @@ class LoopSink : public sim::SensorSink {
   control::AttitudeState attitude_;
   bool have_attitude_ = false;
   std::deque<std::pair<Timestamp, StateEstimate>> pending_;
-  StateEstimate current_;  // kNotInitialised until the first one arrives
+  std::vector<RangeSample> ranges_;  // valid ones, in time order
+  StateEstimate current_;            // kNotInitialised until the first one arrives
 };
 
 // The two ways the vehicle moves: flown by the controller in the Bullet world, or replaying a
@@ -359,7 +377,7 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
   fr << "t_s,status,p_x_m,p_y_m,p_z_m,v_x_m_s,v_y_m_s,v_z_m_s,true_p_x_m,true_p_y_m,true_p_z_m,"
         "true_v_x_m_s,true_v_y_m_s,true_v_z_m_s,vo_status,vo_p_x_m,vo_p_y_m,vo_p_z_m,"
         "roll_deg,pitch_deg,yaw_deg,true_roll_deg,true_pitch_deg,true_yaw_deg,vo_roll_deg,"
-        "vo_pitch_deg,vo_yaw_deg\n";
+        "vo_pitch_deg,vo_yaw_deg,ultrasonic_z_m\n";
   fr.precision(9);
   const auto statusName = [](StateEstimate::Status s) {
     switch (s) {
@@ -398,10 +416,13 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
        << rt.z();
     if (p.vo) {
       const Vec3 rv = rpyDeg(p.vo->T_W_B);
-      fr << "," << rv.x() << "," << rv.y() << "," << rv.z() << "\n";
+      fr << "," << rv.x() << "," << rv.y() << "," << rv.z();
     } else {
-      fr << ",,,\n";
+      fr << ",,,";
     }
+    fr << ",";
+    if (p.ultrasonic_z_m) fr << *p.ultrasonic_z_m;
+    fr << "\n";
   }
   if (!fr) throw Error(dir + "/frames.csv: write failed");
   nlohmann::ordered_json j;

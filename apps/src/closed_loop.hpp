@@ -43,6 +43,10 @@ struct EstimatePair {
   StateEstimate estimate;
   StateEstimate truth;
   std::optional<VoMeasurement> vo;
+  /// The body height the last valid ultrasonic range at or before the frame gives (the beam
+  /// and its mounting turned by the estimate's attitude, floor z = 0): Fig. 7.11's altitude
+  /// sensor. Empty without a valid range within 0.5 s.
+  std::optional<double> ultrasonic_z_m;
 };
 
 struct GroundTruthRow {

@@ -272,16 +272,22 @@ TEST(SimCli, FramesCsvLogsTheVoEulerAnglesBesideTheImuAndTheTruth) {
   ASSERT_TRUE(std::getline(f, line));
   const std::string tail =
       "roll_deg,pitch_deg,yaw_deg,true_roll_deg,true_pitch_deg,true_yaw_deg,vo_roll_deg,"
-      "vo_pitch_deg,vo_yaw_deg";
+      "vo_pitch_deg,vo_yaw_deg,ultrasonic_z_m";
   ASSERT_GE(line.size(), tail.size());
   EXPECT_EQ(line.substr(line.size() - tail.size()), tail) << line;
   int rows = 0;
-  double worst_vo = 0.0, worst_imu = 0.0, largest_tilt = 0.0;
+  double worst_vo = 0.0, worst_imu = 0.0, largest_tilt = 0.0, worst_us = 0.0;
+  int us_rows = 0;
   while (std::getline(f, line)) {
     std::vector<std::string> c;
     std::stringstream ss(line);
     for (std::string x; std::getline(ss, x, ',');) c.push_back(x);
-    ASSERT_EQ(c.size(), 27u) << line;
+    // 28 columns; the last (the ultrasonic's height, Fig. 7.11) is empty without a valid range.
+    ASSERT_TRUE(c.size() == 27u || c.size() == 28u) << line;
+    if (c.size() == 28u) {
+      worst_us = std::max(worst_us, std::abs(std::stod(c[27]) - std::stod(c[10])));
+      ++us_rows;
+    }
     if (c[14] == "none") continue;
     for (int a = 0; a < 2; ++a) {  // roll, pitch
       const double truth = std::stod(c[21 + a]);
@@ -298,4 +304,11 @@ TEST(SimCli, FramesCsvLogsTheVoEulerAnglesBesideTheImuAndTheTruth) {
   EXPECT_GT(largest_tilt, 1.0);  // the square's first leg tilts the vehicle (at 8 s)
   EXPECT_LT(worst_vo, 1.0);
   EXPECT_LT(worst_imu, 2.0);
+  // The ultrasonic's height against the true one: its 1 cm noise and up to 50 ms of age at the
+  // climb rate (2.8 cm worst on this seed, no multipath outlier among these frames); a wrong
+  // mounting or beam geometry would be off by its 5 cm offset or more.
+  std::cout << us_rows << " frames with an ultrasonic height, worst |z_us - z| " << worst_us
+            << " m\n";
+  EXPECT_GT(us_rows, 100);
+  EXPECT_LT(worst_us, 0.045);
 }
