@@ -104,10 +104,11 @@ Command addSim(CLI::App& app) {
       "sim",
       "Fly one closed-loop scenario in the Bullet-simulated world (vehicle, IMU, attitude "
       "sensor, ultrasonic altimeter, stereo camera triggers) and log ground truth");
-  sub->add_option("--scenario", o->scenario,
-                  "Scenario file, or the name of a shipped one (hover, square, altitude_sweep, "
-                  "takeoff_land, hall_loop, motor_mismatch, motor_mismatch_esc, replay_v1_02, "
-                  "replay_v1_02_flatness)")
+  sub->add_option(
+         "--scenario", o->scenario,
+         "Scenario file, or the name of a shipped one (hover, square, altitude_sweep, "
+         "takeoff_land, hall_loop, motor_mismatch, motor_mismatch_esc, tilt_vo, replay_v1_02, "
+         "replay_v1_02_flatness)")
       ->required();
   sub->add_option("--controller", o->controller,
                   "Position controller: pd, nested_saturation, backstepping, sliding_mode, or a "
