@@ -452,4 +452,21 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
   if (!f) throw Error(dir + "/stats.json: write failed");
 }
 
+std::vector<control::FlightSample> estimateFlightSamples(const std::vector<EstimatePair>& pairs,
+                                                         const sim::Scenario& scenario) {
+  std::vector<control::FlightSample> out;
+  for (const EstimatePair& p : pairs) {
+    if (p.estimate.status == StateEstimate::Status::kNotInitialised) continue;
+    control::FlightSample fs;
+    fs.t_ns = p.truth.t_ns;
+    fs.p_W_m = p.estimate.T_W_B.translation();
+    fs.rpy_rad = rollPitchYawFromRotation(p.estimate.T_W_B.rotationMatrix());
+    const sim::ScenarioSetpoint& sp = scenario.setpointAt(toSeconds(p.truth.t_ns));
+    fs.setpoint.p_W_m = sp.p_W_m;
+    fs.setpoint.yaw_rad = sp.yaw_rad;
+    out.push_back(fs);
+  }
+  return out;
+}
+
 }  // namespace quadvio::apps

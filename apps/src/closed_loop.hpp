@@ -49,6 +49,12 @@ struct EstimatePair {
   std::optional<double> ultrasonic_z_m;
 };
 
+/// The estimate at each camera frame as flight samples (position and Euler angles as the
+/// estimator reports them, against the scenario's set-point of the time), initialised ones only:
+/// what the book's tables were computed from (compare and compare-controllers).
+std::vector<control::FlightSample> estimateFlightSamples(const std::vector<EstimatePair>& pairs,
+                                                         const sim::Scenario& scenario);
+
 struct GroundTruthRow {
   Timestamp t_ns = 0;
   SE3 T_W_B;

@@ -257,18 +257,8 @@ Json runCell(const Setup& s, const std::string& estimator, std::uint64_t seed) {
   v["yaw_mean_deg"] = truth_stats.yaw_mean_deg;
   // The same statistics of the estimate at the camera frames (position and attitude as the
   // estimator reports them, against the set-point of the time), as the book computed its tables.
-  std::vector<control::FlightSample> est_samples;
-  for (const EstimatePair& p : r.estimate_vs_truth) {
-    if (p.estimate.status == StateEstimate::Status::kNotInitialised) continue;
-    control::FlightSample fs;
-    fs.t_ns = p.truth.t_ns;
-    fs.p_W_m = p.estimate.T_W_B.translation();
-    fs.rpy_rad = rollPitchYawFromRotation(p.estimate.T_W_B.rotationMatrix());
-    const sim::ScenarioSetpoint& sp = s.scenario.setpointAt(toSeconds(p.truth.t_ns));
-    fs.setpoint.p_W_m = sp.p_W_m;
-    fs.setpoint.yaw_rad = sp.yaw_rad;
-    est_samples.push_back(fs);
-  }
+  const std::vector<control::FlightSample> est_samples =
+      estimateFlightSamples(r.estimate_vs_truth, s.scenario);
   for (const auto& [k, x] : bookTableFields(bookTableStats(est_samples, from), "est_")) v[k] = x;
   // Estimate against truth at the frames, once the estimator reports a state.
   double sq_p = 0, sq_v = 0, nees = 0, worst = 0;

@@ -45,18 +45,8 @@ std::vector<std::pair<std::string, double>> fields(const control::RunMetrics& m,
   f.push_back({"roll_mean_deg", t.roll_mean_deg});
   f.push_back({"pitch_mean_deg", t.pitch_mean_deg});
   f.push_back({"yaw_mean_deg", t.yaw_mean_deg});
-  std::vector<control::FlightSample> est;
-  for (const EstimatePair& p : r.estimate_vs_truth) {
-    if (p.estimate.status == StateEstimate::Status::kNotInitialised) continue;
-    control::FlightSample fs;
-    fs.t_ns = p.truth.t_ns;
-    fs.p_W_m = p.estimate.T_W_B.translation();
-    fs.rpy_rad = rollPitchYawFromRotation(p.estimate.T_W_B.rotationMatrix());
-    const sim::ScenarioSetpoint& sp = scenario.setpointAt(toSeconds(p.truth.t_ns));
-    fs.setpoint.p_W_m = sp.p_W_m;
-    fs.setpoint.yaw_rad = sp.yaw_rad;
-    est.push_back(fs);
-  }
+  const std::vector<control::FlightSample> est =
+      estimateFlightSamples(r.estimate_vs_truth, scenario);
   for (const auto& kv : bookTableFields(bookTableStats(est, from), "est_")) f.push_back(kv);
   return f;
 }

@@ -98,6 +98,8 @@ int run(const DatasetInfoOptions& o) {
     j["frames_unmatched"] = rep.frames_unmatched;
     j["rows_truncated"] = rep.rows_truncated;
     j["rows_nonfinite"] = rep.rows_nonfinite;
+    j["rows_duplicate"] = rep.rows_duplicate;
+    j["rows_out_of_order"] = rep.rows_out_of_order;
     j["calibration"] = {{"cam0", ds.cam0Calibration().has_value()},
                         {"cam1", ds.cam1Calibration().has_value()},
                         {"imu0", ds.imuCalibration().has_value()}};

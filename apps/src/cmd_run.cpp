@@ -176,6 +176,8 @@ int run(const RunCliOptions& o) {
                     {"frames_unmatched", rep.frames_unmatched},
                     {"rows_truncated", rep.rows_truncated},
                     {"rows_nonfinite", rep.rows_nonfinite},
+                    {"rows_duplicate", rep.rows_duplicate},
+                    {"rows_out_of_order", rep.rows_out_of_order},
                     {"imu_gaps", rep.imu_gaps.size()},
                     {"problems", rep.problems}};
     std::ofstream f(o.stats);

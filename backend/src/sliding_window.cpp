@@ -184,6 +184,16 @@ void SlidingWindowEstimator::Impl::processFrame(const FrameTracks& f) {
     Eigen::Map<Vec3>(s->vel) = x.v_W;
     std::copy(newest->bias, newest->bias + kBiasSize, s->bias);
   }
+  // A frame that keeps almost none of the newest state's tracks (a camera outage: a black,
+  // blank or lost exposure): the newest state, the last one that saw them, stays as a keyframe,
+  // so the IMU alone bridges the outage only, not the span back to the last keyframe (up to
+  // standstill_keyframe_interval_s at rest, where a vibrating accelerometer double-integrates
+  // to centimetres: 29 mm at one black frame of euroc_v1_01_micro without this).
+  if (!newest->keyframe) {
+    int shared = 0;
+    for (const FeatureTrack& t : f.features) shared += newest->left_px.count(t.id) > 0 ? 1 : 0;
+    if (shared < o.keyframe_min_tracks / 2) newest->keyframe = true;
+  }
   // The newest state of the last update was no keyframe: remove it, its IMU span and its
   // ranges go to its predecessor.
   if (!newest->keyframe && states.size() >= 2) {

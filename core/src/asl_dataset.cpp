@@ -44,7 +44,8 @@ class Reader {
                                       std::vector<std::vector<std::string>>* texts = nullptr) {
     std::vector<NumericRow> out;
     size_t expected = 0;
-    int nonfinite = 0, first_nonfinite_line = 0;
+    int nonfinite = 0, first_nonfinite_line = 0, skipped_order = 0;
+    std::string first_duplicate, first_out_of_order;
     for (size_t r = 0; r < f.rows.size(); ++r) {
       const CsvRow& row = f.rows[r];
       const bool last = r + 1 == f.rows.size();
@@ -111,9 +112,20 @@ class Reader {
         continue;
       }
       if (!out.empty() && nr.t_ns <= out.back().t_ns) {
-        throw DatasetError(
+        // A repeated row (a logger writing a sample twice) or one out of time order: skipped
+        // and counted; the samples around it stay (strict mode: an error).
+        const bool duplicate = nr.t_ns == out.back().t_ns && nr.values == out.back().values;
+        const std::string what =
             where + ": timestamp " + row.fields[0] + " does not increase (previous row, line " +
-            std::to_string(out.back().line) + ", has " + std::to_string(out.back().t_ns) + " ns)");
+            std::to_string(out.back().line) + ", has " + std::to_string(out.back().t_ns) + " ns)";
+        if (opt_.strict) throw DatasetError(what + " (strict mode)");
+        if (duplicate) {
+          if (rep_->rows_duplicate++ == 0) first_duplicate = what + ": a repeated row";
+        } else {
+          if (rep_->rows_out_of_order++ == 0) first_out_of_order = what;
+        }
+        ++skipped_order;
+        continue;
       }
       if (texts) {
         texts->emplace_back(row.fields.begin() + static_cast<long>(numeric_end), row.fields.end());
@@ -124,6 +136,12 @@ class Reader {
       rep_->problems.push_back(f.path + ": " + std::to_string(nonfinite) +
                                " row(s) with NaN/Inf skipped (first at line " +
                                std::to_string(first_nonfinite_line) + ")");
+    }
+    if (skipped_order > 0) {
+      rep_->problems.push_back(f.path + ": " + std::to_string(skipped_order) +
+                               " row(s) whose time does not increase skipped (first: " +
+                               (first_duplicate.empty() ? first_out_of_order : first_duplicate) +
+                               ")");
     }
     return out;
   }

@@ -101,7 +101,7 @@ TEST(Cli, BrokenInputsExitWithAMessageNeverASignal) {
        [](const fs::path& m) {
          replaceLine(m / "imu0/data.csv", 6, "1403715273000000000,0,0,0,0,0,9.8");
        },
-       true, "does not increase"},
+       false, "does not increase"},  // skipped and counted (strict: an error)
       {"missing_image",
        [](const fs::path& m) { fs::remove(m / "cam1/data/1403715273362142976.png"); }, false,
        "1403715273362142976.png"},

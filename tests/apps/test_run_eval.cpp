@@ -4,9 +4,12 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <vector>
@@ -15,6 +18,7 @@
 #include "cli_runner.hpp"
 #include "quadvio/core/asl_dataset.hpp"
 #include "quadvio/core/geometry.hpp"
+#include "quadvio/core/image_io.hpp"
 #include "quadvio/core/trajectory_io.hpp"
 #include "test_util.hpp"
 
@@ -166,6 +170,105 @@ TEST(RunCli, MicroRecordingStandsStillWithEachEstimator) {
       ++rows;
     }
     EXPECT_EQ(rows, static_cast<int>(poses.size()));
+  }
+}
+
+namespace {
+// Rewrites imu0/data.csv of an ASL mav0/ folder line by line: `edit(i, line)` returns the text
+// that replaces line i (0: the header), "" to drop it.
+void editImuRows(const fs::path& mav0,
+                 const std::function<std::string(int, const std::string&)>& edit) {
+  std::istringstream in(readFile(mav0 / "imu0/data.csv"));
+  std::string line, out;
+  for (int i = 0; std::getline(in, line); ++i) {
+    const std::string e = edit(i, line);
+    if (!e.empty()) out += e + "\n";
+  }
+  writeFile(mav0 / "imu0/data.csv", out);
+}
+}  // namespace
+
+TEST(RunCli, FaultedRealRecordingsRunOnCountSkipsAndStayStill) {
+  // issue 18, item 4: copies of the standing recording with faults. Each run exits 0, counts what
+  // it skipped and keeps the pose within 3 mm of its first (the clean run: 0.91 mm).
+  QUADVIO_REQUIRE_DATA(microDataset());
+  const fs::path root = scratchDir("faulted");
+  const fs::path src = fs::path(microDataset()) / "mav0";
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(src / "cam0/data")) {
+    names.push_back(e.path().filename().string());
+  }
+  std::sort(names.begin(), names.end());
+  ASSERT_EQ(names.size(), 95u);
+  struct Fault {
+    const char* name;
+    std::function<void(const fs::path&)> apply;  // on the copy's mav0/
+    const char* counter;                         // stats key that must count it ("" none)
+    int count;
+  };
+  GrayImage black;
+  black.width = 752;
+  black.height = 480;
+  black.pixels = std::make_shared<std::vector<std::uint8_t>>(752 * 480, 0);
+  const std::vector<Fault> faults = {
+      {"frames_removed",
+       [&](const fs::path& m) {
+         for (int k = 30; k < 35; ++k) {
+           fs::remove(m / "cam0/data" / names[k]);
+           fs::remove(m / "cam1/data" / names[k]);
+         }
+       },
+       "images_missing", 14},  // 5 pairs (10 images) and the recording's own 4
+      {"black_frame",
+       [&](const fs::path& m) {
+         for (const char* cam : {"cam0", "cam1"}) {
+           writePngGray((m / cam / "data" / names[40]).string(), black);
+         }
+       },
+       "", 0},
+      {"corrupted_png",
+       [&](const fs::path& m) {
+         const fs::path img = m / "cam0/data" / names[50];
+         writeFile(img, readFile(img).substr(0, 3000));  // header intact, pixels cut
+       },
+       "frames_unreadable", 1},
+      {"imu_gap",
+       [&](const fs::path& m) {
+         // 0.3 s without IMU: rows 350-409 (0 is the header) dropped.
+         editImuRows(m, [](int i, const std::string& l) { return i < 350 || i >= 410 ? l : ""; });
+       },
+       "imu_gaps", 1},
+      {"imu_rows_duplicated",
+       [&](const fs::path& m) {
+         editImuRows(m, [](int i, const std::string& l) {
+           return i > 0 && i % 50 == 0 ? l + "\n" + l : l;  // every 50th row written twice
+         });
+       },
+       "rows_duplicate", 582},
+  };
+  for (const Fault& fault : faults) {
+    SCOPED_TRACE(fault.name);
+    const fs::path copy = root / fault.name;
+    fs::copy(src.parent_path(), copy, fs::copy_options::recursive);
+    for (auto& e : fs::recursive_directory_iterator(copy)) {
+      fs::permissions(e.path(), fs::perms::owner_write, fs::perm_options::add);
+    }
+    fault.apply(copy / "mav0");
+    const fs::path traj = root / (std::string(fault.name) + ".tum");
+    const fs::path stats = root / (std::string(fault.name) + ".json");
+    const CliResult r = runCli("run --dataset " + copy.string() + " -q --out " + traj.string() +
+                               " --stats " + stats.string());
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const auto j = readJson(stats);
+    if (std::string(fault.counter) == "frames_unreadable") {
+      EXPECT_EQ(j["frames_unreadable"].get<int>(), fault.count);
+    } else if (*fault.counter) {
+      EXPECT_EQ(j["dataset"][fault.counter].get<int>(), fault.count) << j["dataset"].dump();
+    }
+    const StillFigures f = stillFigures(readTum(traj.string()));
+    std::printf("[ figures ] run on euroc_v1_01_micro with %s: max deviation %.3f mm\n", fault.name,
+                f.max_dev_m * 1e3);
+    EXPECT_LT(f.max_dev_m, 3e-3);
   }
 }
 

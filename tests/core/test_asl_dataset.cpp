@@ -156,20 +156,41 @@ TEST(AslDataset, NonFiniteValueIsSkippedAndCounted) {
   EXPECT_NE(errorOf(dir.string(), strict).find("data.csv:5: non-finite"), std::string::npos);
 }
 
-TEST(AslDataset, TimestampGoingBackwardsIsAnError) {
+TEST(AslDataset, RowsWhoseTimeDoesNotIncreaseAreSkippedCountedAndNamed) {
+  // A logger that writes a sample twice, or rows out of time order: the row is skipped and
+  // counted (duplicate vs out of order), the problem names the file and line; strict: an error.
   QUADVIO_REQUIRE_DATA(quadvio::test::microDataset());
   const fs::path dir = smallCopy("backwards");
   const fs::path csv = dir / "mav0/imu0/data.csv";
+  const size_t n = AslDataset::open(dir.string()).imu().size();
   const std::string l3 = lineOf(csv, 3), l4 = lineOf(csv, 4);
   replaceLine(csv, 3, l4);
   replaceLine(csv, 4, l3);
-  const std::string msg = errorOf(dir.string());
+  {
+    const AslDataset ds = AslDataset::open(dir.string());
+    EXPECT_EQ(ds.imu().size(), n - 1);  // line 4 (now the earlier sample) is skipped
+    EXPECT_EQ(ds.report().rows_out_of_order, 1);
+    EXPECT_EQ(ds.report().rows_duplicate, 0);
+    EXPECT_TRUE(anyProblemContains(ds.report(), "imu0/data.csv:4: timestamp"));
+    EXPECT_TRUE(anyProblemContains(ds.report(), "does not increase"));
+    for (size_t k = 1; k < ds.imu().size(); ++k) EXPECT_GT(ds.imu()[k].t_ns, ds.imu()[k - 1].t_ns);
+  }
+  AslReadOptions strict;
+  strict.strict = true;
+  const std::string msg = errorOf(dir.string(), strict);
   EXPECT_NE(msg.find("imu0/data.csv:4: timestamp"), std::string::npos) << msg;
   EXPECT_NE(msg.find("does not increase"), std::string::npos) << msg;
-  // A repeated timestamp is not an increase either.
-  replaceLine(csv, 4, l4);
-  replaceLine(csv, 3, l4);
-  EXPECT_NE(errorOf(dir.string()).find("does not increase"), std::string::npos);
+  // A row written twice: a duplicate.
+  replaceLine(csv, 3, l3 + "\n" + l3);
+  replaceLine(csv, 5, l4);
+  {
+    const AslDataset ds = AslDataset::open(dir.string());
+    EXPECT_EQ(ds.imu().size(), n);
+    EXPECT_EQ(ds.report().rows_duplicate, 1);
+    EXPECT_EQ(ds.report().rows_out_of_order, 0);
+    EXPECT_TRUE(anyProblemContains(ds.report(), "a repeated row")) << ds.report().problems.size();
+  }
+  EXPECT_NE(errorOf(dir.string(), strict).find("does not increase"), std::string::npos);
 }
 
 TEST(AslDataset, MissingImageSkipsThePairAndSaysWhich) {

@@ -132,33 +132,15 @@ TEST(Simulator, RestsOnTheFloorWithIdleRotors) {
 }
 
 TEST(Simulator, NoiseFreeImuIntegratesToTheTrueTrajectory) {
-  Simulator sim(airborne(1.5, noiseFree()));
+  // 10 s of the rocking flight (flyRocking): the vehicle stays in the air and moves on every axis.
   Recorder rec;
-  std::vector<TrueState> truth_at_imu{sim.truth()};
-  // Fly 10 s under a small truth-fed PD (attitude and height) tracking rocking references,
-  // so the vehicle stays in the air and really moves on every axis.
-  const VehicleParams& vp = sim.config().vehicle;
-  control::XConfigGeometry g;
-  g.arm_length_m = vp.arm_length_m;
-  g.thrust_coeff = vp.thrust_coeff;
-  g.torque_coeff = vp.torque_coeff;
-  g.min_rotor_speed_rad_s = vp.min_rotor_speed_rad_s;
-  g.max_rotor_speed_rad_s = vp.max_rotor_speed_rad_s;
-  const control::XMixer mixer(g);
+  const std::vector<TrueState> truth = flyRocking(noiseFree(), 10000, &rec);
+  std::vector<TrueState> truth_at_imu;  // every 5 ms, the samples' stamps
   double min_z = 10.0, max_tilt = 0.0;
-  for (int i = 0; i < 10000; ++i) {
-    const double t = i * 1e-3;
-    const TrueState& s = sim.truth();
-    const Vec3 rpy = rollPitchYawFromRotation(s.T_W_B.rotationMatrix());
-    const Vec3 ref(0.08 * std::sin(1.7 * t), 0.06 * std::sin(1.1 * t + 0.5),
-                   0.5 * std::sin(0.3 * t));
-    const Vec3 tau = vp.inertia_kg_m2.cwiseProduct(-36.0 * (rpy - ref) - 12.0 * s.omega_B_rad_s);
-    const double thrust =
-        vp.mass_kg * (9.81 + 4.0 * (1.5 + 0.3 * std::sin(0.8 * t) - s.T_W_B.translation().z()) -
-                      4.0 * s.v_W_m_s.z());
-    sim.step(mixer.mix(thrust, tau).rotor_speed_rad_s, &rec);
-    if (sim.now() % fromMilliseconds(5) == 0) truth_at_imu.push_back(sim.truth());
-    min_z = std::min(min_z, sim.truth().T_W_B.translation().z());
+  for (size_t k = 0; k < truth.size(); ++k) {
+    if (k % 5 == 0) truth_at_imu.push_back(truth[k]);
+    const Vec3 rpy = rollPitchYawFromRotation(truth[k].T_W_B.rotationMatrix());
+    min_z = std::min(min_z, truth[k].T_W_B.translation().z());
     max_tilt = std::max({max_tilt, std::abs(rpy.x()), std::abs(rpy.y())});
   }
   EXPECT_GT(min_z, 0.5);

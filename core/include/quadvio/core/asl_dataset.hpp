@@ -84,6 +84,8 @@ struct ImuGap {
 struct AslReadReport {
   int rows_truncated = 0;
   int rows_nonfinite = 0;
+  int rows_duplicate = 0;     ///< a row repeating the one before it exactly (skipped)
+  int rows_out_of_order = 0;  ///< any other row whose time does not increase (skipped)
   int images_missing = 0;
   int images_undecodable = 0;
   int images_wrong_size = 0;
