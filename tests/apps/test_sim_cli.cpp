@@ -24,6 +24,28 @@ namespace fs = std::filesystem;
 using namespace quadvio;
 using namespace quadvio::test;
 
+namespace {
+// `quadvio sim ARGS -q --out OUT` and OUT/frames.csv: its header and rows split at the commas (a
+// row ending in an empty field has one field fewer).
+struct FramesCsv {
+  std::string header;
+  std::vector<std::vector<std::string>> rows;
+};
+FramesCsv simFrames(const std::string& args, const fs::path& out, std::string* log) {
+  FramesCsv r;
+  if (runQuadvio("sim " + args + " -q --out " + out.string(), log) != 0) return r;
+  std::ifstream f(out / "frames.csv");
+  std::getline(f, r.header);
+  for (std::string line; std::getline(f, line);) {
+    std::vector<std::string> c;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) c.push_back(x);
+    r.rows.push_back(std::move(c));
+  }
+  return r;
+}
+}  // namespace
+
 TEST(SimCli, HoverWithTruthFeedbackHolds1p5m) {
   const fs::path out = scratchDir("hover");
   std::string log;
@@ -173,23 +195,15 @@ TEST(SimCli, ReplayEstimatesStartFromTheReplaysFirstPose) {
   QUADVIO_REQUIRE_DATA(imuGtDataset());
   const fs::path out = scratchDir("replay_est");
   std::string log;
-  ASSERT_EQ(runQuadvio("sim --scenario replay_v1_02 --estimator vo --duration 12 -q --out " +
-                           (out / "out").string(),
-                       &log),
-            0)
-      << log;
-  std::ifstream f(out / "out/frames.csv");
-  std::string line;
-  ASSERT_TRUE(std::getline(f, line));
-  ASSERT_EQ(line.rfind("t_s,status,p_x_m,p_y_m,p_z_m,v_x_m_s,v_y_m_s,v_z_m_s,true_p_x_m", 0), 0u)
-      << line;
+  const FramesCsv fr =
+      simFrames("--scenario replay_v1_02 --estimator vo --duration 12", out / "out", &log);
+  ASSERT_EQ(fr.header.rfind("t_s,status,p_x_m,p_y_m,p_z_m,v_x_m_s,v_y_m_s,v_z_m_s,true_p_x_m", 0),
+            0u)
+      << fr.header << log;
   double worst = 0.0, moved = 0.0;
   int rows = 0;
-  while (std::getline(f, line)) {
-    std::vector<std::string> c;
-    std::stringstream ss(line);
-    for (std::string x; std::getline(ss, x, ',');) c.push_back(x);
-    ASSERT_GE(c.size(), 11u) << line;
+  for (const auto& c : fr.rows) {
+    ASSERT_GE(c.size(), 11u);
     if (c[1] != "tracking") continue;
     const Vec3 p(std::stod(c[2]), std::stod(c[3]), std::stod(c[4]));
     const Vec3 t(std::stod(c[8]), std::stod(c[9]), std::stod(c[10]));
@@ -262,28 +276,19 @@ TEST(SimCli, FramesCsvLogsTheVoEulerAnglesBesideTheImuAndTheTruth) {
   // and yaw per camera frame (scripts/book-figures plots them).
   const fs::path out = scratchDir("frames_euler");
   std::string log;
-  ASSERT_EQ(runQuadvio("sim --scenario square --estimator kalman_book --duration 12 -q --out " +
-                           (out / "out").string(),
-                       &log),
-            0)
-      << log;
-  std::ifstream f(out / "out/frames.csv");
-  std::string line;
-  ASSERT_TRUE(std::getline(f, line));
+  const FramesCsv fr =
+      simFrames("--scenario square --estimator kalman_book --duration 12", out, &log);
   const std::string tail =
       "roll_deg,pitch_deg,yaw_deg,true_roll_deg,true_pitch_deg,true_yaw_deg,vo_roll_deg,"
       "vo_pitch_deg,vo_yaw_deg,ultrasonic_z_m";
-  ASSERT_GE(line.size(), tail.size());
-  EXPECT_EQ(line.substr(line.size() - tail.size()), tail) << line;
+  ASSERT_GE(fr.header.size(), tail.size()) << log;
+  EXPECT_EQ(fr.header.substr(fr.header.size() - tail.size()), tail) << fr.header;
   int rows = 0;
   double worst_vo = 0.0, worst_imu = 0.0, largest_tilt = 0.0, worst_us = 0.0;
   int us_rows = 0;
-  while (std::getline(f, line)) {
-    std::vector<std::string> c;
-    std::stringstream ss(line);
-    for (std::string x; std::getline(ss, x, ',');) c.push_back(x);
+  for (const auto& c : fr.rows) {
     // 28 columns; the last (the ultrasonic's height, Fig. 7.11) is empty without a valid range.
-    ASSERT_TRUE(c.size() == 27u || c.size() == 28u) << line;
+    ASSERT_TRUE(c.size() == 27u || c.size() == 28u) << c.size();
     if (c.size() == 28u) {
       worst_us = std::max(worst_us, std::abs(std::stod(c[27]) - std::stod(c[10])));
       ++us_rows;
