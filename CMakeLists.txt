@@ -11,6 +11,8 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 option(QUADVIO_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(QUADVIO_TSAN "Build with ThreadSanitizer (the threaded parts: compare --jobs, sim --render-threads)" OFF)
+option(QUADVIO_BUILD_FUZZERS "Build the libFuzzer targets of tests/fuzz (needs clang; scripts/fuzz)" OFF)
 option(QUADVIO_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(QUADVIO_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 set(QUADVIO_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH
@@ -49,6 +51,10 @@ add_subdirectory(backend)
 add_subdirectory(control)
 add_subdirectory(sim)
 add_subdirectory(apps)
+
+if(QUADVIO_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
+endif()
 
 if(QUADVIO_BUILD_TESTS)
   enable_testing()

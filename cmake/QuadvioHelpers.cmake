@@ -9,6 +9,17 @@ function(quadvio_target_defaults target)
                                              -fno-sanitize-recover=undefined)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
   endif()
+  if(QUADVIO_TSAN)
+    target_compile_options(${target} PRIVATE -fsanitize=thread -fno-omit-frame-pointer)
+    target_link_options(${target} PRIVATE -fsanitize=thread)
+  endif()
+  # libFuzzer build (clang only, scripts/fuzz): coverage instrumentation and ASan + UBSan on our
+  # libraries; the fuzz targets themselves link -fsanitize=fuzzer (tests/fuzz/CMakeLists.txt).
+  if(QUADVIO_BUILD_FUZZERS)
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link,address,undefined
+                                             -fno-sanitize-recover=all -fno-omit-frame-pointer)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+  endif()
 endfunction()
 
 # quadvio_module(<name> SOURCES ... PUBLIC_DEPS ... PRIVATE_DEPS ...)
