@@ -115,6 +115,14 @@ class Reader {
             where + ": timestamp " + row.fields[0] + " does not increase (previous row, line " +
             std::to_string(out.back().line) + ", has " + std::to_string(out.back().t_ns) + " ns)");
       }
+      // Later code takes differences of consecutive times (intervals, gaps): they must fit in
+      // 64-bit nanoseconds (tests/fuzz/fuzz_asl: -9e18 then 9e18 overflowed the gap check).
+      Duration step = 0;
+      if (!out.empty() && __builtin_sub_overflow(nr.t_ns, out.back().t_ns, &step)) {
+        throw DatasetError(where + ": timestamp " + row.fields[0] +
+                           " is more than 2^63 ns after the previous row's (line " +
+                           std::to_string(out.back().line) + ")");
+      }
       if (texts) {
         texts->emplace_back(row.fields.begin() + static_cast<long>(numeric_end), row.fields.end());
       }
@@ -267,11 +275,15 @@ AslCameraCalibration readAslCameraYaml(const std::string& path) {
   c.T_B_C = readT_BS(cfg);
   c.rate_hz = cfg.getDouble("rate_hz", 1e-3, 1e6);
   const std::vector<double> res = cfg.getDoubleList("resolution", 2);
+  // Checked before the conversion to int (UB out of int's range; found by tests/fuzz/fuzz_asl).
+  for (double v : res) {
+    if (!(v >= 1 && v <= 100000) || v != std::floor(v)) {
+      throw ConfigError(cfg.where("resolution") +
+                        ": expected two positive integers (at most 100000)");
+    }
+  }
   c.width = static_cast<int>(res[0]);
   c.height = static_cast<int>(res[1]);
-  if (c.width <= 0 || c.height <= 0 || res[0] != c.width || res[1] != c.height) {
-    throw ConfigError(cfg.where("resolution") + ": expected two positive integers");
-  }
   c.camera_model = cfg.getChoice("camera_model", {"pinhole"});
   c.intrinsics = cfg.getDoubleList("intrinsics", 4);
   c.distortion_model =
@@ -373,12 +385,16 @@ AslDataset AslDataset::open(const std::string& dir, const AslReadOptions& option
     size_t i = 0, j = 0;
     int unmatched_left = 0, unmatched_right = 0;
     while (i < left.size() && j < right.size()) {
-      const Duration d = left[i].t_ns - right[j].t_ns;
-      if (std::llabs(d) <= options.stereo_tolerance_ns) {
+      // |left - right| without overflow: the two files' times may be 2^63 ns apart.
+      const bool left_first = left[i].t_ns < right[j].t_ns;
+      Duration apart = 0;
+      const bool too_far = left_first ? __builtin_sub_overflow(right[j].t_ns, left[i].t_ns, &apart)
+                                      : __builtin_sub_overflow(left[i].t_ns, right[j].t_ns, &apart);
+      if (!too_far && apart <= options.stereo_tolerance_ns) {
         ds.pairs_.push_back({left[i].t_ns, right[j].t_ns, left[i].path, right[j].path});
         ++i;
         ++j;
-      } else if (d < 0) {
+      } else if (left_first) {
         ++unmatched_left;
         ++i;
       } else {

@@ -125,15 +125,29 @@ std::vector<ConfigNode> ConfigNode::childList(const std::string& key) const {
   return out;
 }
 
+std::string ConfigNode::keyText(const YAML::Node& key) const {
+  // YAML allows lists and mappings as keys ("? [a, b]\n: 1", "{a: 1}: 2"); no quadvio file has
+  // one, and reading one as text would throw yaml-cpp's bad conversion past our callers (found
+  // with tests/fuzz/fuzz_config).
+  if (key.IsNull()) return "null";  // what yaml-cpp's as<std::string>() gave ("~: 1", ": 1")
+  if (!key.IsScalar()) {
+    const int line = key.Mark().line;
+    throw ConfigError(file_ + (line >= 0 ? ":" + std::to_string(line + 1) : std::string()) +
+                      ": key " + (path_.empty() ? "at the top level" : "in '" + path_ + "'") +
+                      ": expected a plain name, got " + describe(key));
+  }
+  return key.Scalar();
+}
+
 std::vector<std::string> ConfigNode::keys() const {
   std::vector<std::string> out;
-  for (const auto& kv : *node_) out.push_back(kv.first.as<std::string>());
+  for (const auto& kv : *node_) out.push_back(keyText(kv.first));
   return out;
 }
 
 void ConfigNode::requireOnlyKeys(const std::vector<std::string>& allowed) const {
   for (const auto& kv : *node_) {
-    const std::string k = kv.first.as<std::string>();
+    const std::string k = keyText(kv.first);
     bool ok = false;
     for (const auto& a : allowed) ok = ok || a == k;
     if (!ok) {

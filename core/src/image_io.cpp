@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <memory>
 
@@ -15,6 +16,9 @@
 namespace quadvio {
 
 namespace {
+
+// Deflate's largest expansion: a 258-byte match coded in 2 bits.
+constexpr size_t kMaxDeflateRatio = 1032;
 
 std::uint32_t be32(const unsigned char* p) {
   return (static_cast<std::uint32_t>(p[0]) << 24) | (static_cast<std::uint32_t>(p[1]) << 16) |
@@ -80,7 +84,7 @@ bool inflateGray8(const std::vector<unsigned char>& file, std::vector<unsigned c
   if (file.size() < 8 + 25 + 12 || std::memcmp(file.data(), kSignature, 8) != 0) return false;
   std::uint32_t width = 0, height = 0;
   std::vector<std::pair<const unsigned char*, size_t>> idat;
-  bool have_header = false, have_end = false;
+  bool have_header = false, have_end = false, last_was_idat = false;
   size_t pos = 8;
   while (pos + 12 <= file.size() && !have_end) {
     const std::uint32_t len = be32(&file[pos]);
@@ -89,6 +93,15 @@ bool inflateGray8(const std::vector<unsigned char>& file, std::vector<unsigned c
     const unsigned char* data = type + 4;
     const bool critical = (type[0] & 0x20) == 0;
     const std::string name(reinterpret_cast<const char*>(type), 4);
+    // What libpng rejects before looking at a chunk, left to it (found by tests/fuzz/fuzz_png: a
+    // chunk named "sRG[" decoded here and failed in libpng): a type that is not four ASCII letters
+    // (PNG spec 5.4), a first chunk other than IHDR (5.6), and chunks beyond libpng's default
+    // chunk size limit (PNG_USER_CHUNK_MALLOC_MAX, 8 000 000 bytes; EuRoC images are ~0.4 MB).
+    for (int k = 0; k < 4; ++k) {
+      const unsigned char ch = type[k];
+      if (!((ch >= 'A' && ch <= 'Z') || (ch >= 'a' && ch <= 'z'))) return false;
+    }
+    if ((pos == 8) != (name == "IHDR") || len > 8000000) return false;
     if (critical && libdeflate_crc32(0, type, len + 4) != be32(data + len)) return false;
     if (name == "IHDR") {
       if (have_header || len != 13) return false;
@@ -99,7 +112,10 @@ bool inflateGray8(const std::vector<unsigned char>& file, std::vector<unsigned c
         return false;
       have_header = true;
     } else if (name == "IDAT") {
-      if (!have_header) return false;
+      // IDATs must be consecutive (PNG spec 5.6); libpng stops at the first other chunk ("Not
+      // enough image data"), so a stream split around one is left to libpng to report (a
+      // disagreement the differential target tests/fuzz/fuzz_png checks for).
+      if (!have_header || (!idat.empty() && !last_was_idat)) return false;
       idat.emplace_back(data, len);
     } else if (name == "IEND") {
       have_end = true;
@@ -107,6 +123,7 @@ bool inflateGray8(const std::vector<unsigned char>& file, std::vector<unsigned c
                name == "tRNS") {
       return false;
     }
+    last_was_idat = name == "IDAT";
     pos += 12 + len;
   }
   if (!have_header || !have_end || idat.empty() || width == 0 || height == 0 || width > 100000 ||
@@ -121,6 +138,10 @@ bool inflateGray8(const std::vector<unsigned char>& file, std::vector<unsigned c
     z_len = joined->size();
   }
   const size_t w = width, h = height, stride = w + 1;
+  // Deflate expands at most 1032:1 (a 258-byte match in 2 bits); a header claiming more rows
+  // than the stream can hold is damaged, and must not make us allocate its size (found by
+  // tests/fuzz/fuzz_png: a 51-byte file claiming 65536x32257 pixels).
+  if (h * stride > kMaxDeflateRatio * z_len) return false;
   raw->resize(h * stride);
   std::unique_ptr<libdeflate_decompressor, void (*)(libdeflate_decompressor*)> inflater(
       libdeflate_alloc_decompressor(), &libdeflate_free_decompressor);
@@ -185,6 +206,18 @@ GrayImage readPngGray(const std::string& path) {
   if (image.width == 0 || image.height == 0 || image.width > 100000 || image.height > 100000) {
     png_image_free(&image);
     throw DatasetError(path + ": implausible PNG size");
+  }
+  // The file must be able to hold the pixels: at 1 bit per pixel and deflate's largest expansion,
+  // a byte holds at most 8 * 1032 pixels. A damaged header must not make us allocate its size
+  // (tests/fuzz/fuzz_png found a 51-byte file claiming 65536x32257 pixels).
+  std::error_code ec;
+  const std::uintmax_t file_bytes = std::filesystem::file_size(path, ec);
+  const std::uint64_t pixels_claimed = std::uint64_t{image.width} * image.height;
+  if (ec || pixels_claimed > 8 * kMaxDeflateRatio * file_bytes) {
+    png_image_free(&image);
+    throw DatasetError(path + ": implausible PNG size " + std::to_string(image.width) + "x" +
+                       std::to_string(image.height) + " for a file of " +
+                       std::to_string(file_bytes) + " bytes (damaged header)");
   }
   auto pixels = std::make_shared<std::vector<std::uint8_t>>(PNG_IMAGE_SIZE(image));
   if (!png_image_finish_read(&image, nullptr, pixels->data(), 0, nullptr)) {

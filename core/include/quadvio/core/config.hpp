@@ -74,6 +74,7 @@ class ConfigNode {
   ConfigNode(std::string file, std::string path, std::unique_ptr<YAML::Node> node);
   YAML::Node value(const std::string& key) const;  // throws when missing
   std::string fullKey(const std::string& key) const;
+  std::string keyText(const YAML::Node& key) const;  // throws for a list or mapping as a key
   [[noreturn]] void fail(const std::string& key, const std::string& reason) const;
 
   std::string file_;
