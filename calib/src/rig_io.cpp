@@ -76,7 +76,7 @@ PinholeRadtan readCamera(const ConfigNode& n) {
 PixelRect readRect(const ConfigNode& n, const std::string& key) {
   const std::vector<double> v = n.getDoubleList(key, 4);
   for (double x : v) {
-    if (x != std::floor(x) || x < 0) {
+    if (x != std::floor(x) || x < 0 || x > 100000) {  // also keeps the int conversion defined
       throw ConfigError(n.where(key) + ": expected non-negative integers [x, y, width, height]");
     }
   }
@@ -166,9 +166,15 @@ PinholeRadtan kalibrCamera(const ConfigNode& n) {
   const auto d = n.getDoubleList("distortion_coeffs", 4);
   c.k1 = d[0], c.k2 = d[1], c.p1 = d[2], c.p2 = d[3];
   const auto res = n.getDoubleList("resolution", 2);
+  // Checked before the conversion to int (UB out of int's range; found by tests/fuzz/fuzz_rig).
+  for (double v : res) {
+    if (!(v >= 1 && v <= 100000) || v != std::floor(v)) {
+      throw ConfigError(n.where("resolution") + ": expected two positive integers [width, height]");
+    }
+  }
   c.width = static_cast<int>(res[0]);
   c.height = static_cast<int>(res[1]);
-  if (c.fx <= 0 || c.fy <= 0 || c.width < 1 || c.height < 1) {
+  if (c.fx <= 0 || c.fy <= 0) {
     throw ConfigError(n.where("intrinsics") + ": non-positive focal length or image size");
   }
   return c;

@@ -193,3 +193,41 @@ cam1:
   EXPECT_TRUE(r.T_B_C0.isApprox(SE3::Identity()));
   EXPECT_DOUBLE_EQ(r.cam1.cx, 380.0);
 }
+
+// Found while fuzzing the readers (tests/fuzz/fuzz_rig, docs/results/reliability_fuzz.md): a
+// Kalibr resolution or a rectification ROI beyond int's range was converted to int (undefined
+// behaviour); now each is a ConfigError naming the key.
+TEST(RigIo, KalibrResolutionOutOfIntRangeIsAConfigError) {
+  const auto dir = quadvio::test::scratchDir("kalibr");
+  exportKalibrCamchain((dir / "ok.yaml").string(), [] {
+    StereoRig r = sampleRig();
+    r.cam0.skew = r.cam1.skew = r.cam0.k3 = r.cam1.k3 = 0.0;
+    return r;
+  }());
+  const std::string ok = quadvio::test::readFile(dir / "ok.yaml");
+  ASSERT_NO_THROW(importKalibrCamchain((dir / "ok.yaml").string()));
+  for (const std::string res : {"[1e10, 480]", "[640, -3e9]", "[640.5, 480]"}) {
+    quadvio::test::writeFile(dir / "bad.yaml", replaceOnce(ok, "[640, 480]", res));
+    try {
+      importKalibrCamchain((dir / "bad.yaml").string());
+      FAIL() << "expected a ConfigError for " << res;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("key 'cam0.resolution'"), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(RigIo, RectificationRoiOutOfIntRangeIsAConfigError) {
+  StereoRig r = sampleRig();
+  r.rectification = rectifyBouguet(r, 0.3);
+  r.rectification->roi0 = {1, 2, 3, 4};
+  const std::string ok = stereoRigToYaml(r);
+  ASSERT_NO_THROW(stereoRigFromYaml(ok, "rig.yaml"));
+  try {
+    stereoRigFromYaml(replaceOnce(ok, "roi0: [1, 2, 3, 4]", "roi0: [1, 2, 3e12, 4]"), "rig.yaml");
+    FAIL() << "expected a ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("key 'rectification.roi0'"), std::string::npos)
+        << e.what();
+  }
+}
