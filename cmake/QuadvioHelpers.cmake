@@ -8,6 +8,12 @@ function(quadvio_target_defaults target)
     target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer
                                              -fno-sanitize-recover=undefined)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+    # GCC 12 under -fsanitize=address reports -Wmaybe-uninitialized inside libstdc++'s
+    # std::function as used by std::regex (calib/src/chessboard.cpp), a known false positive of
+    # the instrumented build: kept as a warning there, not an error.
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+      target_compile_options(${target} PRIVATE -Wno-error=maybe-uninitialized)
+    endif()
   endif()
   if(QUADVIO_TSAN)
     target_compile_options(${target} PRIVATE -fsanitize=thread -fno-omit-frame-pointer)

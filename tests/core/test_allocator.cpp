@@ -11,7 +11,21 @@
 namespace quadvio {
 namespace {
 
+// ASan and TSan replace malloc: their mallopt() does nothing and returns 0.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr bool kSanitizerMalloc = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+constexpr bool kSanitizerMalloc = true;
+#else
+constexpr bool kSanitizerMalloc = false;
+#endif
+#else
+constexpr bool kSanitizerMalloc = false;
+#endif
+
 TEST(Allocator, SettingsTakeEffectOnGlibc) {
+  if (kSanitizerMalloc) GTEST_SKIP() << "the sanitizer's allocator replaces glibc's malloc";
 #if defined(__GLIBC__)
   // The settings are process-wide; this test binary has no other use for them.
   ASSERT_TRUE(configureAllocatorForSteadyState());
