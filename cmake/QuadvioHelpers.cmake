@@ -14,6 +14,11 @@ function(quadvio_target_defaults target)
     if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
       target_compile_options(${target} PRIVATE -Wno-error=maybe-uninitialized)
     endif()
+    # Eigen stops trusting glibc's malloc alignment when __SANITIZE_ADDRESS__ is defined (gcc)
+    # and then allocates with its own offset scheme, while Debian's uninstrumented Ceres frees
+    # the same matrices with std::free: ASan "attempting free on address which was not
+    # malloc()-ed" in Ceres's covariance SVD (Calibration tests). Keep the two consistent.
+    target_compile_definitions(${target} PRIVATE EIGEN_MALLOC_ALREADY_ALIGNED=1)
   endif()
   if(QUADVIO_TSAN)
     target_compile_options(${target} PRIVATE -fsanitize=thread -fno-omit-frame-pointer)
