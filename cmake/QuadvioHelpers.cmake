@@ -8,6 +8,28 @@ function(quadvio_target_defaults target)
     target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer
                                              -fno-sanitize-recover=undefined)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+    # GCC 12 under -fsanitize=address reports -Wmaybe-uninitialized inside libstdc++'s
+    # std::function as used by std::regex (calib/src/chessboard.cpp), a known false positive of
+    # the instrumented build: kept as a warning there, not an error.
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+      target_compile_options(${target} PRIVATE -Wno-error=maybe-uninitialized)
+    endif()
+    # Eigen stops trusting glibc's malloc alignment when __SANITIZE_ADDRESS__ is defined (gcc)
+    # and then allocates with its own offset scheme, while Debian's uninstrumented Ceres frees
+    # the same matrices with std::free: ASan "attempting free on address which was not
+    # malloc()-ed" in Ceres's covariance SVD (Calibration tests). Keep the two consistent.
+    target_compile_definitions(${target} PRIVATE EIGEN_MALLOC_ALREADY_ALIGNED=1)
+  endif()
+  if(QUADVIO_TSAN)
+    target_compile_options(${target} PRIVATE -fsanitize=thread -fno-omit-frame-pointer)
+    target_link_options(${target} PRIVATE -fsanitize=thread)
+  endif()
+  # libFuzzer build (clang only, scripts/fuzz): coverage instrumentation and ASan + UBSan on our
+  # libraries; the fuzz targets themselves link -fsanitize=fuzzer (tests/fuzz/CMakeLists.txt).
+  if(QUADVIO_BUILD_FUZZERS)
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link,address,undefined
+                                             -fno-sanitize-recover=all -fno-omit-frame-pointer)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
   endif()
 endfunction()
 
