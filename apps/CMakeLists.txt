@@ -18,6 +18,8 @@ add_executable(quadvio
   src/cmd_sim.cpp
   src/cmd_compare_controllers.cpp
   src/cmd_compare.cpp
+  src/cmd_compare_merge.cpp
+  src/compare_cells.cpp
   src/compare_report.cpp
   src/cmd_eval.cpp
   src/cmd_run.cpp
