@@ -23,6 +23,17 @@ bool contains(const std::string& s, const std::string& part) {
   return s.find(part) != std::string::npos;
 }
 
+// Writes `bytes` as a PNG file: the fast path declines it, libpng's reader and the streaming
+// reader both fail on it (the differential agreement the PNG fuzz target checks).
+void expectEveryDecoderRejects(const unsigned char* bytes, size_t n, const std::string& name) {
+  const fs::path p = scratchDir("png") / name;
+  writeFile(p, std::string(reinterpret_cast<const char*>(bytes), n));
+  EXPECT_FALSE(readPngGrayFast(p.string()).has_value());
+  EXPECT_THROW(readPngGray(p.string()), DatasetError);
+  PngGrayReader reader;
+  EXPECT_THROW(reader.read(p.string()), DatasetError);
+}
+
 // fuzz_png: a 50-byte file whose IHDR claims 65536 x 32257 pixels made readPngGray allocate its
 // 2 GB output buffer (out of memory under the fuzzer, std::bad_alloc or the OOM killer elsewhere).
 TEST(FuzzRegression, PngHeaderClaimingMorePixelsThanTheFileCanHoldIsAnError) {
@@ -88,12 +99,7 @@ TEST(FuzzRegression, PngFastPathAndLibpngAgreeOnNonConsecutiveIdat) {
       0x49, 0xa6, 0x7d, 0x8f, 0x3b, 0x85, 0xf8, 0x76, 0x31, 0xbf, 0x5b, 0x7c, 0xe8, 0x46,
       0x48, 0x14, 0x00, 0x95, 0x61, 0x0b, 0xf8, 0x19, 0xb7, 0x9a, 0x0f, 0x00, 0x00, 0x00,
       0x00, 0x49, 0x45, 0x4e, 0x44, 0xae, 0x42, 0x60, 0x82};
-  const fs::path p = scratchDir("png") / "split.png";
-  writeFile(p, std::string(reinterpret_cast<const char*>(bytes), sizeof(bytes)));
-  EXPECT_FALSE(readPngGrayFast(p.string()).has_value());
-  EXPECT_THROW(readPngGray(p.string()), DatasetError);
-  PngGrayReader reader;
-  EXPECT_THROW(reader.read(p.string()), DatasetError);
+  expectEveryDecoderRejects(bytes, sizeof(bytes), "split.png");
 }
 
 // fuzz_png (differential): a 5x3 gray image with an ancillary chunk named "sRG[" (not four
@@ -107,12 +113,7 @@ TEST(FuzzRegression, PngFastPathAndLibpngAgreeOnInvalidChunkName) {
       0x63, 0x78, 0x72, 0xab, 0xe0, 0x59, 0x11, 0x23, 0xff, 0xa9, 0x25, 0xb7, 0xe4, 0x98,
       0x66, 0x38, 0xe4, 0x48, 0xcc, 0x01, 0x00, 0x51, 0xd3, 0x07, 0xf7, 0xf7, 0x1a, 0xcb,
       0xaf, 0x00, 0x00, 0x00, 0x00, 0x49, 0x45, 0x4e, 0x44, 0xae, 0x42, 0x60, 0x82};
-  const fs::path p = scratchDir("png") / "name.png";
-  writeFile(p, std::string(reinterpret_cast<const char*>(bytes), sizeof(bytes)));
-  EXPECT_FALSE(readPngGrayFast(p.string()).has_value());
-  EXPECT_THROW(readPngGray(p.string()), DatasetError);
-  PngGrayReader reader;
-  EXPECT_THROW(reader.read(p.string()), DatasetError);
+  expectEveryDecoderRejects(bytes, sizeof(bytes), "name.png");
 }
 
 // fuzz_config: a list or mapping used as a key ("? [a, b]\n: 1") escaped keys() and
