@@ -4,6 +4,7 @@
 // order through the add* calls; estimate() returns the latest state.
 #include <string>
 
+#include "quadvio/core/downward.hpp"
 #include "quadvio/core/measurements.hpp"
 #include "quadvio/core/state.hpp"
 
@@ -23,6 +24,12 @@ class Estimator {
   /// Whether addVo() is used: callers skip (or do not charge) the book VO for estimators that
   /// ignore it.
   virtual bool usesVo() const { return true; }
+  /// The downward camera's results (chapter 6), for the estimators that use them; ignored by
+  /// default.
+  virtual void addFlow(const FlowMeasurement& /*flow*/) {}
+  virtual void addPad(const PadObservation& /*pad*/) {}
+  /// Whether addFlow()/addPad() are used: callers skip the downward camera's processing otherwise.
+  virtual bool usesDownward() const { return false; }
   virtual StateEstimate estimate() const = 0;
 };
 
