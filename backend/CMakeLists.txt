@@ -8,6 +8,8 @@ quadvio_module(backend
     src/factors/range_factor.cpp
     src/factors/propagated_range_factor.cpp
     src/factors/zero_velocity_factor.cpp
+    src/factors/no_motion_factor.cpp
+    src/factors/static_gravity_factor.cpp
     src/factors/reprojection_factor.cpp
     src/factors/marginalisation_prior.cpp
     src/sliding_window.cpp

@@ -1,6 +1,6 @@
 #pragma once
 // Internal to the sliding window (not installed): its data (states, observations, landmarks), the
-// rest tests, the standstill no-motion residual and the Impl behind SlidingWindowEstimator. The
+// rest tests and the Impl behind SlidingWindowEstimator. The
 // Impl's members are defined in
 //   sliding_window.cpp                  public API, the update (one frame), keyframes, outputs
 //   sliding_window_problem.cpp          the Ceres problem of the window, the solve, outliers
@@ -23,7 +23,9 @@
 #include <vector>
 
 #include "quadvio/backend/factors/marginalisation_prior.hpp"
+#include "quadvio/backend/factors/no_motion_factor.hpp"
 #include "quadvio/backend/factors/reprojection_factor.hpp"
+#include "quadvio/backend/factors/static_gravity_factor.hpp"
 #include "quadvio/backend/pose_manifold.hpp"
 #include "quadvio/backend/sliding_window.hpp"
 
@@ -60,45 +62,6 @@ struct Observation {
 struct Landmark {
   double p_W[3] = {0, 0, 0};
   std::map<std::uint64_t, Observation> obs;  // state uid -> pixels
-};
-
-// At a detected standstill: the newest frame has not moved from the last keyframe,
-// r = (p_j - p_i) / sigma_p, 2 vec(q_i^-1 q_j) / sigma_theta (the small-angle rotation difference;
-// standstills are small angles). Internal to the window; AutoDiff (Ceres multiplies by
-// PoseManifold's PlusJacobian).
-struct NoMotionResidual {
-  double inv_sigma_p, inv_sigma_theta;
-  template <typename T>
-  bool operator()(const T* pose_i, const T* pose_j, T* r) const {
-    for (int k = 0; k < 3; ++k) r[k] = (pose_j[k] - pose_i[k]) * T(inv_sigma_p);
-    const Eigen::Quaternion<T> qi(pose_i[6], pose_i[3], pose_i[4], pose_i[5]);
-    const Eigen::Quaternion<T> qj(pose_j[6], pose_j[3], pose_j[4], pose_j[5]);
-    Eigen::Quaternion<T> d = qi.conjugate() * qj;
-    const T sign = d.w() < T(0) ? T(-1) : T(1);
-    const T n = d.norm();
-    for (int k = 0; k < 3; ++k) r[3 + k] = T(2) * sign * d.vec()[k] / n * T(inv_sigma_theta);
-    return true;
-  }
-};
-
-// The static start's measurement as a factor on the first keyframe: over the initialisation
-// window the mean specific force f_B equals R_W_B^T (0, 0, g) + b_a, with the standard deviation
-// of that mean per axis. It couples attitude and accelerometer bias the way the data does (the
-// start prior's independent roll/pitch and bias sigmas cannot), so a short, vibrating IMU span
-// later cannot tilt the start. r = (f_B - b_a - R_W_B^T g_up) / sigma; blocks pose [7], bias [6].
-struct StaticGravityResidual {
-  Vec3 f_B, inv_sigma;
-  double gravity_m_s2;
-  template <typename T>
-  bool operator()(const T* pose, const T* bias, T* r) const {
-    const Eigen::Quaternion<T> q(pose[6], pose[3], pose[4], pose[5]);
-    const Eigen::Matrix<T, 3, 1> up_B =
-        q.conjugate() * Eigen::Matrix<T, 3, 1>(T(0), T(0), T(gravity_m_s2));
-    for (int k = 0; k < 3; ++k) {
-      r[k] = (T(f_B[k]) - bias[3 + k] - up_B[k] / q.squaredNorm()) * T(inv_sigma[k]);
-    }
-    return true;
-  }
 };
 
 // --- rest tests (sliding_window_init.cpp) ------------------------------------------------------
@@ -174,9 +137,8 @@ struct SlidingWindowEstimator::Impl {
   std::vector<std::uint64_t> prior_uids;              // the prior's states, in its order
   std::shared_ptr<ceres::CostFunction> prior_factor;  // of `prior`; reset when it changes
   // The static start's gravity measurement on the first keyframe (until it is marginalised).
-  std::optional<std::pair<std::uint64_t, sliding_window_detail::StaticGravityResidual>>
-      static_gravity;
-  std::optional<sliding_window_detail::StaticGravityResidual> pending_static_gravity;
+  std::optional<std::pair<std::uint64_t, StaticGravityResidual>> static_gravity;
+  std::optional<StaticGravityResidual> pending_static_gravity;
   std::uint64_t next_uid = 1;
   Stats stats;
   std::optional<StateEstimate::Covariance> covariance;

@@ -217,7 +217,7 @@ bool SlidingWindowEstimator::Impl::tryStaticInit(const FrameTracks& f, NavState*
   }
   const Vec3 sigma_mean =
       (a_var / std::max(1, n - 1) / n).cwiseSqrt().cwiseMax(Vec3::Constant(1e-4));
-  pending_static_gravity = StaticGravityResidual{a_mean, sigma_mean.cwiseInverse(), o.gravity_m_s2};
+  pending_static_gravity = makeStaticGravityResidual(a_mean, sigma_mean, o.gravity_m_s2);
   init_failure.clear();
   return true;
 }

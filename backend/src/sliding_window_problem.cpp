@@ -82,8 +82,7 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
       State* ref = s->still_since_uid ? stateByUid(*s->still_since_uid) : nullptr;
       if (ref != nullptr && o.standstill_pose_sigma_m > 0.0) {
         auto id2 = b.problem->AddResidualBlock(
-            own(new ceres::AutoDiffCostFunction<NoMotionResidual, 6, 7, 7>(new NoMotionResidual{
-                1.0 / o.standstill_pose_sigma_m, 1.0 / o.standstill_rotation_sigma_rad})),
+            own(createNoMotionFactor(o.standstill_pose_sigma_m, o.standstill_rotation_sigma_rad)),
             nullptr, ref->pose, s->pose);
         b.records.push_back({id2, {ref->uid, s->uid}, std::nullopt, -1, false, false});
       }
@@ -92,10 +91,8 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
   // The static start's gravity measurement (part of the start prior).
   if (sel.prior && static_gravity) {
     if (State* s0 = stateByUid(static_gravity->first)) {
-      auto id = b.problem->AddResidualBlock(
-          own(new ceres::AutoDiffCostFunction<StaticGravityResidual, 3, 7, 6>(
-              new StaticGravityResidual(static_gravity->second))),
-          nullptr, s0->pose, s0->bias);
+      auto id = b.problem->AddResidualBlock(own(createStaticGravityFactor(static_gravity->second)),
+                                            nullptr, s0->pose, s0->bias);
       b.records.push_back({id, {s0->uid}, std::nullopt, -1, false, false});
     }
   }
