@@ -79,15 +79,15 @@ std::unique_ptr<backend::Estimator> makeEstimator(const DatasetRunOptions& o, co
   }
   if (o.estimator == "sliding_window" || o.estimator == "full_batch") {
     backend::SlidingWindowOptions swo = backend::loadSlidingWindowOptions(o.estimator_config);
-    if (o.estimator == "full_batch" && !swo.full_batch) {
+    if (o.estimator == "full_batch" && !swo.window.full_batch) {
       throw Error(o.estimator_config + ": estimator 'full_batch' needs window.full_batch: true");
     }
     if (const auto& imu = ds.imuCalibration()) {
       // The recording's own IMU noise densities (imu0/sensor.yaml) replace the file's.
-      swo.imu_noise = imu->noise;
+      swo.imu.noise = imu->noise;
       spdlog::info("sliding_window: IMU noise from {}/imu0/sensor.yaml", ds.root());
     }
-    swo.compute_covariance = o.covariance;
+    swo.solver.covariance = o.covariance;
     return std::make_unique<backend::SlidingWindowEstimator>(swo, rig);
   }
   return backend::makeBookFilter(o.estimator, ConfigNode::loadFile(o.estimator_config));

@@ -35,7 +35,7 @@ EstimatorStack::EstimatorStack(const std::string& name, const calib::StereoRig& 
   if (name == "sliding_window" || name == "full_batch") {
     const std::string file = config_dir + "/estimators/" + name + ".yaml";
     const backend::SlidingWindowOptions options = backend::loadSlidingWindowOptions(file);
-    if ((name == "full_batch") != options.full_batch) {
+    if ((name == "full_batch") != options.window.full_batch) {
       throw Error(file + ": estimator '" + name +
                   "' needs window.full_batch: " + (name == "full_batch" ? "true" : "false"));
     }

@@ -21,11 +21,11 @@ SlidingWindowEstimator::Impl::State* SlidingWindowEstimator::Impl::stateByUid(
 
 ImuPreintegration SlidingWindowEstimator::Impl::preintegrate(Timestamp t0, Timestamp t1,
                                                              const ImuBias& b) const {
-  return ImuPreintegration::between(imu, t0, t1, o.imu_noise, b, pre_options);
+  return ImuPreintegration::between(imu, t0, t1, o.imu.noise, b, pre_options);
 }
 
 void SlidingWindowEstimator::Impl::attachRange(State& s, const RangeSample& r) {
-  if (r.t_ns - s.t_ns > fromSeconds(o.range_max_propagation_s)) return;
+  if (r.t_ns - s.t_ns > fromSeconds(o.ultrasonic.max_propagation_s)) return;
   RangeAttachment ra{r, std::nullopt, nullptr};
   SE3 T_W_B_t = poseFromBlock(s.pose);
   if (r.t_ns > s.t_ns) {
@@ -33,7 +33,7 @@ void SlidingWindowEstimator::Impl::attachRange(State& s, const RangeSample& r) {
     T_W_B_t =
         ra.to_range->predict(poseFromBlock(s.pose), Eigen::Map<const Vec3>(s.vel), biasOf(s)).T_W_B;
   }
-  if (isRangeOutlier(r, T_W_B_t, o.T_B_U, o.range)) {
+  if (isRangeOutlier(r, T_W_B_t, o.ultrasonic.T_B_U, o.ultrasonic)) {
     ++stats.num_range_rejected;
     return;
   }
@@ -43,8 +43,8 @@ void SlidingWindowEstimator::Impl::attachRange(State& s, const RangeSample& r) {
 std::optional<Vec3> SlidingWindowEstimator::Impl::triangulate(const State& s,
                                                               const Eigen::Vector2d& left,
                                                               const Eigen::Vector2d& right) const {
-  const auto X = triangulateStereoPoint(rig, left, right, o.min_depth_m, o.max_depth_m,
-                                        o.max_reprojection_error_px);
+  const auto X = triangulateStereoPoint(rig, left, right, o.vision.min_depth_m,
+                                        o.vision.max_depth_m, o.vision.max_reprojection_error_px);
   if (!X) return std::nullopt;
   return poseFromBlock(s.pose) * (rig.T_B_C0 * *X);
 }
@@ -83,14 +83,15 @@ void SlidingWindowEstimator::Impl::removeStateObservations(std::uint64_t uid) {
 void SlidingWindowEstimator::Impl::rememberFrame(const FrameTracks& f) {
   recent_frames.push_back(f);
   // The rest tests look back standstill_window_s, the moving start moving_window_s.
-  double keep_s = o.standstill_window_s + 1.0;
-  if (o.moving_start) keep_s = std::max(keep_s, o.moving_window_s + 0.5);
+  double keep_s = o.standstill.window_s + 1.0;
+  if (o.initialisation.moving_start)
+    keep_s = std::max(keep_s, o.initialisation.moving_window_s + 0.5);
   while (!recent_frames.empty() && recent_frames.front().t_ns < f.t_ns - fromSeconds(keep_s)) {
     recent_frames.pop_front();
   }
   // IMU samples older than the oldest state (minus a margin) are no longer needed.
   if (!states.empty()) {
-    const Timestamp keep = states.front()->t_ns - fromSeconds(o.init_window_s + 1.0);
+    const Timestamp keep = states.front()->t_ns - fromSeconds(o.initialisation.window_s + 1.0);
     auto it =
         std::find_if(imu.begin(), imu.end(), [&](const ImuSample& x) { return x.t_ns >= keep; });
     if (it != imu.begin() && it != imu.end()) imu.erase(imu.begin(), it - 1);
@@ -119,9 +120,10 @@ void SlidingWindowEstimator::Impl::decideKeyframe() {
     parallax += (px - it->second).norm();
   }
   if (common > 0) parallax /= common;
-  s.keyframe = common < o.keyframe_min_tracks || parallax > o.keyframe_min_parallax_px ||
-               toSeconds(s.t_ns - kf->t_ns) >=
-                   (s.zero_velocity ? o.standstill_keyframe_interval_s : o.keyframe_max_interval_s);
+  s.keyframe = common < o.window.keyframe_min_tracks ||
+               parallax > o.window.keyframe_min_parallax_px ||
+               toSeconds(s.t_ns - kf->t_ns) >= (s.zero_velocity ? o.standstill.keyframe_interval_s
+                                                                : o.window.keyframe_max_interval_s);
 }
 
 // One frame: the new state predicted by the IMU from the newest one, the previous newest state
@@ -153,8 +155,8 @@ void SlidingWindowEstimator::Impl::processFrame(const FrameTracks& f) {
     } else {
       // Not at rest: the moving start, if on; the failure reports both reasons.
       std::string moving_failure;
-      if (!o.moving_start || !tryMovingInit(f, &x, &b, &moving_failure)) {
-        if (o.moving_start) init_failure += "; " + moving_failure;
+      if (!o.initialisation.moving_start || !tryMovingInit(f, &x, &b, &moving_failure)) {
+        if (o.initialisation.moving_start) init_failure += "; " + moving_failure;
         rememberFrame(f);
         stats.update_ms = threadCpuMs() - t_update;
         return;
@@ -192,7 +194,7 @@ void SlidingWindowEstimator::Impl::processFrame(const FrameTracks& f) {
   if (!newest->keyframe) {
     int shared = 0;
     for (const FeatureTrack& t : f.features) shared += newest->left_px.count(t.id) > 0 ? 1 : 0;
-    if (shared < o.keyframe_min_tracks / 2) newest->keyframe = true;
+    if (shared < o.window.keyframe_min_tracks / 2) newest->keyframe = true;
   }
   // The newest state of the last update was no keyframe: remove it, its IMU span and its
   // ranges go to its predecessor.
@@ -210,7 +212,7 @@ void SlidingWindowEstimator::Impl::processFrame(const FrameTracks& f) {
     pending_ranges.pop_front();
   }
   // The rest test first: at rest it may raise the IMU densities (vibration) for this span.
-  s->zero_velocity = o.zero_velocity && detectStandstill(f, newest_bias);
+  s->zero_velocity = o.standstill.zero_velocity && detectStandstill(f, newest_bias);
   prev.to_next = preintegrate(prev.t_ns, f.t_ns, biasOf(prev));
   if (s->zero_velocity) {
     for (auto it = states.rbegin(); it != states.rend(); ++it) {
@@ -236,10 +238,10 @@ void SlidingWindowEstimator::Impl::processFrame(const FrameTracks& f) {
   t0 = threadCpuMs();
   updateCovariance(&built);
   stats.covariance_ms = threadCpuMs() - t0;
-  if (states.back()->keyframe && !o.full_batch) {
+  if (states.back()->keyframe && !o.window.full_batch) {
     int kf = 0;
     for (const auto& st : states) kf += st->keyframe ? 1 : 0;
-    if (kf > o.window_size) {
+    if (kf > o.window.size) {
       t0 = threadCpuMs();
       marginaliseOldest(&built);
       stats.marginalisation_ms = threadCpuMs() - t0;
@@ -249,8 +251,8 @@ void SlidingWindowEstimator::Impl::processFrame(const FrameTracks& f) {
   stats.num_keyframes = 0;
   for (const auto& st : states) stats.num_keyframes += st->keyframe ? 1 : 0;
   stats.update_ms = threadCpuMs() - t_update;
-  stats.gyro_noise_density = o.imu_noise.gyro_noise_density;
-  stats.accel_noise_density = o.imu_noise.accel_noise_density;
+  stats.gyro_noise_density = o.imu.noise.gyro_noise_density;
+  stats.accel_noise_density = o.imu.noise.accel_noise_density;
 }
 
 StateEstimate SlidingWindowEstimator::Impl::stateEstimate(const State& s) const {
@@ -287,12 +289,13 @@ SlidingWindowEstimator::SlidingWindowEstimator(const SlidingWindowOptions& optio
                                                const calib::StereoRig& rig)
     : impl_(std::make_unique<Impl>()) {
   const auto& o = options;
-  if (o.window_size < 2) throw Error("SlidingWindowEstimator: window_size must be >= 2");
-  if (!(o.pixel_sigma_px > 0.0) || !(o.zero_velocity_sigma_m_s > 0.0) || !(o.range.sigma_m > 0.0)) {
+  if (o.window.size < 2) throw Error("SlidingWindowEstimator: window_size must be >= 2");
+  if (!(o.vision.pixel_sigma_px > 0.0) || !(o.standstill.sigma_m_s > 0.0) ||
+      !(o.ultrasonic.sigma_m > 0.0)) {
     throw Error("SlidingWindowEstimator: pixel, zero-velocity and range sigmas must be positive");
   }
-  if (!(o.imu_noise.gyro_noise_density > 0.0 && o.imu_noise.accel_noise_density > 0.0 &&
-        o.imu_noise.gyro_random_walk > 0.0 && o.imu_noise.accel_random_walk > 0.0)) {
+  if (!(o.imu.noise.gyro_noise_density > 0.0 && o.imu.noise.accel_noise_density > 0.0 &&
+        o.imu.noise.gyro_random_walk > 0.0 && o.imu.noise.accel_random_walk > 0.0)) {
     throw Error("SlidingWindowEstimator: every IMU noise density must be positive");
   }
   impl_->o = options;
@@ -302,10 +305,10 @@ SlidingWindowEstimator::SlidingWindowEstimator(const SlidingWindowOptions& optio
     impl_->R_C_B[c] = T_B_C[c].rotationMatrix().transpose();
     impl_->t_B_C[c] = T_B_C[c].translation();
   }
-  impl_->pre_options.method = o.integration;
-  impl_->pre_options.gravity_W = gravityW(o.gravity_m_s2);
-  impl_->visual_loss.reset(makeRobustLoss(o.visual_loss, o.visual_loss_scale));
-  impl_->range_loss.reset(makeRobustLoss(o.range.loss, o.range.loss_scale));
+  impl_->pre_options.method = o.imu.integration;
+  impl_->pre_options.gravity_W = gravityW(o.imu.gravity_m_s2);
+  impl_->visual_loss.reset(makeRobustLoss(o.vision.loss, o.vision.loss_scale_sigma));
+  impl_->range_loss.reset(makeRobustLoss(o.ultrasonic.loss, o.ultrasonic.loss_scale));
 }
 
 SlidingWindowEstimator::~SlidingWindowEstimator() = default;
@@ -323,10 +326,10 @@ void SlidingWindowEstimator::addRange(const RangeSample& sample) {
   if (sample.valid && std::isfinite(sample.range_m)) {
     auto& recent = impl_->recent_ranges;
     recent.push_back(sample);
-    const Timestamp keep_ns = fromSeconds(impl_->o.standstill_window_s + 1.0);
+    const Timestamp keep_ns = fromSeconds(impl_->o.standstill.window_s + 1.0);
     while (!recent.empty() && recent.front().t_ns < sample.t_ns - keep_ns) recent.pop_front();
   }
-  if (!impl_->o.use_range) return;
+  if (!impl_->o.ultrasonic.enabled) return;
   impl_->pending_ranges.push_back(sample);
 }
 

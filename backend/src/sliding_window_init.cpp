@@ -79,13 +79,14 @@ RestCheck checkVisualRest(const FrameTracks& ref, const FrameTracks& cur,
 }  // namespace sliding_window_detail
 
 RestThresholds SlidingWindowEstimator::Impl::initThresholds() const {
-  return {"initialisation", o.init_max_mean_rate_rad_s, o.init_max_gravity_error_m_s2,
-          o.init_max_parallax_px, o.init_min_features};
+  return {"initialisation", o.initialisation.max_mean_rate_rad_s,
+          o.initialisation.max_gravity_error_m_s2, o.initialisation.max_parallax_px,
+          o.initialisation.min_features};
 }
 
 RestThresholds SlidingWindowEstimator::Impl::standstillThresholds() const {
-  return {"standstill", o.standstill_max_mean_rate_rad_s, o.standstill_max_gravity_error_m_s2,
-          o.standstill_max_parallax_px, o.standstill_min_features};
+  return {"standstill", o.standstill.max_mean_rate_rad_s, o.standstill.max_gravity_error_m_s2,
+          o.standstill.max_parallax_px, o.standstill.min_features};
 }
 
 const FrameTracks* SlidingWindowEstimator::Impl::restReference(Timestamp t_ns,
@@ -103,22 +104,23 @@ const FrameTracks* SlidingWindowEstimator::Impl::restReference(Timestamp t_ns,
 // features do not move in the image and the IMU's means show no rotation (against the current
 // gyro bias) and no acceleration.
 bool SlidingWindowEstimator::Impl::detectStandstill(const FrameTracks& f, const ImuBias& bias) {
-  const FrameTracks* ref = restReference(f.t_ns, o.standstill_window_s);
+  const FrameTracks* ref = restReference(f.t_ns, o.standstill.window_s);
   if (ref == nullptr) return false;
-  if (o.standstill_max_range_m > 0.0) {
+  if (o.standstill.max_range_m > 0.0) {
     for (const RangeSample& r : recent_ranges) {
-      if (r.t_ns >= ref->t_ns && r.t_ns <= f.t_ns && r.range_m > o.standstill_max_range_m) {
+      if (r.t_ns >= ref->t_ns && r.t_ns <= f.t_ns && r.range_m > o.standstill.max_range_m) {
         return false;  // airborne
       }
     }
   }
   const RestThresholds th = standstillThresholds();
   if (!checkVisualRest(*ref, f, th).at_rest) return false;
-  if (!checkImuRest(imu, ref->t_ns, f.t_ns, bias, o.gravity_m_s2, th).at_rest) return false;
-  raiseNoiseToVibration(ref->t_ns, f.t_ns, o.init_noise_inflation_ratio);
+  if (!checkImuRest(imu, ref->t_ns, f.t_ns, bias, o.imu.gravity_m_s2, th).at_rest) return false;
+  raiseNoiseToVibration(ref->t_ns, f.t_ns, o.initialisation.noise_inflation_ratio);
   // The span since the previous frame on its own as well (vibration can start within the window):
   // from ~10-16 samples, at twice the ratio so that white noise alone does not trigger it.
-  raiseNoiseToVibration(recent_frames.back().t_ns, f.t_ns, 2.0 * o.init_noise_inflation_ratio);
+  raiseNoiseToVibration(recent_frames.back().t_ns, f.t_ns,
+                        2.0 * o.initialisation.noise_inflation_ratio);
   return true;
 }
 
@@ -150,18 +152,18 @@ void SlidingWindowEstimator::Impl::raiseNoiseToVibration(Timestamp t0, Timestamp
   const double period_s = toSeconds(last - first) / n;
   const double g_density = std::sqrt(g_sq.maxCoeff() / (2.0 * n) * period_s);
   const double a_density = std::sqrt(a_sq.maxCoeff() / (2.0 * n) * period_s);
-  if (g_density > ratio * o.imu_noise.gyro_noise_density) {
-    o.imu_noise.gyro_noise_density = g_density;
+  if (g_density > ratio * o.imu.noise.gyro_noise_density) {
+    o.imu.noise.gyro_noise_density = g_density;
   }
-  if (a_density > ratio * o.imu_noise.accel_noise_density) {
-    o.imu_noise.accel_noise_density = a_density;
+  if (a_density > ratio * o.imu.noise.accel_noise_density) {
+    o.imu.noise.accel_noise_density = a_density;
   }
 }
 
 bool SlidingWindowEstimator::Impl::tryStaticInit(const FrameTracks& f, NavState* state,
                                                  ImuBias* bias) {
   const Timestamp t_ns = f.t_ns;
-  const Timestamp t0 = t_ns - fromSeconds(o.init_window_s);
+  const Timestamp t0 = t_ns - fromSeconds(o.initialisation.window_s);
   Timestamp first = t_ns;
   int n = 0;
   Vec3 g_mean = Vec3::Zero(), a_mean = Vec3::Zero();
@@ -174,9 +176,9 @@ bool SlidingWindowEstimator::Impl::tryStaticInit(const FrameTracks& f, NavState*
     }
   }
   const double span_s = toSeconds(t_ns - first);
-  if (n < 10 || span_s < 0.9 * o.init_window_s) {
+  if (n < 10 || span_s < 0.9 * o.initialisation.window_s) {
     init_failure = "initialisation: IMU covers " + fmt(span_s) + " s before the frame, need " +
-                   fmt(0.9 * o.init_window_s) + " s (0.9 x initialisation.window_s)";
+                   fmt(0.9 * o.initialisation.window_s) + " s (0.9 x initialisation.window_s)";
     return false;
   }
   g_mean /= n;
@@ -184,15 +186,15 @@ bool SlidingWindowEstimator::Impl::tryStaticInit(const FrameTracks& f, NavState*
   const RestThresholds th = initThresholds();
   // The biases are unknown: the mean rate is tested as it is (a gyro bias below the threshold
   // passes; the parallax test catches a slow rotation).
-  const RestCheck imu_rest = checkImuRest(imu, t0, t_ns, ImuBias{}, o.gravity_m_s2, th);
+  const RestCheck imu_rest = checkImuRest(imu, t0, t_ns, ImuBias{}, o.imu.gravity_m_s2, th);
   if (!imu_rest.at_rest) {
     init_failure = imu_rest.reason;
     return false;
   }
-  const FrameTracks* ref = restReference(t_ns, o.init_window_s);
+  const FrameTracks* ref = restReference(t_ns, o.initialisation.window_s);
   if (ref == nullptr) {
-    init_failure = "initialisation: no frame between " + fmt(0.5 * o.init_window_s) + " and " +
-                   fmt(o.init_window_s) +
+    init_failure = "initialisation: no frame between " + fmt(0.5 * o.initialisation.window_s) +
+                   " and " + fmt(o.initialisation.window_s) +
                    " s before this one (initialisation.window_s) for the parallax check";
     return false;
   }
@@ -209,7 +211,7 @@ bool SlidingWindowEstimator::Impl::tryStaticInit(const FrameTracks& f, NavState*
   state->v_W = Vec3::Zero();
   bias->gyro_rad_s = g_mean;
   bias->accel_m_s2 = Vec3::Zero();
-  raiseNoiseToVibration(t0, t_ns, o.init_noise_inflation_ratio);
+  raiseNoiseToVibration(t0, t_ns, o.initialisation.noise_inflation_ratio);
   // The mean specific force and its standard error per axis, for the static-gravity factor.
   Vec3 a_var = Vec3::Zero();
   for (const auto& s : imu) {
@@ -217,7 +219,7 @@ bool SlidingWindowEstimator::Impl::tryStaticInit(const FrameTracks& f, NavState*
   }
   const Vec3 sigma_mean =
       (a_var / std::max(1, n - 1) / n).cwiseSqrt().cwiseMax(Vec3::Constant(1e-4));
-  pending_static_gravity = makeStaticGravityResidual(a_mean, sigma_mean, o.gravity_m_s2);
+  pending_static_gravity = makeStaticGravityResidual(a_mean, sigma_mean, o.imu.gravity_m_s2);
   init_failure.clear();
   return true;
 }
@@ -230,17 +232,17 @@ bool SlidingWindowEstimator::Impl::tryStaticInit(const FrameTracks& f, NavState*
 // (init_sigma_position_m) held the ~5 mm error of 6 readings against every later range.
 void SlidingWindowEstimator::Impl::initialHeightFromRange(Timestamp t_ns, NavState* x) {
   start_height_sigma_m = 0.0;
-  if (!o.use_range) return;
+  if (!o.ultrasonic.enabled) return;
   const Mat3 R = x->T_W_B.rotationMatrix();
-  const Vec3 d = R * (o.T_B_U.quaternion() * Vec3::UnitZ());
+  const Vec3 d = R * (o.ultrasonic.T_B_U.quaternion() * Vec3::UnitZ());
   if (!(d.z() < -0.5)) return;
   std::vector<double> z;
   for (const auto& r : pending_ranges) {
-    if (r.t_ns > t_ns || r.t_ns < t_ns - fromSeconds(o.init_window_s) || !r.valid ||
-        r.range_m < o.range.min_range_m || r.range_m > o.range.max_range_m) {
+    if (r.t_ns > t_ns || r.t_ns < t_ns - fromSeconds(o.initialisation.window_s) || !r.valid ||
+        r.range_m < o.ultrasonic.min_range_m || r.range_m > o.ultrasonic.max_range_m) {
       continue;
     }
-    z.push_back(-r.range_m * d.z() - (R * o.T_B_U.translation()).z() +
+    z.push_back(-r.range_m * d.z() - (R * o.ultrasonic.T_B_U.translation()).z() +
                 x->v_W.z() * toSeconds(t_ns - r.t_ns));
   }
   if (z.empty()) return;
@@ -254,7 +256,7 @@ void SlidingWindowEstimator::Impl::initialHeightFromRange(Timestamp t_ns, NavSta
   // Standard error of a median of Gaussian readings: sqrt(pi / 2) sigma / sqrt(n) (the beam's
   // tilt factor -d_z is ~1 at a start).
   start_height_sigma_m =
-      std::sqrt(0.5 * M_PI) * o.range.sigma_m / std::sqrt(static_cast<double>(n));
+      std::sqrt(0.5 * M_PI) * o.ultrasonic.sigma_m / std::sqrt(static_cast<double>(n));
 }
 
 // The moving start (VINS-Mono §V with stereo, visual_inertial_alignment.hpp) over the frames of
@@ -264,16 +266,17 @@ void SlidingWindowEstimator::Impl::initialHeightFromRange(Timestamp t_ns, NavSta
 // seen, as at the static start.
 bool SlidingWindowEstimator::Impl::tryMovingInit(const FrameTracks& f, NavState* x, ImuBias* b,
                                                  std::string* reason) {
-  const Timestamp from = f.t_ns - fromSeconds(o.moving_window_s);
+  const Timestamp from = f.t_ns - fromSeconds(o.initialisation.moving_window_s);
   std::vector<FrameTracks> span;
   for (const auto& r : recent_frames) {
     if (r.t_ns >= from && r.t_ns < f.t_ns) span.push_back(r);
   }
   span.push_back(f);
   const double covered_s = toSeconds(f.t_ns - span.front().t_ns);
-  if (covered_s < 0.9 * o.moving_window_s) {
+  if (covered_s < 0.9 * o.initialisation.moving_window_s) {
     *reason = "initialisation: moving start: frames cover " + fmt(covered_s) + " s, need " +
-              fmt(0.9 * o.moving_window_s) + " s (0.9 x initialisation.moving_window_s)";
+              fmt(0.9 * o.initialisation.moving_window_s) +
+              " s (0.9 x initialisation.moving_window_s)";
     return false;
   }
   const VisualInertialAlignmentOptions ao = movingStartAlignmentOptions(o);
@@ -304,10 +307,14 @@ bool SlidingWindowEstimator::Impl::tryMovingInit(const FrameTracks& f, NavState*
 
 Eigen::VectorXd SlidingWindowEstimator::Impl::startSigmas(bool moving) const {
   Eigen::VectorXd sigma(kStateTangentSize);
-  const double rp = moving ? o.moving_sigma_roll_pitch_rad : o.init_sigma_roll_pitch_rad;
-  const double v = moving ? o.moving_sigma_velocity_m_s : o.init_sigma_velocity_m_s;
-  sigma << Vec3::Constant(o.init_sigma_position_m), rp, rp, o.init_sigma_yaw_rad, Vec3::Constant(v),
-      Vec3::Constant(o.init_sigma_gyro_bias_rad_s), Vec3::Constant(o.init_sigma_accel_bias_m_s2);
+  const double rp =
+      moving ? o.initialisation.moving_sigma_roll_pitch_rad : o.initialisation.sigma_roll_pitch_rad;
+  const double v =
+      moving ? o.initialisation.moving_sigma_velocity_m_s : o.initialisation.sigma_velocity_m_s;
+  sigma << Vec3::Constant(o.initialisation.sigma_position_m), rp, rp,
+      o.initialisation.sigma_yaw_rad, Vec3::Constant(v),
+      Vec3::Constant(o.initialisation.sigma_gyro_bias_rad_s),
+      Vec3::Constant(o.initialisation.sigma_accel_bias_m_s2);
   // Static start: roll/pitch come from the mean specific force the static-gravity factor already
   // holds; a roll/pitch prior about them counted that data twice (tilt sigma 8.8 mrad at the first
   // frame where the accelerometer-bias sigma leaves 0.1 / 9.81 = 10.2 mrad). No prior on them.

@@ -61,7 +61,7 @@ void SlidingWindowEstimator::Impl::marginaliseOldest(Built* b) {
 
   // The linearisation point of each state: the previous prior's, or the current estimate.
   std::map<std::uint64_t, StateValues> old_lin;
-  if (prior && o.first_estimate_jacobians) {
+  if (prior && o.window.first_estimate_jacobians) {
     for (size_t i = 0; i < prior_uids.size(); ++i) old_lin[prior_uids[i]] = prior->x_lin[i];
   }
   std::vector<StateValues> current, lin;
@@ -152,7 +152,7 @@ InformationSystem SlidingWindowEstimator::Impl::reducedStateInformation(const Bu
   // Reprojections: the pure residual with each state's rotation computed once (the factors
   // evaluated through Ceres cost ~2x as much per block).
   const std::vector<WindowPose> poses = windowPoses();
-  const Eigen::Matrix2d S = reprojectionSqrtInformation(o.pixel_sigma_px);
+  const Eigen::Matrix2d S = reprojectionSqrtInformation(o.vision.pixel_sigma_px);
   PointBlockAccumulator point;
   std::optional<std::uint64_t> current_landmark;
   const auto flushPoint = [&]() {
@@ -226,7 +226,7 @@ InformationSystem SlidingWindowEstimator::Impl::reducedStateInformation(const Bu
 // test, at a fraction of the cost). Cholesky; the pivoted LDLT if that fails.
 void SlidingWindowEstimator::Impl::updateCovariance(Built* b) {
   covariance.reset();
-  if (!o.compute_covariance || states.empty()) return;
+  if (!o.solver.covariance || states.empty()) return;
   const int n = kStateTangentSize * static_cast<int>(states.size());
   const InformationSystem S = reducedStateInformation(*b);
   Eigen::MatrixXd E = Eigen::MatrixXd::Zero(n, kStateTangentSize);

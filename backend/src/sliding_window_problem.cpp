@@ -52,20 +52,21 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
                                           a.vel, a.bias, c.pose, c.vel);
     b.records.push_back({id, {a.uid, c.uid}, std::nullopt, -1, false, false});
     auto id2 = b.problem->AddResidualBlock(
-        own(BiasRandomWalkFactor::Create(o.imu_noise, toSeconds(c.t_ns - a.t_ns))), nullptr, a.bias,
+        own(BiasRandomWalkFactor::Create(o.imu.noise, toSeconds(c.t_ns - a.t_ns))), nullptr, a.bias,
         c.bias);
     b.records.push_back({id2, {a.uid, c.uid}, std::nullopt, -1, false, false});
   }
   // Ranges and zero velocity.
   stats.num_range_factors = 0;
   for (auto& s : states) {
-    if (sel.range && o.use_range) {
+    if (sel.range && o.ultrasonic.enabled) {
       for (auto& ra : s->ranges) {
         if (!ra.factor) {
-          ra.factor.reset(ra.to_range
-                              ? static_cast<ceres::CostFunction*>(PropagatedRangeFactor::Create(
-                                    ra.sample, 1.0 / o.range.sigma_m, o.T_B_U, *ra.to_range))
-                              : RangeFactor::Create(ra.sample, 1.0 / o.range.sigma_m, o.T_B_U));
+          ra.factor.reset(
+              ra.to_range
+                  ? static_cast<ceres::CostFunction*>(PropagatedRangeFactor::Create(
+                        ra.sample, 1.0 / o.ultrasonic.sigma_m, o.ultrasonic.T_B_U, *ra.to_range))
+                  : RangeFactor::Create(ra.sample, 1.0 / o.ultrasonic.sigma_m, o.ultrasonic.T_B_U));
         }
         const ceres::ResidualBlockId id =
             ra.to_range ? b.problem->AddResidualBlock(ra.factor.get(), range_loss.get(), s->pose,
@@ -75,14 +76,14 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
         ++stats.num_range_factors;
       }
     }
-    if (sel.zero_velocity && o.zero_velocity && s->zero_velocity) {
-      auto id = b.problem->AddResidualBlock(
-          own(ZeroVelocityFactor::Create(o.zero_velocity_sigma_m_s)), nullptr, s->vel);
+    if (sel.zero_velocity && o.standstill.zero_velocity && s->zero_velocity) {
+      auto id = b.problem->AddResidualBlock(own(ZeroVelocityFactor::Create(o.standstill.sigma_m_s)),
+                                            nullptr, s->vel);
       b.records.push_back({id, {s->uid}, std::nullopt, -1, false, false});
       State* ref = s->still_since_uid ? stateByUid(*s->still_since_uid) : nullptr;
-      if (ref != nullptr && o.standstill_pose_sigma_m > 0.0) {
+      if (ref != nullptr && o.standstill.pose_sigma_m > 0.0) {
         auto id2 = b.problem->AddResidualBlock(
-            own(createNoMotionFactor(o.standstill_pose_sigma_m, o.standstill_rotation_sigma_rad)),
+            own(createNoMotionFactor(o.standstill.pose_sigma_m, o.standstill.rotation_sigma_rad)),
             nullptr, ref->pose, s->pose);
         b.records.push_back({id2, {ref->uid, s->uid}, std::nullopt, -1, false, false});
       }
@@ -119,13 +120,14 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
   for (const auto& [lid, l] : landmarks) {
     if (constrained(l)) candidates.emplace_back(-static_cast<int>(l.obs.size()), lid);
   }
-  if (o.max_landmarks > 0 && static_cast<int>(candidates.size()) > o.max_landmarks) {
-    std::nth_element(candidates.begin(), candidates.begin() + o.max_landmarks, candidates.end());
-    candidates.resize(o.max_landmarks);
+  if (o.window.max_landmarks > 0 && static_cast<int>(candidates.size()) > o.window.max_landmarks) {
+    std::nth_element(candidates.begin(), candidates.begin() + o.window.max_landmarks,
+                     candidates.end());
+    candidates.resize(o.window.max_landmarks);
   }
   std::sort(candidates.begin(), candidates.end(),
             [](const auto& a, const auto& c) { return a.second < c.second; });
-  const Eigen::Matrix2d S = reprojectionSqrtInformation(o.pixel_sigma_px);
+  const Eigen::Matrix2d S = reprojectionSqrtInformation(o.vision.pixel_sigma_px);
   const SE3 T_B_C[2] = {rig.T_B_C0, rig.T_B_C1()};
   const std::vector<WindowPose> poses = windowPoses();
   stats.num_reprojection_residuals = 0;
@@ -141,7 +143,7 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
       for (int cam = 0; cam < 2; ++cam) {
         const auto& px = cam == 0 ? ob.left : ob.right;
         // In front of the camera by half the smallest triangulated depth.
-        if (!px || !((R_C_B[cam] * (p_B - t_B_C[cam])).z() > o.min_depth_m * 0.5)) continue;
+        if (!px || !((R_C_B[cam] * (p_B - t_B_C[cam])).z() > o.vision.min_depth_m * 0.5)) continue;
         if (block == nullptr) {
           b.points.push_back({l.p_W[0], l.p_W[1], l.p_W[2]});
           block = b.points.back().data();
@@ -165,7 +167,7 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
 }
 
 void SlidingWindowEstimator::Impl::configureSolver(ceres::Solver::Options* so, const Built& b) {
-  switch (o.solver) {
+  switch (o.solver.linear_solver) {
     case SchurSolver::kDenseSchur:
       so->linear_solver_type = ceres::DENSE_SCHUR;
       break;
@@ -177,10 +179,10 @@ void SlidingWindowEstimator::Impl::configureSolver(ceres::Solver::Options* so, c
       so->preconditioner_type = ceres::SCHUR_JACOBI;
       break;
   }
-  so->max_num_iterations = o.max_iterations;
+  so->max_num_iterations = o.solver.max_iterations;
   // Ceres' budget is wall-clock time: hit, it ends the solve after however many iterations the
   // machine's load allowed, so only a set budget is passed (0: Ceres' default, 1e9 s).
-  if (o.max_solver_time_s > 0.0) so->max_solver_time_in_seconds = o.max_solver_time_s;
+  if (o.solver.max_time_s > 0.0) so->max_solver_time_in_seconds = o.solver.max_time_s;
   so->num_threads = 1;
   // No Jacobi column scaling: Ceres' LM already damps with diag(J^T J), which makes the step
   // independent of the column scales, so the scaling changed no figure and cost 4 % of the
@@ -226,7 +228,7 @@ class StopWhenCostStalls final : public ceres::IterationCallback {
 void SlidingWindowEstimator::Impl::solve(Built* b) {
   ceres::Solver::Options so;
   configureSolver(&so, *b);
-  StopWhenCostStalls stop(o.function_tolerance);
+  StopWhenCostStalls stop(o.solver.function_tolerance);
   so.callbacks.push_back(&stop);
   ceres::Solver::Summary summary;
   ceres::Solve(so, b->problem.get(), &summary);
@@ -284,7 +286,7 @@ void SlidingWindowEstimator::Impl::removeOutliers(Built* b) {
   for (auto& r : b->records) {
     if (!r.landmark || r.removed) continue;
     Eigen::Vector2d res;
-    if (reprojection(r, poses, &res) && res.norm() <= o.max_reprojection_error_px) {
+    if (reprojection(r, poses, &res) && res.norm() <= o.vision.max_reprojection_error_px) {
       ++remaining[*r.landmark];
       continue;
     }

@@ -78,12 +78,12 @@ void runUpdates(benchmark::State& state, bool covariance, SchurSolver solver,
   const auto& events = recordings.at(features);
   SlidingWindowOptions o =
       loadSlidingWindowOptions(sourcePath("config/estimators/sliding_window.yaml"));
-  o.window_size = keyframes;
-  o.keyframe_min_parallax_px = 0.0;  // every frame a keyframe: each update marginalises
-  o.compute_covariance = covariance;
-  o.max_landmarks = features;
-  o.solver = solver;
-  if (max_iterations > 0) o.max_iterations = max_iterations;
+  o.window.size = keyframes;
+  o.window.keyframe_min_parallax_px = 0.0;  // every frame a keyframe: each update marginalises
+  o.solver.covariance = covariance;
+  o.window.max_landmarks = features;
+  o.solver.linear_solver = solver;
+  if (max_iterations > 0) o.solver.max_iterations = max_iterations;
   SlidingWindowEstimator est(o,
                              calib::loadStereoRig(sourcePath("config/rigs/book_uEye_stereo.yaml")));
   size_t i = 0;

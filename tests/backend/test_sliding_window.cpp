@@ -103,7 +103,7 @@ RunResult runSim(const SimSetup& setup, const std::vector<StampedPose>& poses,
     const ImuBias b{dr_start->bias_gyro_rad_s, dr_start->bias_accel_m_s2};
     if (e.t_ns > dr_start->t_ns) {
       const auto pre =
-          ImuPreintegration::between(feeder.imu, dr_start->t_ns, e.t_ns, options.imu_noise, b);
+          ImuPreintegration::between(feeder.imu, dr_start->t_ns, e.t_ns, options.imu.noise, b);
       const NavState x = pre.predict(dr_start->T_W_B, dr_start->v_W_m_s, b);
       const Vec3 dr_err = T_est0->quaternion() *
                           ((T_est0->inverse() * x.T_W_B).translation() - T_rel_true.translation());
@@ -142,23 +142,23 @@ TEST(SlidingWindowOptions, ShippedFullBatchDiffersFromTheWindowInTheBatchKeysOnl
       loadSlidingWindowOptions(sourcePath("config/estimators/sliding_window.yaml"));
   const SlidingWindowOptions b =
       loadSlidingWindowOptions(sourcePath("config/estimators/full_batch.yaml"));
-  EXPECT_FALSE(w.full_batch);
-  EXPECT_TRUE(b.full_batch);
-  EXPECT_EQ(b.max_landmarks, 0);
-  EXPECT_EQ(b.max_iterations, 10);
-  EXPECT_DOUBLE_EQ(b.function_tolerance, 1e-6);
-  EXPECT_DOUBLE_EQ(b.max_solver_time_s, 0.0);  // no wall-clock budget: deterministic
+  EXPECT_FALSE(w.window.full_batch);
+  EXPECT_TRUE(b.window.full_batch);
+  EXPECT_EQ(b.window.max_landmarks, 0);
+  EXPECT_EQ(b.solver.max_iterations, 10);
+  EXPECT_DOUBLE_EQ(b.solver.function_tolerance, 1e-6);
+  EXPECT_DOUBLE_EQ(b.solver.max_time_s, 0.0);  // no wall-clock budget: deterministic
   SlidingWindowOptions patched = w;
-  patched.full_batch = b.full_batch;
-  patched.max_landmarks = b.max_landmarks;
-  patched.max_iterations = b.max_iterations;
-  patched.function_tolerance = b.function_tolerance;
+  patched.window.full_batch = b.window.full_batch;
+  patched.window.max_landmarks = b.window.max_landmarks;
+  patched.solver.max_iterations = b.solver.max_iterations;
+  patched.solver.function_tolerance = b.solver.function_tolerance;
   EXPECT_EQ(patched.describe(), b.describe());
 }
 
 TEST(SlidingWindowOptions, ShippedFileLoadsAndIsStrict) {
   const auto o = shippedOptions();
-  EXPECT_EQ(o.window_size, 10);
+  EXPECT_EQ(o.window.size, 10);
   EXPECT_FALSE(o.describe().empty());
   const std::string text = test::readFile(sourcePath("config/estimators/sliding_window.yaml"));
   // A misspelt key and a missing key both fail, naming the key.
@@ -171,6 +171,92 @@ TEST(SlidingWindowOptions, ShippedFileLoadsAndIsStrict) {
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("max_iteratoins"), std::string::npos) << e.what();
   }
+}
+
+// One truth for the options: SlidingWindowOptions{} is the shipped estimator, field by field (a
+// field added to the struct but not here fails the size check below).
+TEST(SlidingWindowOptions, DefaultsInCodeEqualTheShippedFile) {
+  const SlidingWindowOptions f = shippedOptions();
+  const SlidingWindowOptions d;
+#define QV_EQ(field) EXPECT_EQ(d.field, f.field) << #field
+#define QV_NEAR(field) EXPECT_DOUBLE_EQ(d.field, f.field) << #field
+  QV_EQ(window.size);
+  QV_NEAR(window.keyframe_min_parallax_px);
+  QV_EQ(window.keyframe_min_tracks);
+  QV_NEAR(window.keyframe_max_interval_s);
+  QV_EQ(window.max_landmarks);
+  QV_EQ(window.full_batch);
+  QV_EQ(window.first_estimate_jacobians);
+  QV_NEAR(imu.noise.gyro_noise_density);
+  QV_NEAR(imu.noise.gyro_random_walk);
+  QV_NEAR(imu.noise.accel_noise_density);
+  QV_NEAR(imu.noise.accel_random_walk);
+  QV_NEAR(imu.gravity_m_s2);
+  QV_EQ(imu.integration);
+  QV_NEAR(vision.pixel_sigma_px);
+  QV_EQ(vision.loss);
+  QV_NEAR(vision.loss_scale_sigma);
+  QV_NEAR(vision.min_depth_m);
+  QV_NEAR(vision.max_depth_m);
+  QV_NEAR(vision.max_reprojection_error_px);
+  QV_EQ(ultrasonic.enabled);
+  QV_NEAR(ultrasonic.sigma_m);
+  QV_EQ(ultrasonic.loss);
+  QV_NEAR(ultrasonic.loss_scale);
+  QV_NEAR(ultrasonic.min_range_m);
+  QV_NEAR(ultrasonic.max_range_m);
+  QV_NEAR(ultrasonic.max_tilt_rad);
+  QV_NEAR(ultrasonic.gate_chi2);
+  QV_NEAR(ultrasonic.max_propagation_s);
+  EXPECT_LT((d.ultrasonic.T_B_U.matrix() - f.ultrasonic.T_B_U.matrix()).norm(), 1e-12);
+  QV_EQ(standstill.zero_velocity);
+  QV_NEAR(standstill.sigma_m_s);
+  QV_NEAR(standstill.window_s);
+  QV_NEAR(standstill.max_parallax_px);
+  QV_NEAR(standstill.max_mean_rate_rad_s);
+  QV_NEAR(standstill.max_gravity_error_m_s2);
+  QV_EQ(standstill.min_features);
+  QV_NEAR(standstill.max_range_m);
+  QV_NEAR(standstill.keyframe_interval_s);
+  QV_NEAR(standstill.pose_sigma_m);
+  QV_NEAR(standstill.rotation_sigma_rad);
+  QV_NEAR(initialisation.window_s);
+  QV_NEAR(initialisation.max_mean_rate_rad_s);
+  QV_NEAR(initialisation.max_gravity_error_m_s2);
+  QV_NEAR(initialisation.max_parallax_px);
+  QV_EQ(initialisation.min_features);
+  QV_NEAR(initialisation.noise_inflation_ratio);
+  QV_NEAR(initialisation.sigma_position_m);
+  QV_NEAR(initialisation.sigma_yaw_rad);
+  QV_NEAR(initialisation.sigma_roll_pitch_rad);
+  QV_NEAR(initialisation.sigma_velocity_m_s);
+  QV_NEAR(initialisation.sigma_gyro_bias_rad_s);
+  QV_NEAR(initialisation.sigma_accel_bias_m_s2);
+  QV_EQ(initialisation.moving_start);
+  QV_NEAR(initialisation.moving_window_s);
+  QV_EQ(initialisation.moving_min_frames);
+  QV_EQ(initialisation.moving_min_features);
+  QV_EQ(initialisation.moving_min_inliers);
+  QV_NEAR(initialisation.moving_ransac_threshold_m);
+  QV_NEAR(initialisation.moving_max_gravity_error_m_s2);
+  QV_NEAR(initialisation.moving_sigma_velocity_m_s);
+  QV_NEAR(initialisation.moving_sigma_roll_pitch_rad);
+  QV_EQ(solver.linear_solver);
+  QV_EQ(solver.max_iterations);
+  QV_NEAR(solver.function_tolerance);
+  QV_NEAR(solver.max_time_s);
+  QV_EQ(solver.covariance);
+#undef QV_EQ
+#undef QV_NEAR
+  // Every field is compared above: the sections' sizes are those of the fields listed (a new
+  // field changes a size and fails here until it is added to the comparison).
+  EXPECT_EQ(sizeof(SlidingWindowOptions::Window), 40u);
+  EXPECT_EQ(sizeof(SlidingWindowOptions::Imu), 48u);
+  EXPECT_EQ(sizeof(SlidingWindowOptions::Vision), 48u);
+  EXPECT_EQ(sizeof(SlidingWindowOptions::Standstill), 88u);
+  EXPECT_EQ(sizeof(SlidingWindowOptions::Initialisation), 160u);
+  EXPECT_EQ(sizeof(SlidingWindowOptions::Solver), 32u);
+  EXPECT_EQ(d.describe(), f.describe());
 }
 
 // A frame with the same 30 features at rest, or shifted by shift_px.
@@ -260,8 +346,8 @@ TEST(SlidingWindow, DriftsLittleAtASimulatedStandstill) {
   const SimSetup setup = makeSimSetup();
   const auto poses = makeTrajectory(1e9, 60.0, 0.0);  // never moves
   SlidingWindowOptions o = shippedOptions();
-  o.compute_covariance = false;    // speed; not needed here
-  o.standstill_max_range_m = 0.0;  // the rig is held still 1 m above the floor: no airborne gate
+  o.solver.covariance = false;     // speed; not needed here
+  o.standstill.max_range_m = 0.0;  // the rig is held still 1 m above the floor: no airborne gate
   const RunResult r = runSim(setup, poses, o, 12, 100);
   print("simulated standstill 60 s", r);
   ASSERT_TRUE(r.initialised) << r.init_failure;
@@ -287,8 +373,8 @@ TEST(SlidingWindow, WindowHessianHasTheGaugeNullSpace) {
   fo.max_features = 60;
   sim::FeatureCamera camera(setup.scene, setup.rig, fo, 113);
   SlidingWindowOptions o = shippedOptions();
-  o.compute_covariance = false;
-  o.zero_velocity = false;
+  o.solver.covariance = false;
+  o.standstill.zero_velocity = false;
   SlidingWindowEstimator est(o, setup.rig);
   Feeder feeder(&est, &camera);
   while (!replay.done()) replay.step(&feeder);
@@ -327,7 +413,7 @@ TEST(SlidingWindow, CovarianceIsTheNewestBlockOfTheInverseWindowHessian) {
   fo.max_features = 60;
   sim::FeatureCamera camera(setup.scene, setup.rig, fo, 114);
   SlidingWindowOptions o = shippedOptions();
-  o.window_size = 100;  // nothing marginalised: the window Hessian is the problem's
+  o.window.size = 100;  // nothing marginalised: the window Hessian is the problem's
   SlidingWindowEstimator est(o, setup.rig);
   Feeder feeder(&est, &camera);
   while (!replay.done()) replay.step(&feeder);
@@ -356,12 +442,12 @@ TEST(SlidingWindow, AirborneGateKeepsAHoveringRigOutOfStandstill) {
   const SimSetup setup = makeSimSetup();
   const auto poses = makeTrajectory(1e9, 8.0, 0.0);
   SlidingWindowOptions o = shippedOptions();
-  o.compute_covariance = false;
-  ASSERT_GT(o.standstill_max_range_m, 0.0);
+  o.solver.covariance = false;
+  ASSERT_GT(o.standstill.max_range_m, 0.0);
   const RunResult gated = runSim(setup, poses, o, 12, 100);
   ASSERT_TRUE(gated.initialised) << gated.init_failure;
   EXPECT_EQ(gated.standstill_frames, 0);
-  o.standstill_max_range_m = 0.0;
+  o.standstill.max_range_m = 0.0;
   const RunResult open = runSim(setup, poses, o, 12, 100);
   EXPECT_GT(open.standstill_frames, open.frames / 2);  // the gate is what stopped it
 }
@@ -480,7 +566,7 @@ MovingStartRun runMovingStart(const SimSetup& setup, const SlidingWindowOptions&
 TEST(SlidingWindow, MovingStartInitialisesAndTracks) {
   const SimSetup setup = makeSimSetup();
   const SlidingWindowOptions o = shippedOptions();
-  ASSERT_TRUE(o.moving_start);
+  ASSERT_TRUE(o.initialisation.moving_start);
   MovingStartErr at_init, after;
   double init_s = 0.0;
   for (std::uint64_t seed : {21, 22, 23}) {
@@ -503,7 +589,7 @@ TEST(SlidingWindow, MovingStartInitialisesAndTracks) {
       "roll/pitch %.3f deg, yaw %.3f deg, velocity %.4f m/s\n",
       init_s, at_init.pos_m, at_init.roll_pitch_deg, at_init.yaw_deg, at_init.vel_m_s, after.pos_m,
       after.roll_pitch_deg, after.yaw_deg, after.vel_m_s);
-  EXPECT_LT(init_s, o.moving_window_s + 0.2);
+  EXPECT_LT(init_s, o.initialisation.moving_window_s + 0.2);
   EXPECT_LT(at_init.pos_m, 0.05);
   EXPECT_LT(at_init.roll_pitch_deg, 0.6);
   EXPECT_LT(at_init.yaw_deg, 0.5);
@@ -540,8 +626,8 @@ TEST(SlidingWindow, EurocMicroStandstill) {
   const calib::StereoRig rig = test::eurocRig(ds);
   SlidingWindowOptions o = shippedOptions();
   ASSERT_TRUE(ds.imuCalibration().has_value());
-  o.imu_noise = ds.imuCalibration()->noise;
-  o.use_range = ds.hasRange();
+  o.imu.noise = ds.imuCalibration()->noise;
+  o.ultrasonic.enabled = ds.hasRange();
   // The MAV stands with its rotors spinning: the gyro shows 0.02-0.11 rad/s of vibration (std
   // over 0.3 s); the shipped rest tests look at means and the parallax, not at deviations.
   frontend::StereoFrontend fe(rig, frontend::FrontendOptions{});

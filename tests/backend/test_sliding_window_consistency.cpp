@@ -67,9 +67,9 @@ FlightErrors fly(const SimSetup& setup, const std::vector<StampedPose>& poses,
       const double a = n01(rng), b = n01(rng), c = n01(rng);  // fixed evaluation order
       return Vec3(sigma * a, sigma * b, sigma * c);
     };
-    sensors.imu.initial_bias_accel_m_s2 = draw3(o.init_sigma_accel_bias_m_s2);
-    const Vec3 dp = draw3(o.init_sigma_position_m);
-    const Quat dyaw(rotationFromRollPitchYaw(0.0, 0.0, o.init_sigma_yaw_rad * n01(rng)));
+    sensors.imu.initial_bias_accel_m_s2 = draw3(o.initialisation.sigma_accel_bias_m_s2);
+    const Vec3 dp = draw3(o.initialisation.sigma_position_m);
+    const Quat dyaw(rotationFromRollPitchYaw(0.0, 0.0, o.initialisation.sigma_yaw_rad * n01(rng)));
     const SE3& T0 = poses.front().T_W_B;  // at rest until the static start
     gauge = SE3(dyaw * T0.quaternion(), T0.translation() + dp);
   }
@@ -104,7 +104,7 @@ FlightErrors fly(const SimSetup& setup, const std::vector<StampedPose>& poses,
       T_align = yawPosition(e.T_W_B) * yawPosition(truth.T_W_B).inverse();
       // With ranges the height above the floor is measured, not a gauge: z stays the truth's (the
       // start's height error counts, and a correction of it by later ranges is no error).
-      if (o.use_range) {
+      if (o.ultrasonic.enabled) {
         Vec3 t = T_align->translation();
         t.z() = 0.0;
         T_align = SE3(T_align->quaternion(), t);
@@ -206,12 +206,12 @@ TEST(SlidingWindowConsistency, WindowComesWithinTwentyPercentOfTheFullBatch) {
   const auto poses = makeTrajectory(1.0, 10.0, 1.0);
   const SlidingWindowOptions window = shippedOptions();
   SlidingWindowOptions batch = window;
-  batch.full_batch = true;
-  batch.max_landmarks = 0;  // every landmark of the run: the best the data allow
-  batch.compute_covariance = false;
+  batch.window.full_batch = true;
+  batch.window.max_landmarks = 0;  // every landmark of the run: the best the data allow
+  batch.solver.covariance = false;
   SlidingWindowOptions no_range = window;
-  no_range.use_range = false;
-  no_range.compute_covariance = false;
+  no_range.ultrasonic.enabled = false;
+  no_range.solver.covariance = false;
   double ate_w = 0, ate_b = 0, z_w = 0, z_nr = 0;
   for (std::uint64_t seed : {21, 22, 23}) {
     const FlightErrors w = fly(setup, poses, window, seed, 100);

@@ -114,8 +114,8 @@ TEST(SlidingWindowDeterminism, SameEstimatesOnTwoThreadsAtOnce) {
 // Ceres' time budget is wall-clock: an update that hits it stops after fewer iterations on a
 // loaded machine. The shipped file sets none (max_iterations bounds the work).
 TEST(SlidingWindowDeterminism, ShippedSolverHasNoWallClockBudget) {
-  EXPECT_EQ(shippedOptions().max_solver_time_s, 0.0);
-  EXPECT_EQ(SlidingWindowOptions{}.max_solver_time_s, 0.0);
+  EXPECT_EQ(shippedOptions().solver.max_time_s, 0.0);
+  EXPECT_EQ(SlidingWindowOptions{}.solver.max_time_s, 0.0);
 }
 
 }  // namespace

@@ -129,7 +129,7 @@ TEST(VisualInertialAlignment, NoiseFreeMotionGivesGravityVelocityAndGyroBias) {
   EXPECT_LT(e.max_velocity_m_s, 1e-4);
   EXPECT_LT(e.gyro_bias_rad_s, 2e-5);
   EXPECT_LT(e.max_position_m, 1e-6);
-  EXPECT_NEAR(r.gravity_norm_before_refinement_m_s2, w.gravity_m_s2, 1e-3);
+  EXPECT_NEAR(r.gravity_norm_before_refinement_m_s2, w.imu.gravity_m_s2, 1e-3);
   // W: yaw 0 and origin at the first frame.
   EXPECT_LT(std::abs(rollPitchYawFromRotation(r.frames.front().T_W_B.rotationMatrix()).z()), 1e-9);
   EXPECT_LT(r.frames.front().T_W_B.translation().norm(), 1e-12);
@@ -181,14 +181,14 @@ TEST(VisualInertialAlignment, ShippedSensorNoise) {
   // pixel noise, 150 features per frame at ~5 m (the room's far wall).
   const SlidingWindowOptions w = shippedOptions();
   const VisualInertialAlignmentOptions o = movingStartAlignmentOptions(w);
-  const Errors worst = worstOfTen(o, w.moving_window_s, 150, true);
+  const Errors worst = worstOfTen(o, w.initialisation.moving_window_s, 150, true);
   // Measured (1.5 s span): 0.33 deg, 4.9 cm/s, 1.6e-3 rad/s.
   EXPECT_LT(worst.gravity_deg, 0.5);
   EXPECT_LT(worst.max_velocity_m_s, 0.07);
   EXPECT_LT(worst.gyro_bias_rad_s, 2.5e-3);
   // How the span and the number of features matter (reported; 1.0 s: 0.65 deg, 6.8 cm/s).
   for (double span : {1.0, 2.0}) worstOfTen(o, span, 150, false);
-  worstOfTen(o, w.moving_window_s, 300, false);
+  worstOfTen(o, w.initialisation.moving_window_s, 300, false);
 }
 
 TEST(VisualInertialAlignment, IsDeterministic) {

@@ -10,6 +10,7 @@
 // time). Reading: estimate() is the newest window state propagated by the IMU to the latest IMU
 // sample; frameEstimate() the newest window state itself, with the covariance of pose, velocity
 // and biases from the window; propagatedEstimate(t_ns) propagates to any covered time.
+#include <cmath>
 #include <cstdint>
 #include <deque>
 #include <map>
@@ -29,100 +30,135 @@ namespace quadvio::backend {
 
 enum class SchurSolver { kDenseSchur, kSparseSchur, kIterativeSchur };
 
+/// The window's options, one struct per section of the `sliding_window:` mapping of
+/// config/estimators/sliding_window.yaml. The defaults are the shipped file's (a test loads the
+/// file and compares): options built in code give the shipped estimator.
 struct SlidingWindowOptions {
-  // Window.
-  int window_size = 10;  ///< keyframes kept (plus the newest frame when it is no keyframe)
-  double keyframe_min_parallax_px = 10.0;  ///< mean left-pixel motion since the last keyframe
-  int keyframe_min_tracks = 40;            ///< fewer features shared with the last keyframe
-  double keyframe_max_interval_s = 1.0;    ///< keyframe at least this often
-  /// Landmarks in the problem at most (those seen by the most states first; 0: no limit). Only
-  /// landmarks seen by two states or more enter: one state's stereo pair alone fixes the point
-  /// but adds no information on any state.
-  int max_landmarks = 0;
-  /// Full batch: nothing is marginalised, every keyframe stays (the accuracy reference, issue 6).
-  bool full_batch = false;
-  /// First-estimate Jacobians for the marginalisation: a state already in the prior keeps its
-  /// first linearisation point when the next prior is built (docs/backend.md).
-  bool first_estimate_jacobians = true;
-  // IMU.
-  ImuNoiseParams imu_noise;  ///< continuous-time densities (docs/conventions.md)
-  double gravity_m_s2 = kGravity_m_s2;
-  ImuIntegrationMethod integration = ImuIntegrationMethod::kMidpoint;
-  // Vision.
-  double pixel_sigma_px = 0.5;
-  RobustLoss visual_loss = RobustLoss::kHuber;
-  double visual_loss_scale = 2.0;  ///< in standard deviations
-  double min_depth_m = 0.2;        ///< triangulated landmarks closer than this are rejected
-  double max_depth_m = 30.0;
-  double max_reprojection_error_px = 3.0;  ///< observations beyond are removed after a solve
-  // Ultrasonic.
-  bool use_range = true;
-  RangeFactorOptions range;
-  SE3 T_B_U;  ///< sensor mounting; beam along +z_U
-  /// A reading is tied to the state before it through the IMU only over this span at most (the
-  /// IMU's drift over longer spans, left out of the factor's sqrt-information, would bias the
-  /// height: at rest the last keyframe can be seconds old). Later readings are not used.
-  double range_max_propagation_s = 1.0;
-  // Standstill and zero velocity.
-  bool zero_velocity = true;
-  double zero_velocity_sigma_m_s = 0.002;
-  double standstill_window_s = 0.3;                ///< frames and IMU samples looked at
-  double standstill_max_parallax_px = 1.5;         ///< median left-pixel motion over the window
-  double standstill_max_mean_rate_rad_s = 0.02;    ///< |mean gyro - b_g| over the window
-  double standstill_max_gravity_error_m_s2 = 0.3;  ///< | |mean accel - b_a| - g |
-  int standstill_min_features = 10;
-  /// Airborne gate: a valid ultrasonic range above this within the window means flying, and a
-  /// hovering quad-rotor is never at rest (its slow drift passes the other tests). 0: off, e.g. for
-  /// a rig held still above the floor. Without range readings the gate never fires.
-  double standstill_max_range_m = 0.3;
-  /// While standing still keyframes come only this often (the parallax and track criteria still
-  /// apply): fewer marginalisations, less drift at rest.
-  double standstill_keyframe_interval_s = 5.0;
-  /// At rest the newest frame is also tied to the last keyframe by a no-motion factor with these
-  /// sigmas (0 for the position sigma: off).
-  double standstill_pose_sigma_m = 1e-4;
-  double standstill_rotation_sigma_rad = 8.7e-5;  // 0.005 deg
-  // Static initialisation (rest: IMU means over init_window_s and the visual parallax).
-  double init_window_s = 0.3;
-  double init_max_mean_rate_rad_s = 0.15;    ///< |mean gyro| (the gyro bias is still unknown)
-  double init_max_gravity_error_m_s2 = 0.5;  ///< | |mean accel| - g |
-  double init_max_parallax_px = 1.5;         ///< median left-pixel motion over init_window_s
-  int init_min_features = 10;                ///< shared features for the parallax check
-  /// At the static start and at every detected standstill, when the samples' standard deviation
-  /// (times sqrt(sample period): the white-noise density it amounts to) exceeds this factor times
-  /// a configured IMU noise density, that density is raised to it (rotor vibration on a vehicle
-  /// at rest is not in the datasheet densities; 0: off).
-  double init_noise_inflation_ratio = 1.5;
-  double init_sigma_position_m = 1e-3;  ///< prior on the first keyframe (gauge)
-  double init_sigma_yaw_rad = 1e-3;
-  double init_sigma_roll_pitch_rad = 0.02;
-  double init_sigma_velocity_m_s = 0.05;
-  double init_sigma_gyro_bias_rad_s = 0.005;
-  double init_sigma_accel_bias_m_s2 = 0.1;
-  // Moving start (visual_inertial_alignment.hpp), tried when the static start fails: stereo
-  // structure + IMU over the last moving_window_s of frames.
-  bool moving_start = true;
-  double moving_window_s = 1.5;  ///< span of frames aligned (0.9 of it must be buffered)
-  int moving_min_frames = 6;
-  int moving_min_features = 20;                 ///< stereo points per frame
-  int moving_min_inliers = 20;                  ///< RANSAC inliers per pair (first frame, frame i)
-  double moving_ransac_threshold_m = 0.05;      ///< inlier 3-D distance at 1 m depth (x depth^2)
-  double moving_max_gravity_error_m_s2 = 0.3;   ///< | |g| of the free solve - gravity_m_s2 |
-  double moving_sigma_velocity_m_s = 0.1;       ///< start prior at a moving start
-  double moving_sigma_roll_pitch_rad = 0.0175;  // 1 deg
-  // Solver.
-  SchurSolver solver = SchurSolver::kDenseSchur;
-  int max_iterations = 10;
-  /// The solve ends after a successful step that lowered the cost by less than this fraction
-  /// of it: the cost of thousands of whitened residuals is mostly noise, and 1e-3 of it is far
-  /// below its own spread, so further steps change no figure (docs/backend.md, "Speed").
-  double function_tolerance = 1e-3;
-  /// Wall-clock budget per update; 0: none. A budget makes the results depend on the machine's
-  /// load (an update that hits it stops at another iteration), so the shipped file has none:
-  /// max_iterations bounds the work.
-  double max_solver_time_s = 0.0;
-  bool compute_covariance = true;  ///< newest state's covariance after each update (from the
-                                   ///< landmark-eliminated window Hessian)
+  struct Window {
+    int size = 10;  ///< keyframes kept (plus the newest frame when it is no keyframe)
+    double keyframe_min_parallax_px = 10.0;  ///< mean left-pixel motion since the last keyframe
+    int keyframe_min_tracks = 40;            ///< fewer features shared with the last keyframe
+    double keyframe_max_interval_s = 1.0;    ///< keyframe at least this often
+    /// Landmarks in the problem at most (those seen by the most states first; 0: no limit). Only
+    /// landmarks seen by two states or more enter: one state's stereo pair alone fixes the point
+    /// but adds no information on any state.
+    int max_landmarks = 150;
+    /// Full batch: nothing is marginalised, every keyframe stays (the accuracy reference).
+    bool full_batch = false;
+    /// First-estimate Jacobians for the marginalisation: a state already in the prior keeps its
+    /// first linearisation point when the next prior is built (docs/backend.md).
+    bool first_estimate_jacobians = true;
+  };
+  struct Imu {
+    /// Continuous-time densities as configured (docs/conventions.md); the window may raise its
+    /// own copy to measured vibration at rest (Stats::gyro_noise_density), never these.
+    ImuNoiseParams noise = defaultNoise();
+    double gravity_m_s2 = kGravity_m_s2;
+    ImuIntegrationMethod integration = ImuIntegrationMethod::kMidpoint;
+    static ImuNoiseParams defaultNoise() {
+      ImuNoiseParams n;  // config/sensors/book.yaml (the ADIS16448 of EuRoC)
+      n.gyro_noise_density = 1.6968e-04;
+      n.gyro_random_walk = 1.9393e-05;
+      n.accel_noise_density = 2.0e-3;
+      n.accel_random_walk = 3.0e-3;
+      return n;
+    }
+  };
+  struct Vision {
+    double pixel_sigma_px = 0.5;
+    RobustLoss loss = RobustLoss::kHuber;
+    double loss_scale_sigma = 2.0;  ///< in standard deviations
+    double min_depth_m = 0.2;       ///< triangulated landmarks closer than this are rejected
+    double max_depth_m = 30.0;
+    double max_reprojection_error_px = 3.0;  ///< observations beyond are removed after a solve
+  };
+  /// The range factor's options (sigma, loss, limits, gate) and how readings are tied in.
+  struct Ultrasonic : RangeFactorOptions {
+    Ultrasonic() {
+      min_range_m = 0.15;
+      max_range_m = 4.0;
+      max_tilt_rad = 30.0 * (M_PI / 180.0);
+    }
+    bool enabled = true;
+    /// A reading is tied to the state before it through the IMU only over this span at most (the
+    /// IMU's drift over longer spans, left out of the factor's sqrt-information, would bias the
+    /// height: at rest the last keyframe can be seconds old). Later readings are not used.
+    double max_propagation_s = 1.0;
+    /// Sensor mounting, beam along +z_U: 5 cm under the IMU, looking down (config/sensors).
+    SE3 T_B_U = SE3(Quat(Eigen::AngleAxisd(M_PI, Vec3::UnitX())), Vec3(0.0, 0.0, -0.05));
+  };
+  struct Standstill {
+    bool zero_velocity = true;
+    double sigma_m_s = 0.002;             ///< zero-velocity factor
+    double window_s = 0.3;                ///< frames and IMU samples looked at
+    double max_parallax_px = 1.5;         ///< median left-pixel motion over the window
+    double max_mean_rate_rad_s = 0.02;    ///< |mean gyro - b_g| over the window
+    double max_gravity_error_m_s2 = 0.3;  ///< | |mean accel - b_a| - g |
+    int min_features = 10;
+    /// Airborne gate: a valid ultrasonic range above this within the window means flying, and a
+    /// hovering quad-rotor is never at rest (its slow drift passes the other tests). 0: off, e.g.
+    /// for a rig held still above the floor. Without range readings the gate never fires.
+    double max_range_m = 0.3;
+    /// While standing still keyframes come only this often (the parallax and track criteria
+    /// still apply): fewer marginalisations, less drift at rest.
+    double keyframe_interval_s = 5.0;
+    /// At rest the newest frame is also tied to the last keyframe by a no-motion factor with
+    /// these sigmas (0 for the position sigma: off).
+    double pose_sigma_m = 1e-4;
+    double rotation_sigma_rad = 0.005 * (M_PI / 180.0);
+  };
+  /// The static start (rest: IMU means over window_s and the visual parallax), then the moving
+  /// start (visual_inertial_alignment.hpp), tried when the static start fails: stereo structure +
+  /// IMU over the last moving_window_s of frames.
+  struct Initialisation {
+    double window_s = 0.3;
+    double max_mean_rate_rad_s = 0.15;    ///< |mean gyro| (the gyro bias is still unknown)
+    double max_gravity_error_m_s2 = 0.5;  ///< | |mean accel| - g |
+    double max_parallax_px = 1.5;         ///< median left-pixel motion over window_s
+    int min_features = 10;                ///< shared features for the parallax check
+    /// At the static start and at every detected standstill, when the samples' standard
+    /// deviation (times sqrt(sample period): the white-noise density it amounts to) exceeds this
+    /// factor times an IMU noise density in use, that density is raised to it (rotor vibration on
+    /// a vehicle at rest is not in the datasheet densities; 0: off).
+    double noise_inflation_ratio = 1.5;
+    double sigma_position_m = 1e-3;  ///< prior on the first keyframe (gauge)
+    double sigma_yaw_rad = 0.05 * (M_PI / 180.0);
+    double sigma_roll_pitch_rad = 1.0 * (M_PI / 180.0);
+    double sigma_velocity_m_s = 0.05;
+    double sigma_gyro_bias_rad_s = 0.005;
+    double sigma_accel_bias_m_s2 = 0.1;
+    bool moving_start = true;
+    double moving_window_s = 1.5;  ///< span of frames aligned (0.9 of it must be buffered)
+    int moving_min_frames = 6;
+    int moving_min_features = 20;                ///< stereo points per frame
+    int moving_min_inliers = 20;                 ///< RANSAC inliers per pair (first frame, frame i)
+    double moving_ransac_threshold_m = 0.05;     ///< inlier 3-D distance at 1 m depth (x depth^2)
+    double moving_max_gravity_error_m_s2 = 0.3;  ///< | |g| of the free solve - gravity_m_s2 |
+    double moving_sigma_velocity_m_s = 0.1;      ///< start prior at a moving start
+    double moving_sigma_roll_pitch_rad = 1.0 * (M_PI / 180.0);
+  };
+  struct Solver {
+    SchurSolver linear_solver = SchurSolver::kDenseSchur;
+    int max_iterations = 3;
+    /// The solve ends after a successful step that lowered the cost by less than this fraction
+    /// of it: the cost of thousands of whitened residuals is mostly noise, and 1e-3 of it is far
+    /// below its own spread, so further steps change no figure (docs/backend.md, "Speed").
+    double function_tolerance = 1e-3;
+    /// Wall-clock budget per update; 0: none. A budget makes the results depend on the machine's
+    /// load (an update that hits it stops at another iteration), so the shipped file has none:
+    /// max_iterations bounds the work.
+    double max_time_s = 0.0;
+    /// Newest state's covariance after each update (from the landmark-eliminated window Hessian).
+    bool covariance = true;
+  };
+
+  Window window;
+  Imu imu;
+  Vision vision;
+  Ultrasonic ultrasonic;
+  Standstill standstill;
+  Initialisation initialisation;
+  Solver solver;
 
   /// Reads a `sliding_window:` mapping; every key is required (docs/config.md).
   static SlidingWindowOptions fromConfig(const ConfigNode& node);
