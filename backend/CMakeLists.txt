@@ -15,7 +15,11 @@ quadvio_module(backend
     src/sliding_window.cpp
     src/sliding_window_problem.cpp
     src/sliding_window_marginalisation.cpp
-    src/sliding_window_init.cpp
+    src/sliding_window_update.cpp
+    src/window/imu_buffer.cpp
+    src/window/rest_tests.cpp
+    src/window/standstill_detector.cpp
+    src/window/initialiser.cpp
     src/sliding_window_options.cpp
     src/visual_inertial_alignment.cpp
     # The book's three filters (§7.2, issue 8).

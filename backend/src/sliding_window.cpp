@@ -21,238 +21,7 @@ SlidingWindowEstimator::Impl::State* SlidingWindowEstimator::Impl::stateByUid(
 
 ImuPreintegration SlidingWindowEstimator::Impl::preintegrate(Timestamp t0, Timestamp t1,
                                                              const ImuBias& b) const {
-  return ImuPreintegration::between(imu, t0, t1, o.imu.noise, b, pre_options);
-}
-
-void SlidingWindowEstimator::Impl::attachRange(State& s, const RangeSample& r) {
-  if (r.t_ns - s.t_ns > fromSeconds(o.ultrasonic.max_propagation_s)) return;
-  RangeAttachment ra{r, std::nullopt, nullptr};
-  SE3 T_W_B_t = poseFromBlock(s.pose);
-  if (r.t_ns > s.t_ns) {
-    ra.to_range = preintegrate(s.t_ns, r.t_ns, biasOf(s));
-    T_W_B_t =
-        ra.to_range->predict(poseFromBlock(s.pose), Eigen::Map<const Vec3>(s.vel), biasOf(s)).T_W_B;
-  }
-  if (isRangeOutlier(r, T_W_B_t, o.ultrasonic.T_B_U, o.ultrasonic)) {
-    ++stats.num_range_rejected;
-    return;
-  }
-  s.ranges.push_back(std::move(ra));
-}
-
-std::optional<Vec3> SlidingWindowEstimator::Impl::triangulate(const State& s,
-                                                              const Eigen::Vector2d& left,
-                                                              const Eigen::Vector2d& right) const {
-  const auto X = triangulateStereoPoint(rig, left, right, o.vision.min_depth_m,
-                                        o.vision.max_depth_m, o.vision.max_reprojection_error_px);
-  if (!X) return std::nullopt;
-  return poseFromBlock(s.pose) * (rig.T_B_C0 * *X);
-}
-
-void SlidingWindowEstimator::Impl::addObservations(State& s, const FrameTracks& f) {
-  for (const auto& ft : f.features) {
-    if (!ft.left_px.allFinite()) continue;
-    s.left_px[ft.id] = ft.left_px;
-    Observation ob;
-    ob.left = ft.left_px;
-    if (ft.right_px && ft.right_px->allFinite()) ob.right = *ft.right_px;
-    auto it = landmarks.find(ft.id);
-    if (it == landmarks.end()) {
-      if (!ob.right) continue;
-      const auto p_W = triangulate(s, ft.left_px, *ob.right);
-      if (!p_W) continue;
-      Landmark l;
-      Eigen::Map<Vec3>(l.p_W) = *p_W;
-      it = landmarks.emplace(ft.id, l).first;
-    }
-    it->second.obs[s.uid] = ob;
-  }
-}
-
-void SlidingWindowEstimator::Impl::removeStateObservations(std::uint64_t uid) {
-  for (auto it = landmarks.begin(); it != landmarks.end();) {
-    it->second.obs.erase(uid);
-    if (it->second.obs.empty()) {
-      it = landmarks.erase(it);
-    } else {
-      ++it;
-    }
-  }
-}
-
-void SlidingWindowEstimator::Impl::rememberFrame(const FrameTracks& f) {
-  recent_frames.push_back(f);
-  // The rest tests look back standstill_window_s, the moving start moving_window_s.
-  double keep_s = o.standstill.window_s + 1.0;
-  if (o.initialisation.moving_start)
-    keep_s = std::max(keep_s, o.initialisation.moving_window_s + 0.5);
-  while (!recent_frames.empty() && recent_frames.front().t_ns < f.t_ns - fromSeconds(keep_s)) {
-    recent_frames.pop_front();
-  }
-  // IMU samples older than the oldest state (minus a margin) are no longer needed.
-  if (!states.empty()) {
-    const Timestamp keep = states.front()->t_ns - fromSeconds(o.initialisation.window_s + 1.0);
-    auto it =
-        std::find_if(imu.begin(), imu.end(), [&](const ImuSample& x) { return x.t_ns >= keep; });
-    if (it != imu.begin() && it != imu.end()) imu.erase(imu.begin(), it - 1);
-  }
-}
-
-void SlidingWindowEstimator::Impl::decideKeyframe() {
-  State& s = *states.back();
-  const State* kf = nullptr;
-  for (auto it = states.rbegin() + 1; it != states.rend(); ++it) {
-    if ((*it)->keyframe) {
-      kf = it->get();
-      break;
-    }
-  }
-  if (kf == nullptr) {
-    s.keyframe = true;
-    return;
-  }
-  int common = 0;
-  double parallax = 0.0;
-  for (const auto& [id, px] : s.left_px) {
-    auto it = kf->left_px.find(id);
-    if (it == kf->left_px.end()) continue;
-    ++common;
-    parallax += (px - it->second).norm();
-  }
-  if (common > 0) parallax /= common;
-  s.keyframe = common < o.window.keyframe_min_tracks ||
-               parallax > o.window.keyframe_min_parallax_px ||
-               toSeconds(s.t_ns - kf->t_ns) >= (s.zero_velocity ? o.standstill.keyframe_interval_s
-                                                                : o.window.keyframe_max_interval_s);
-}
-
-// One frame: the new state predicted by the IMU from the newest one, the previous newest state
-// dropped if it was no keyframe, ranges attached, the rest test, the observations; then one
-// problem for the solve, the outlier removal, the covariance and the marginalisation.
-void SlidingWindowEstimator::Impl::processFrame(const FrameTracks& f) {
-  const double t_update = threadCpuMs();
-  ++stats.frames_processed;
-  stats.build_ms = stats.solve_ms = stats.covariance_ms = stats.marginalisation_ms = 0.0;
-  if (!initialised) {
-    NavState x;
-    ImuBias b;
-    bool moving = false;
-    if (init_state) {
-      x = *init_state;
-      b = *init_bias;
-      if (f.t_ns > init_time_ns) {
-        const auto pre = preintegrate(init_time_ns, f.t_ns, b);
-        x = pre.predict(x.T_W_B, x.v_W, b);
-      }
-    } else if (tryStaticInit(f, &x, &b)) {
-      if (start_gauge) {
-        const Vec3 rpy = rollPitchYawFromRotation(x.T_W_B.rotationMatrix());
-        const double yaw0 = rollPitchYawFromRotation(start_gauge->rotationMatrix()).z();
-        x.T_W_B =
-            SE3(Quat(rotationFromRollPitchYaw(rpy.x(), rpy.y(), yaw0)), start_gauge->translation());
-      }
-      initialHeightFromRange(f.t_ns, &x);
-    } else {
-      // Not at rest: the moving start, if on; the failure reports both reasons.
-      std::string moving_failure;
-      if (!o.initialisation.moving_start || !tryMovingInit(f, &x, &b, &moving_failure)) {
-        if (o.initialisation.moving_start) init_failure += "; " + moving_failure;
-        rememberFrame(f);
-        stats.update_ms = threadCpuMs() - t_update;
-        return;
-      }
-      moving = true;
-      init_failure.clear();
-    }
-    startWindow(f.t_ns, x, b, f, startSigmas(moving));
-    rememberFrame(f);
-    Built built = build({});
-    updateCovariance(&built);
-    stats.update_ms = threadCpuMs() - t_update;
-    return;
-  }
-  State* newest = states.back().get();
-  if (f.t_ns <= newest->t_ns) return;  // out of order or duplicate: ignored
-  // Predict the new state from the newest one.
-  auto s = std::make_unique<State>();
-  s->uid = next_uid++;
-  s->t_ns = f.t_ns;
-  const ImuBias newest_bias = biasOf(*newest);
-  {
-    const auto pre = preintegrate(newest->t_ns, f.t_ns, newest_bias);
-    const NavState x =
-        pre.predict(poseFromBlock(newest->pose), Eigen::Map<const Vec3>(newest->vel), newest_bias);
-    poseToBlock(x.T_W_B, s->pose);
-    Eigen::Map<Vec3>(s->vel) = x.v_W;
-    std::copy(newest->bias, newest->bias + kBiasSize, s->bias);
-  }
-  // A frame that keeps almost none of the newest state's tracks (a camera outage: a black,
-  // blank or lost exposure): the newest state, the last one that saw them, stays as a keyframe,
-  // so the IMU alone bridges the outage only, not the span back to the last keyframe (up to
-  // standstill_keyframe_interval_s at rest, where a vibrating accelerometer double-integrates
-  // to centimetres: 29 mm at one black frame of euroc_v1_01_micro without this).
-  if (!newest->keyframe) {
-    int shared = 0;
-    for (const FeatureTrack& t : f.features) shared += newest->left_px.count(t.id) > 0 ? 1 : 0;
-    if (shared < o.window.keyframe_min_tracks / 2) newest->keyframe = true;
-  }
-  // The newest state of the last update was no keyframe: remove it, its IMU span and its
-  // ranges go to its predecessor.
-  if (!newest->keyframe && states.size() >= 2) {
-    std::unique_ptr<State> drop = std::move(states.back());
-    states.pop_back();
-    removeStateObservations(drop->uid);
-    State& prev = *states.back();
-    for (const auto& ra : drop->ranges) attachRange(prev, ra.sample);
-  }
-  State& prev = *states.back();
-  // Ranges before the frame.
-  while (!pending_ranges.empty() && pending_ranges.front().t_ns < f.t_ns) {
-    if (pending_ranges.front().t_ns >= prev.t_ns) attachRange(prev, pending_ranges.front());
-    pending_ranges.pop_front();
-  }
-  // The rest test first: at rest it may raise the IMU densities (vibration) for this span.
-  s->zero_velocity = o.standstill.zero_velocity && detectStandstill(f, newest_bias);
-  prev.to_next = preintegrate(prev.t_ns, f.t_ns, biasOf(prev));
-  if (s->zero_velocity) {
-    for (auto it = states.rbegin(); it != states.rend(); ++it) {
-      if ((*it)->keyframe) {
-        s->still_since_uid = (*it)->uid;
-        break;
-      }
-    }
-  }
-  stats.standstill = s->zero_velocity;
-  addObservations(*s, f);
-  states.push_back(std::move(s));
-  rememberFrame(f);
-
-  double t0 = threadCpuMs();
-  Built built = build({});
-  stats.build_ms = threadCpuMs() - t0;
-  t0 = threadCpuMs();
-  solve(&built);
-  removeOutliers(&built);
-  stats.solve_ms = threadCpuMs() - t0;
-  decideKeyframe();
-  t0 = threadCpuMs();
-  updateCovariance(&built);
-  stats.covariance_ms = threadCpuMs() - t0;
-  if (states.back()->keyframe && !o.window.full_batch) {
-    int kf = 0;
-    for (const auto& st : states) kf += st->keyframe ? 1 : 0;
-    if (kf > o.window.size) {
-      t0 = threadCpuMs();
-      marginaliseOldest(&built);
-      stats.marginalisation_ms = threadCpuMs() - t0;
-    }
-  }
-  stats.num_states = static_cast<int>(states.size());
-  stats.num_keyframes = 0;
-  for (const auto& st : states) stats.num_keyframes += st->keyframe ? 1 : 0;
-  stats.update_ms = threadCpuMs() - t_update;
-  stats.gyro_noise_density = o.imu.noise.gyro_noise_density;
-  stats.accel_noise_density = o.imu.noise.accel_noise_density;
+  return imu.preintegrate(t0, t1, b);
 }
 
 StateEstimate SlidingWindowEstimator::Impl::stateEstimate(const State& s) const {
@@ -265,70 +34,69 @@ StateEstimate SlidingWindowEstimator::Impl::stateEstimate(const State& s) const 
   e.bias_accel_m_s2 = b.accel_m_s2;
   e.covariance = covariance;
   e.status = StateEstimate::Status::kTracking;
-  for (auto it = imu.rbegin(); it != imu.rend(); ++it) {
-    if (it->t_ns <= s.t_ns) {
-      e.omega_B_rad_s = it->gyro_rad_s - b.gyro_rad_s;
-      break;
-    }
-  }
+  e.omega_B_rad_s = imu.rateAt(s.t_ns, b);
   return e;
-}
-
-void SlidingWindowEstimator::Impl::processPending() {
-  while (!pending_frames.empty() && !imu.empty() &&
-         imu.back().t_ns >= pending_frames.front().t_ns) {
-    const FrameTracks f = std::move(pending_frames.front());
-    pending_frames.pop_front();
-    processFrame(f);
-  }
 }
 
 // --- the public interface ---------------------------------------------------------------------
 
-SlidingWindowEstimator::SlidingWindowEstimator(const SlidingWindowOptions& options,
-                                               const calib::StereoRig& rig)
-    : impl_(std::make_unique<Impl>()) {
-  const auto& o = options;
-  if (o.window.size < 2) throw Error("SlidingWindowEstimator: window_size must be >= 2");
+namespace {
+
+// Inconsistent options are errors before anything is built from them.
+const SlidingWindowOptions& checked(const SlidingWindowOptions& o) {
+  if (o.window.size < 2) throw Error("SlidingWindowEstimator: window.size must be >= 2");
   if (!(o.vision.pixel_sigma_px > 0.0) || !(o.standstill.sigma_m_s > 0.0) ||
       !(o.ultrasonic.sigma_m > 0.0)) {
     throw Error("SlidingWindowEstimator: pixel, zero-velocity and range sigmas must be positive");
   }
-  if (!(o.imu.noise.gyro_noise_density > 0.0 && o.imu.noise.accel_noise_density > 0.0 &&
-        o.imu.noise.gyro_random_walk > 0.0 && o.imu.noise.accel_random_walk > 0.0)) {
+  const ImuNoiseParams& n = o.imu.noise;
+  if (!(n.gyro_noise_density > 0.0 && n.accel_noise_density > 0.0 && n.gyro_random_walk > 0.0 &&
+        n.accel_random_walk > 0.0)) {
     throw Error("SlidingWindowEstimator: every IMU noise density must be positive");
   }
-  impl_->o = options;
-  impl_->rig = rig;
+  return o;
+}
+
+PreintegrationOptions preintegrationOptions(const SlidingWindowOptions& o) {
+  PreintegrationOptions p;
+  p.method = o.imu.integration;
+  p.gravity_W = gravityW(o.imu.gravity_m_s2);
+  return p;
+}
+
+}  // namespace
+
+SlidingWindowEstimator::Impl::Impl(const SlidingWindowOptions& options,
+                                   const calib::StereoRig& rig_)
+    : o(checked(options)),
+      rig(rig_),
+      pre_options(preintegrationOptions(options)),
+      imu(options.imu.noise, pre_options),
+      standstill(options.standstill, options.imu.gravity_m_s2),
+      initialiser(options, rig_) {
   const SE3 T_B_C[2] = {rig.T_B_C0, rig.T_B_C1()};
   for (int c = 0; c < 2; ++c) {
-    impl_->R_C_B[c] = T_B_C[c].rotationMatrix().transpose();
-    impl_->t_B_C[c] = T_B_C[c].translation();
+    R_C_B[c] = T_B_C[c].rotationMatrix().transpose();
+    t_B_C[c] = T_B_C[c].translation();
   }
-  impl_->pre_options.method = o.imu.integration;
-  impl_->pre_options.gravity_W = gravityW(o.imu.gravity_m_s2);
-  impl_->visual_loss.reset(makeRobustLoss(o.vision.loss, o.vision.loss_scale_sigma));
-  impl_->range_loss.reset(makeRobustLoss(o.ultrasonic.loss, o.ultrasonic.loss_scale));
+  visual_loss.reset(makeRobustLoss(o.vision.loss, o.vision.loss_scale_sigma));
+  range_loss.reset(makeRobustLoss(o.ultrasonic.loss, o.ultrasonic.loss_scale));
 }
+
+SlidingWindowEstimator::SlidingWindowEstimator(const SlidingWindowOptions& options,
+                                               const calib::StereoRig& rig)
+    : impl_(std::make_unique<Impl>(options, rig)) {}
 
 SlidingWindowEstimator::~SlidingWindowEstimator() = default;
 
 void SlidingWindowEstimator::addImu(const ImuSample& sample) {
-  auto& im = *impl_;
-  if (!sample.gyro_rad_s.allFinite() || !sample.accel_m_s2.allFinite()) return;
-  if (!im.imu.empty() && sample.t_ns <= im.imu.back().t_ns) return;  // out of order: dropped
-  im.imu.push_back(sample);
-  im.processPending();
+  if (!impl_->imu.add(sample)) return;  // not finite, or out of order: dropped
+  impl_->processPending();
 }
 
 void SlidingWindowEstimator::addRange(const RangeSample& sample) {
   // Kept for the standstill detector's airborne gate whether or not range factors are used.
-  if (sample.valid && std::isfinite(sample.range_m)) {
-    auto& recent = impl_->recent_ranges;
-    recent.push_back(sample);
-    const Timestamp keep_ns = fromSeconds(impl_->o.standstill.window_s + 1.0);
-    while (!recent.empty() && recent.front().t_ns < sample.t_ns - keep_ns) recent.pop_front();
-  }
+  impl_->standstill.addRange(sample);
   if (!impl_->o.ultrasonic.enabled) return;
   impl_->pending_ranges.push_back(sample);
 }
@@ -364,18 +132,13 @@ StateEstimate SlidingWindowEstimator::propagatedEstimate(Timestamp t_ns) const {
   e.t_ns = t_ns;
   e.T_W_B = x.T_W_B;
   e.v_W_m_s = x.v_W;
-  for (auto it = impl_->imu.rbegin(); it != impl_->imu.rend(); ++it) {
-    if (it->t_ns <= t_ns) {
-      e.omega_B_rad_s = it->gyro_rad_s - b.gyro_rad_s;
-      break;
-    }
-  }
+  e.omega_B_rad_s = impl_->imu.rateAt(t_ns, b);
   return e;
 }
 
 StateEstimate SlidingWindowEstimator::estimate() const {
   if (!impl_->initialised || impl_->states.empty()) return frameEstimate();
-  const Timestamp t = impl_->imu.empty() ? 0 : impl_->imu.back().t_ns;
+  const Timestamp t = impl_->imu.newestNs();
   if (t <= impl_->states.back()->t_ns) return frameEstimate();
   return propagatedEstimate(t);
 }
@@ -388,7 +151,7 @@ void SlidingWindowEstimator::initialiseWith(Timestamp t_ns, const SE3& T_W_B, co
 }
 
 void SlidingWindowEstimator::setStartGauge(const SE3& T_W_B0) {
-  impl_->start_gauge = T_W_B0;
+  impl_->initialiser.setGauge(T_W_B0);
 }
 
 bool SlidingWindowEstimator::initialised() const {
@@ -398,7 +161,7 @@ Timestamp SlidingWindowEstimator::initialisationTime() const {
   return impl_->initialised ? impl_->init_time_ns : 0;
 }
 const std::string& SlidingWindowEstimator::lastInitialisationFailure() const {
-  return impl_->init_failure;
+  return impl_->initialiser.failure();
 }
 const SlidingWindowEstimator::Stats& SlidingWindowEstimator::stats() const {
   return impl_->stats;

@@ -1,11 +1,12 @@
 #pragma once
-// Internal to the sliding window (not installed): its data (states, observations, landmarks), the
-// rest tests and the Impl behind SlidingWindowEstimator. The
-// Impl's members are defined in
-//   sliding_window.cpp                  public API, the update (one frame), keyframes, outputs
+// Internal to the sliding window (not installed): its data (states, observations, landmarks) and
+// the Impl behind SlidingWindowEstimator. The Impl keeps the window and the prior; its parts with
+// their own state and tests are in quadvio/backend/window/ (the IMU buffer and propagator, the
+// standstill detector, the initialiser). The Impl's members are defined in
+//   sliding_window.cpp                  public API, outputs
+//   sliding_window_update.cpp           the update (one frame): start, prediction, keyframes
 //   sliding_window_problem.cpp          the Ceres problem of the window, the solve, outliers
 //   sliding_window_marginalisation.cpp  Schur-complement marginalisation (FEJ) and covariance
-//   sliding_window_init.cpp             rest tests, standstill detection, static initialisation
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/loss_function.h>
 #include <ceres/problem.h>
@@ -28,6 +29,9 @@
 #include "quadvio/backend/factors/static_gravity_factor.hpp"
 #include "quadvio/backend/pose_manifold.hpp"
 #include "quadvio/backend/sliding_window.hpp"
+#include "quadvio/backend/window/imu_buffer.hpp"
+#include "quadvio/backend/window/initialiser.hpp"
+#include "quadvio/backend/window/standstill_detector.hpp"
 
 namespace quadvio::backend::sliding_window_detail {
 
@@ -64,30 +68,6 @@ struct Landmark {
   std::map<std::uint64_t, Observation> obs;  // state uid -> pixels
 };
 
-// --- rest tests (sliding_window_init.cpp) ------------------------------------------------------
-/// Thresholds of one rest test and the config section whose keys they are (named in messages).
-struct RestThresholds {
-  std::string section;                  // "initialisation" or "standstill"
-  double max_mean_rate_rad_s = 0.0;     // |mean gyro - b_g|
-  double max_gravity_error_m_s2 = 0.0;  // | |mean accel - b_a| - g |
-  double max_parallax_px = 0.0;         // median left-pixel motion between two frames
-  int min_features = 0;                 // features shared by the two frames
-};
-
-struct RestCheck {
-  bool at_rest = false;
-  std::string reason;  // empty when at rest; otherwise names the check, the value, the key
-};
-
-/// IMU part: over the samples in [t0_ns, t1_ns] (at least 3), the mean rate minus the gyro bias
-/// and the mean specific force minus the accelerometer bias against g. Vibration averages out in
-/// the means (a standard-deviation test would reject a vibrating vehicle at rest and accept a
-/// constant rotation).
-RestCheck checkImuRest(const std::vector<ImuSample>& imu, Timestamp t0_ns, Timestamp t1_ns,
-                       const ImuBias& bias, double gravity_m_s2, const RestThresholds& th);
-/// Visual part: the median left-pixel displacement of the features `ref` and `cur` share.
-RestCheck checkVisualRest(const FrameTracks& ref, const FrameTracks& cur, const RestThresholds& th);
-
 inline std::string fmt(double v) {
   std::ostringstream os;
   os << v;
@@ -110,7 +90,9 @@ struct SlidingWindowEstimator::Impl {
   using State = sliding_window_detail::State;
   using Landmark = sliding_window_detail::Landmark;
 
-  SlidingWindowOptions o;
+  Impl(const SlidingWindowOptions& options, const calib::StereoRig& rig);
+
+  SlidingWindowOptions o;  ///< as configured (the IMU densities in use are imu.noise())
   calib::StereoRig rig;
   Mat3 R_C_B[2];  // left, right camera: rig.T_B_C0, rig.T_B_C1() as rotation and position
   Vec3 t_B_C[2];
@@ -118,18 +100,17 @@ struct SlidingWindowEstimator::Impl {
   PoseManifold manifold;  // shared by every pose block (the problems do not own it)
   std::unique_ptr<ceres::LossFunction> visual_loss, range_loss;  // shared, not owned by problems
 
-  std::vector<ImuSample> imu;
+  window::ImuBuffer imu;
+  window::StandstillDetector standstill;
+  window::Initialiser initialiser;
   std::deque<RangeSample> pending_ranges;
-  std::deque<RangeSample> recent_ranges;  // valid readings of the last seconds (airborne gate)
   std::deque<FrameTracks> pending_frames;
-  std::deque<FrameTracks> recent_frames;  // for the rest tests
+  std::deque<FrameTracks> recent_frames;  // for the rest tests and the moving start
 
   bool initialised = false;
   std::optional<NavState> init_state;  // initialiseWith() before the first frame
   std::optional<ImuBias> init_bias;
-  std::optional<SE3> start_gauge;  // setStartGauge()
   Timestamp init_time_ns = 0;
-  std::string init_failure = "no frame yet";
 
   std::deque<std::unique_ptr<State>> states;
   std::map<std::uint64_t, Landmark> landmarks;
@@ -138,7 +119,6 @@ struct SlidingWindowEstimator::Impl {
   std::shared_ptr<ceres::CostFunction> prior_factor;  // of `prior`; reset when it changes
   // The static start's gravity measurement on the first keyframe (until it is marginalised).
   std::optional<std::pair<std::uint64_t, StaticGravityResidual>> static_gravity;
-  std::optional<StaticGravityResidual> pending_static_gravity;
   std::uint64_t next_uid = 1;
   Stats stats;
   std::optional<StateEstimate::Covariance> covariance;
@@ -199,26 +179,18 @@ struct SlidingWindowEstimator::Impl {
   void updateCovariance(Built* b);
   InformationSystem reducedStateInformation(const Built& b) const;
 
-  // --- rest tests and initialisation (sliding_window_init.cpp) -------------------------------
-  sliding_window_detail::RestThresholds initThresholds() const;
-  sliding_window_detail::RestThresholds standstillThresholds() const;
-  /// The frame of recent_frames closest to window_s before t_ns (at least half of it), or null.
-  const FrameTracks* restReference(Timestamp t_ns, double window_s) const;
-  bool detectStandstill(const FrameTracks& f, const ImuBias& bias);
-  bool tryStaticInit(const FrameTracks& f, NavState* state, ImuBias* bias);
-  /// The moving start over the buffered frames of the last moving_window_s and f: on success
-  /// the state at f (gauge applied) and the gyro bias; else the reason.
-  bool tryMovingInit(const FrameTracks& f, NavState* state, ImuBias* bias, std::string* reason);
-  void raiseNoiseToVibration(Timestamp t0, Timestamp t1, double ratio);
-  void initialHeightFromRange(Timestamp t_ns, NavState* x);
-  double start_height_sigma_m = 0.0;  // set by initialHeightFromRange (0: height not from ranges)
-  /// Prior sigmas of the first keyframe, W-axis rotations (startWindow's order: position,
-  /// roll/pitch, yaw, velocity, gyro bias, accelerometer bias).
-  Eigen::VectorXd startSigmas(bool moving) const;
-  void startWindow(Timestamp t_ns, const NavState& x, const ImuBias& b, const FrameTracks& f,
-                   const Eigen::VectorXd& sigma);
-
-  // --- the update (sliding_window.cpp) ---------------------------------------------------------
+  // --- the update (sliding_window_update.cpp) -------------------------------------------------
+  /// The first keyframe at f (a known start, the static or the moving start); false when none.
+  bool start(const FrameTracks& f);
+  void startWindow(Timestamp t_ns, const window::StartState& start, const FrameTracks& f);
+  /// The state at f predicted by the IMU from the newest one.
+  std::unique_ptr<State> predictNewState(const FrameTracks& f) const;
+  /// Keeps the newest state as a keyframe at a camera outage, else drops it if no keyframe.
+  void settleNewest(const FrameTracks& f);
+  /// Ranges before f to the newest state, the rest test, the IMU span to s; then s joins.
+  void appendState(std::unique_ptr<State> s, const FrameTracks& f);
+  /// Solve, outliers, keyframe decision, covariance, marginalisation (timed into stats).
+  void optimise();
   State* stateByUid(std::uint64_t uid) const;
   ImuBias biasOf(const State& s) const { return biasFromBlock(s.bias); }
   ImuPreintegration preintegrate(Timestamp t0, Timestamp t1, const ImuBias& b) const;

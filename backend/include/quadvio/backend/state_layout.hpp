@@ -22,6 +22,9 @@ inline constexpr int kVelocitySize = 3;
 inline constexpr int kBiasSize = 6;
 inline constexpr int kBiasGyroOffset = 0;
 inline constexpr int kBiasAccelOffset = 3;
+/// One window state: pose, velocity and bias.
+inline constexpr int kStateTangentSize = kPoseTangentSize + kVelocitySize + kBiasSize;  // 15
+inline constexpr int kStateAmbientSize = kPoseAmbientSize + kVelocitySize + kBiasSize;  // 16
 
 /// Gravity in W (z up): g_W = (0, 0, -kGravity_m_s2), docs/conventions.md.
 inline constexpr double kGravity_m_s2 = 9.81;

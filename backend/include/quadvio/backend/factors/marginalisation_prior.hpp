@@ -20,9 +20,6 @@
 
 namespace quadvio::backend {
 
-inline constexpr int kStateTangentSize = 15;  ///< pose 6, velocity 3, bias 6
-inline constexpr int kStateAmbientSize = 16;  ///< pose 7, velocity 3, bias 6
-
 /// A state's three blocks copied into one array (pose 7, vel 3, bias 6).
 using StateValues = std::array<double, kStateAmbientSize>;
 StateValues stateValues(const double* pose, const double* vel, const double* bias);
