@@ -1,6 +1,8 @@
 quadvio_module(frontend
   SOURCES
     src/detector.cpp
+    src/landing_pad.cpp
+    src/optical_flow.cpp
     src/rigid_alignment.cpp
     src/stereo_frontend.cpp
     src/stereo_refinement.cpp

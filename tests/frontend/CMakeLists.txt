@@ -7,3 +7,12 @@ quadvio_test(test_frontend_sim SOURCES test_rendered_sim.cpp
              LIBS quadvio::frontend quadvio::sim quadvio::control
              LABEL integration)
 quadvio_benchmark(bench_frontend SOURCES bench_frontend.cpp LIBS quadvio::frontend)
+# The tables of docs/results/pad_flow.md (a measuring tool, not a test).
+add_executable(pad_flow_tables pad_flow_tables.cpp)
+target_link_libraries(pad_flow_tables PRIVATE quadvio::frontend quadvio::sim)
+target_include_directories(pad_flow_tables PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_compile_definitions(pad_flow_tables PRIVATE QUADVIO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+quadvio_target_defaults(pad_flow_tables)
+set_target_properties(pad_flow_tables PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+quadvio_benchmark(bench_down_camera SOURCES bench_down_camera.cpp
+                  LIBS quadvio::frontend quadvio::sim)

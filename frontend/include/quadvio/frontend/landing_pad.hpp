@@ -46,6 +46,9 @@ struct PadDetectorOptions {
   LandingPadGeometry geometry;
   double min_radius_px = 4.0;    ///< smaller blobs are not circle candidates
   double max_radius_px = 200.0;  ///< larger ones neither
+  /// A blob must be this much darker than the ring round it (grey levels); an image whose range is
+  /// smaller has no candidates (black, saturated, flat frames).
+  double min_contrast = 40.0;
   /// Outline test: every contour point's normalised radius on the fitted ellipse within
   /// 1 +- max(ellipse_tolerance, 1 px / minor semi-axis).
   double ellipse_tolerance = 0.12;
@@ -63,7 +66,7 @@ struct PadDetectorOptions {
   /// computed again from the corrected centroids.
   bool correct_centroid_bias = true;
   /// Standard deviation of a centroid coordinate, px: the position covariance's input.
-  double centroid_sigma_px = 0.05;
+  double centroid_sigma_px = 0.01;
 
   /// Reads the keys of a `pad:` mapping; absent keys keep the defaults above, unknown keys and
   /// out-of-range values throw ConfigError.
