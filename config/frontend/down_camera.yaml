@@ -15,8 +15,10 @@ down_camera:
     lk_max_iterations: 20      # per level
     lk_epsilon_px: 0.01        # LK convergence
     lk_min_eigenvalue: 0.001   # §5.3.1 test on A^T W^2 A per feature (OpenCV minEigThreshold)
+    lk_max_residual: 20.0      # photometric check: LK patch residual at most this, grey levels
     outlier_mad_factor: 3.0    # outlier: residual > factor * 1.4826 * MAD ...
     outlier_floor_px: 0.5      # ... and > this, px
+    outlier_max_px: 2.0        # ... the threshold capped at this, px
     min_inliers: 8             # fewer: lost
     min_inliers_ok: 25         # fewer: degraded
     min_fit_eigenvalue: 0.002  # smallest eigenvalue of the fit's J^T J / n; below: degraded

@@ -13,11 +13,13 @@
 namespace quadvio::frontend {
 
 OpticalFlowOptions OpticalFlowOptions::fromConfig(const ConfigNode& n) {
-  n.requireOnlyKeys({"zone_width_fraction", "zone_height_fraction", "max_features", "quality_level",
-                     "min_distance_px", "block_size", "min_corner_eigenvalue", "lk_window_px",
-                     "lk_pyramid_levels", "lk_max_iterations", "lk_epsilon_px", "lk_min_eigenvalue",
-                     "outlier_mad_factor", "outlier_floor_px", "min_inliers", "min_inliers_ok",
-                     "min_fit_eigenvalue", "flow_noise_floor_px", "compensate_rotation"});
+  n.requireOnlyKeys({"zone_width_fraction",   "zone_height_fraction", "max_features",
+                     "quality_level",         "min_distance_px",      "block_size",
+                     "min_corner_eigenvalue", "lk_window_px",         "lk_pyramid_levels",
+                     "lk_max_iterations",     "lk_epsilon_px",        "lk_min_eigenvalue",
+                     "lk_max_residual",       "outlier_mad_factor",   "outlier_floor_px",
+                     "outlier_max_px",        "min_inliers",          "min_inliers_ok",
+                     "min_fit_eigenvalue",    "flow_noise_floor_px",  "compensate_rotation"});
   const OpticalFlowOptions d;
   OpticalFlowOptions o;
   o.zone_width_fraction = n.getDoubleOr("zone_width_fraction", d.zone_width_fraction, 0.05, 1.0);
@@ -35,8 +37,10 @@ OpticalFlowOptions OpticalFlowOptions::fromConfig(const ConfigNode& n) {
       static_cast<int>(n.getIntOr("lk_max_iterations", d.lk_max_iterations, 1, 1000));
   o.lk_epsilon_px = n.getDoubleOr("lk_epsilon_px", d.lk_epsilon_px, 1e-6, 10.0);
   o.lk_min_eigenvalue = n.getDoubleOr("lk_min_eigenvalue", d.lk_min_eigenvalue, 0.0, 1.0);
+  o.lk_max_residual = n.getDoubleOr("lk_max_residual", d.lk_max_residual, 0.1, 255.0);
   o.outlier_mad_factor = n.getDoubleOr("outlier_mad_factor", d.outlier_mad_factor, 0.5, 100.0);
   o.outlier_floor_px = n.getDoubleOr("outlier_floor_px", d.outlier_floor_px, 1e-3, 100.0);
+  o.outlier_max_px = n.getDoubleOr("outlier_max_px", d.outlier_max_px, o.outlier_floor_px, 1000.0);
   o.min_inliers = static_cast<int>(n.getIntOr("min_inliers", d.min_inliers, 3, 100000));
   o.min_inliers_ok =
       static_cast<int>(n.getIntOr("min_inliers_ok", d.min_inliers_ok, o.min_inliers, 100000));
@@ -57,8 +61,10 @@ std::ostream& operator<<(std::ostream& os, const OpticalFlowOptions& o) {
             << ", lk_max_iterations: " << o.lk_max_iterations
             << ", lk_epsilon_px: " << o.lk_epsilon_px
             << ", lk_min_eigenvalue: " << o.lk_min_eigenvalue
+            << ", lk_max_residual: " << o.lk_max_residual
             << ", outlier_mad_factor: " << o.outlier_mad_factor
-            << ", outlier_floor_px: " << o.outlier_floor_px << ", min_inliers: " << o.min_inliers
+            << ", outlier_floor_px: " << o.outlier_floor_px
+            << ", outlier_max_px: " << o.outlier_max_px << ", min_inliers: " << o.min_inliers
             << ", min_inliers_ok: " << o.min_inliers_ok
             << ", min_fit_eigenvalue: " << o.min_fit_eigenvalue
             << ", flow_noise_floor_px: " << o.flow_noise_floor_px
@@ -187,22 +193,24 @@ FlowMeasurement OpticalFlowVelocity::process(const GrayImage& image, Timestamp t
     }
     std::vector<unsigned char> status;
     std::vector<float> err;
-    cv::calcOpticalFlowPyrLK(
-        s.pyramid, pyramid, s.features, guess, status, err, win, o.lk_pyramid_levels,
-        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, o.lk_max_iterations,
-                         o.lk_epsilon_px),
-        cv::OPTFLOW_USE_INITIAL_FLOW | cv::OPTFLOW_LK_GET_MIN_EIGENVALS, o.lk_min_eigenvalue);
+    cv::calcOpticalFlowPyrLK(s.pyramid, pyramid, s.features, guess, status, err, win,
+                             o.lk_pyramid_levels,
+                             cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
+                                              o.lk_max_iterations, o.lk_epsilon_px),
+                             cv::OPTFLOW_USE_INITIAL_FLOW, o.lk_min_eigenvalue);
 
     // The flow vectors (normalised coordinates): derotated previous point -> tracked point.
     std::vector<Eigen::Vector2d> x2s, x1s;
     std::vector<cv::Point2f> tracked_px;
     for (size_t i = 0; i < s.features.size(); ++i) {
-      if (!status[i] || !usable[i]) continue;
+      // status: OpenCV's §5.3.1 test (minEigThreshold) and convergence; err: patch residual.
+      if (!status[i] || !usable[i] || !(err[i] <= o.lk_max_residual)) continue;
       const cv::Point2f& p = guess[i];
       if (!(p.x >= 0.0f && p.y >= 0.0f && p.x <= image.width - 1.0f &&
             p.y <= image.height - 1.0f)) {
         continue;
       }
+      if (structureMinEigenvalue(cur, p, 3) < o.min_corner_eigenvalue) continue;
       const std::optional<Vec3> b = camera_.unproject(Eigen::Vector2d(p.x, p.y));
       if (!b || b->z() <= 0.0) continue;
       x2s.emplace_back(b->x() / b->z(), b->y() / b->z());
@@ -236,7 +244,9 @@ FlowMeasurement OpticalFlowVelocity::process(const GrayImage& image, Timestamp t
       for (int iter = 0; iter < 4; ++iter) {
         std::vector<double> e(n);
         for (size_t i = 0; i < n; ++i) e[i] = f_px * (d[i] - J[i] * v).norm();
-        const double thr = std::max(o.outlier_mad_factor * 1.4826 * median(e), o.outlier_floor_px);
+        const double thr =
+            std::min(std::max(o.outlier_mad_factor * 1.4826 * median(e), o.outlier_floor_px),
+                     o.outlier_max_px);
         Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
         Vec3 g = Vec3::Zero();
         n_in = 0;

@@ -1,12 +1,17 @@
 quadvio_test(test_frontend
   SOURCES test_detector.cpp test_rigid_alignment.cpp test_stereo_vo.cpp test_stereo_tracker.cpp
-          test_robustness.cpp
-  LIBS quadvio::frontend opencv_imgcodecs opencv_calib3d)
+          test_robustness.cpp test_landing_pad.cpp test_optical_flow.cpp
+  LIBS quadvio::frontend opencv_imgcodecs opencv_calib3d opencv_features2d)
 # The frontend on rendered simulator flights (links sim and control: tests may use everything).
 quadvio_test(test_frontend_sim SOURCES test_rendered_sim.cpp
              LIBS quadvio::frontend quadvio::sim quadvio::control
              LABEL integration)
 quadvio_benchmark(bench_frontend SOURCES bench_frontend.cpp LIBS quadvio::frontend)
+# The downward camera (issue 17): the landing pad, the optical-flow velocity and the tracker on
+# rendered frames of the book's downward camera (links sim: tests may use everything).
+quadvio_test(test_down_camera_sim SOURCES test_down_camera_sim.cpp
+             LIBS quadvio::frontend quadvio::sim
+             LABEL integration)
 # The tables of docs/results/pad_flow.md (a measuring tool, not a test).
 add_executable(pad_flow_tables pad_flow_tables.cpp)
 target_link_libraries(pad_flow_tables PRIVATE quadvio::frontend quadvio::sim)

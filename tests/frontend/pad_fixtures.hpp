@@ -54,6 +54,26 @@ struct PadWorld {
 
   SE3 truthT_P_C(const SE3& T_W_B) const { return T_W_pad.inverse() * T_W_B * T_B_C; }
 
+  /// `img` with pad circle i (0..3) painted over by a disc of the pad's light grey, 1.4 times the
+  /// circle's image radius (an occluder on the pad: the detection fails, the flow goes on).
+  GrayImage hideCircle(const GrayImage& img, const SE3& T_W_B, int i) const {
+    const sim::LandingPadInfo& pad = *scene.landingPad();
+    const Vec3 c = (T_W_B * T_B_C).inverse() * pad.circle_centres_W[static_cast<size_t>(i)];
+    const Eigen::Vector2d px = camera.project(c);
+    const double rad = 1.4 * pad.circle_radii_m[static_cast<size_t>(i)] * camera.fx / c.z();
+    auto pixels = std::make_shared<std::vector<std::uint8_t>>(*img.pixels);
+    for (int y = 0; y < img.height; ++y) {
+      for (int x = 0; x < img.width; ++x) {
+        if ((Eigen::Vector2d(x, y) - px).norm() < rad) {
+          (*pixels)[static_cast<size_t>(y) * img.width + x] = 240;
+        }
+      }
+    }
+    GrayImage out = img;
+    out.pixels = pixels;
+    return out;
+  }
+
   /// The body pose whose camera is at height h_m above the pad's centre, offset (dx, dy) in W,
   /// with roll, pitch, yaw (rad, applied as R = Rz(yaw) Ry(pitch) Rx(roll)).
   SE3 bodyOverPad(double h_m, double dx_m, double dy_m, double roll, double pitch,

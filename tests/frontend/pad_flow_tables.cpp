@@ -203,6 +203,72 @@ int flowTable(double noise) {
   return 0;
 }
 
+// §6.1.3.3: circle 4 hidden for `hidden` frames on a slow translation with roll/pitch motion at
+// 1.5 m: the position error while the centroids are predicted by the flow.
+int predictTable(double noise) {
+  const test::PadWorld world;
+  const LandingPadTrackerOptions shipped = LandingPadTrackerOptions::loadFile(
+      std::string(QUADVIO_SOURCE_DIR) + "/config/frontend/down_camera.yaml");
+  std::printf(
+      "Prediction (6.9)-(6.10) at 1.5 m: camera translating at (0.06, 0.03) m/s with roll "
+      "and pitch of 2 deg at 1 Hz, 15 Hz frames, noise %.1f grey levels; circle 4 painted "
+      "over from frame 5 for the given time (the detection fails, the flow goes on); "
+      "shipped max_prediction_s = %.1f s. Gyro as in the flow table.\n\n",
+      noise, shipped.max_prediction_s);
+  std::printf(
+      "| hidden (s) | gyro | frames predicted | frames lost | pos. err. mean (cm) | pos. err. "
+      "max (cm) | pos. err. at the last predicted frame (cm) |\n");
+  std::printf("|---|---|---|---|---|---|---|\n");
+  test::TestTrajectory traj;
+  traj.p0_W = Vec3(-0.12, -0.05, 1.58);
+  traj.v_W = Vec3(0.06, 0.03, 0.0);
+  traj.tilt_amplitude_rad = 2.0 * M_PI / 180.0;
+  const double dt = 1.0 / 15.0;
+  const Vec3 gyro_bias = world.sensors.imu.initial_bias_gyro_rad_s;
+  const double gyro_sigma = world.sensors.imu.noise.gyro_noise_density * std::sqrt(15.0);
+  for (int hidden : {10, 15, 25}) {
+    const int frames = 5 + hidden + 3;
+    std::vector<SE3> poses;
+    std::vector<GrayImage> images;
+    for (int k = 0; k < frames; ++k) {
+      poses.push_back(traj.T_W_B(k * dt));
+      GrayImage img = world.render(poses.back(), noise, static_cast<std::uint32_t>(k + 3));
+      if (k >= 5 && k < 5 + hidden) img = world.hideCircle(img, poses.back(), 3);
+      images.push_back(img);
+    }
+    for (int noisy = 0; noisy < 2; ++noisy) {
+      std::mt19937 grng(99);
+      std::normal_distribution<double> gn(0.0, gyro_sigma);
+      LandingPadTracker tracker(world.camera, world.T_B_C, shipped);
+      int predicted = 0, lost = 0;
+      double sum = 0.0, worst = 0.0, last = 0.0;
+      for (int k = 0; k < frames; ++k) {
+        DownwardFrame f;
+        f.t_ns = static_cast<Timestamp>(std::llround(k * dt * 1e9));
+        f.gray = images[static_cast<size_t>(k)];
+        std::optional<Vec3> w;
+        if (k > 0) {
+          w = test::meanRateB(poses[static_cast<size_t>(k - 1)], poses[static_cast<size_t>(k)], dt);
+          if (noisy) *w += gyro_bias + Vec3(gn(grng), gn(grng), gn(grng));
+        }
+        const PadTrackerOutput out = tracker.process(f, w);
+        if (out.pad.status == VisionStatus::kLost) ++lost;
+        if (out.pad.status != VisionStatus::kPredicted) continue;
+        ++predicted;
+        const SE3 truth = world.truthT_P_C(poses[static_cast<size_t>(k)]);
+        const double e = 100.0 * (out.pad.T_P_C.translation() - truth.translation()).norm();
+        sum += e;
+        worst = std::max(worst, e);
+        last = e;
+      }
+      std::printf("| %.2f | %s | %d | %d | %.3f | %.3f | %.3f |\n", hidden * dt,
+                  noisy ? "book IMU" : "exact", predicted, lost, predicted ? sum / predicted : NAN,
+                  worst, last);
+    }
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -211,6 +277,8 @@ int main(int argc, char** argv) {
     return padTable(argc > 2 ? std::atoi(argv[2]) : 40, argc > 3 ? std::atof(argv[3]) : 2.0);
   }
   if (what == "flow") return flowTable(argc > 2 ? std::atof(argv[2]) : 2.0);
-  std::fprintf(stderr, "usage: pad_flow_tables pad [samples] [noise] | flow [noise]\n");
+  if (what == "predict") return predictTable(argc > 2 ? std::atof(argv[2]) : 2.0);
+  std::fprintf(stderr,
+               "usage: pad_flow_tables pad [samples] [noise] | flow [noise] | predict [noise]\n");
   return 2;
 }

@@ -48,12 +48,18 @@ struct OpticalFlowOptions {
   /// (grey level / px)^2 / 255^2, OpenCV's minEigThreshold) has a smaller eigenvalue than this is
   /// rejected: its inverse, the flow's covariance, is too large.
   double lk_min_eigenvalue = 1e-3;
+  /// Photometric check: a feature whose LK patch residual (mean absolute difference of the two
+  /// windows, grey levels) exceeds this is rejected (e.g. the newer frame is black or noise).
+  /// Features must also keep min_corner_eigenvalue of texture in the newer image.
+  double lk_max_residual = 20.0;
   /// Robust rejection of flow vectors: residual (after the rotation and the translational model)
-  /// above max(outlier_mad_factor * 1.4826 * MAD, outlier_floor_px) is an outlier.
+  /// above min(max(outlier_mad_factor * 1.4826 * MAD, outlier_floor_px), outlier_max_px) is an
+  /// outlier.
   double outlier_mad_factor = 3.0;
   double outlier_floor_px = 0.5;
-  int min_inliers = 8;      ///< fewer: kLost
-  int min_inliers_ok = 25;  ///< fewer: kDegraded
+  double outlier_max_px = 2.0;  ///< ... and the threshold never above this, px
+  int min_inliers = 8;          ///< fewer: kLost
+  int min_inliers_ok = 25;      ///< fewer: kDegraded
   /// Smallest eigenvalue of the pseudo-speed fit's normal matrix J^T J / n (normalised image
   /// coordinates, dimensionless): below it the divergence (V_z) is ill-conditioned -> kDegraded.
   double min_fit_eigenvalue = 2e-3;
