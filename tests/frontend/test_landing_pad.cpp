@@ -277,6 +277,12 @@ TEST(DownCameraConfig, ShippedFileEqualsTheDefaultsAndKeysAreStrict) {
   a << file;
   b << LandingPadTrackerOptions();
   EXPECT_EQ(a.str(), b.str());
+  // What operator<< prints loads back to the same options.
+  const LandingPadTrackerOptions again = LandingPadTrackerOptions::fromConfig(
+      ConfigNode::fromString(a.str(), "printed.yaml").child("down_camera"));
+  std::ostringstream c;
+  c << again;
+  EXPECT_EQ(c.str(), a.str());
   EXPECT_THROW(LandingPadTrackerOptions::fromConfig(
                    ConfigNode::fromString("flow: {max_featurs: 3}", "bad.yaml")),
                ConfigError);
