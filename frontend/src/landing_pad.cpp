@@ -533,7 +533,7 @@ LandingPadTracker::LandingPadTracker(const calib::PinholeRadtan& camera, const S
 void LandingPadTracker::reset() {
   flow_.reset();
   last_pad_.reset();
-  last_detection_t_ns_ = 0;
+  last_detection_t_ns_.reset();
 }
 
 PadTrackerOutput LandingPadTracker::process(const DownwardFrame& frame,
@@ -564,8 +564,9 @@ PadTrackerOutput LandingPadTracker::process(const DownwardFrame& frame,
     last_pad_ = out.pad;
     return out;
   }
+  // Time since the last detection (0 if there was none since the reset), also when lost.
   const double since_s =
-      last_pad_ ? 1e-9 * static_cast<double>(frame.t_ns - last_detection_t_ns_) : 0.0;
+      last_detection_t_ns_ ? 1e-9 * static_cast<double>(frame.t_ns - *last_detection_t_ns_) : 0.0;
   const bool flow_usable =
       out.flow.status == VisionStatus::kOk || out.flow.status == VisionStatus::kDegraded;
   if (last_pad_ && flow_usable && flow_.lastModel().valid && since_s <= options_.max_prediction_s) {

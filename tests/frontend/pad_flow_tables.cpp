@@ -119,6 +119,71 @@ struct FlowCase {
   double tilt_deg;
 };
 
+struct FlowStats {
+  double rmse_x = 0, rmse_y = 0, rmse_z = 0, rmse_h = 0, inliers = 0;
+  int ok = 0, degraded = 0, lost = 0;
+};
+
+// The tracker over rendered frames; gyro exact or with the book IMU's bias and noise.
+FlowStats flowStats(const test::PadWorld& world, const LandingPadTrackerOptions& o,
+                    const std::vector<SE3>& poses, const std::vector<GrayImage>& images,
+                    bool noisy_gyro) {
+  const double dt = 1.0 / 15.0;
+  const Vec3 gyro_bias = world.sensors.imu.initial_bias_gyro_rad_s;
+  const double gyro_sigma =
+      world.sensors.imu.noise.gyro_noise_density * std::sqrt(15.0);  // mean over 1/15 s
+  std::mt19937 grng(99);
+  std::normal_distribution<double> gn(0.0, gyro_sigma);
+  LandingPadTracker tracker(world.camera, world.T_B_C, o);
+  double sx = 0, sy = 0, sz = 0;
+  int n = 0;
+  FlowStats st;
+  for (size_t k = 0; k < poses.size(); ++k) {
+    DownwardFrame f;
+    f.t_ns = static_cast<Timestamp>(std::llround(k * dt * 1e9));
+    f.gray = images[k];
+    std::optional<Vec3> w;
+    if (k > 0) {
+      w = test::meanRateB(poses[k - 1], poses[k], dt);
+      if (noisy_gyro) *w += gyro_bias + Vec3(gn(grng), gn(grng), gn(grng));
+    }
+    const double height =
+        (poses[k] * world.T_B_C).translation().z() - world.T_W_pad.translation().z();
+    const PadTrackerOutput out = tracker.process(f, w, height);
+    if (k == 0) continue;
+    if (out.flow.status == VisionStatus::kOk) ++st.ok;
+    if (out.flow.status == VisionStatus::kDegraded) ++st.degraded;
+    if (out.flow.status == VisionStatus::kLost || !out.flow.v_C_m_s) {
+      ++st.lost;
+      continue;
+    }
+    const Vec3 truth =
+        test::meanCameraVelocityC(poses[k - 1] * world.T_B_C, poses[k] * world.T_B_C, dt);
+    const Vec3 e = 100.0 * (*out.flow.v_C_m_s - truth);
+    sx += e.x() * e.x();
+    sy += e.y() * e.y();
+    sz += e.z() * e.z();
+    st.inliers += out.flow.inliers;
+    ++n;
+  }
+  if (n > 0) {
+    st.rmse_x = std::sqrt(sx / n);
+    st.rmse_y = std::sqrt(sy / n);
+    st.rmse_z = std::sqrt(sz / n);
+    st.rmse_h = std::sqrt((sx + sy) / n);
+    st.inliers /= n;
+  }
+  return st;
+}
+
+void render(const test::PadWorld& world, const test::TestTrajectory& traj, double noise,
+            std::vector<SE3>* poses, std::vector<GrayImage>* images) {
+  for (int k = 0; k <= 45; ++k) {
+    poses->push_back(traj.T_W_B(k / 15.0));
+    images->push_back(world.render(poses->back(), noise, static_cast<std::uint32_t>(k + 7)));
+  }
+}
+
 int flowTable(double noise) {
   const test::PadWorld world;
   const LandingPadTrackerOptions shipped = LandingPadTrackerOptions::loadFile(
@@ -140,64 +205,50 @@ int flowTable(double noise) {
       "| case | gyro | rotation compensation | RMSE x (cm/s) | RMSE y (cm/s) | RMSE z (cm/s) | "
       "RMSE horizontal (cm/s) | frames ok/degraded/lost | mean inliers |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|\n");
-  const Vec3 gyro_bias = world.sensors.imu.initial_bias_gyro_rad_s;
-  const double gyro_sigma =
-      world.sensors.imu.noise.gyro_noise_density * std::sqrt(15.0);  // mean over 1/15 s
   for (const FlowCase& c : cases) {
     test::TestTrajectory traj;
     traj.p0_W = Vec3(-0.15, -0.05, 1.58);
     traj.v_W = c.v_W;
     traj.tilt_amplitude_rad = c.tilt_deg * M_PI / 180.0;
-    const double dt = 1.0 / 15.0;
-    std::vector<GrayImage> images;
     std::vector<SE3> poses;
-    for (int k = 0; k <= 45; ++k) {
-      poses.push_back(traj.T_W_B(k * dt));
-      images.push_back(world.render(poses.back(), noise, static_cast<std::uint32_t>(k + 7)));
-    }
+    std::vector<GrayImage> images;
+    render(world, traj, noise, &poses, &images);
     for (int noisy = 0; noisy < 2; ++noisy) {
       for (bool comp : {true, false}) {
-        std::mt19937 grng(99);
-        std::normal_distribution<double> gn(0.0, gyro_sigma);
         LandingPadTrackerOptions o = shipped;
         o.flow.compensate_rotation = comp;
-        LandingPadTracker tracker(world.camera, world.T_B_C, o);
-        double sx = 0, sy = 0, sz = 0;
-        int n = 0, ok = 0, deg = 0, lost = 0;
-        double inl = 0;
-        for (size_t k = 0; k < poses.size(); ++k) {
-          DownwardFrame f;
-          f.t_ns = static_cast<Timestamp>(std::llround(k * dt * 1e9));
-          f.gray = images[k];
-          std::optional<Vec3> w;
-          if (k > 0) {
-            w = test::meanRateB(poses[k - 1], poses[k], dt);
-            if (noisy) *w += gyro_bias + Vec3(gn(grng), gn(grng), gn(grng));
-          }
-          const double height =
-              (poses[k] * world.T_B_C).translation().z() - world.T_W_pad.translation().z();
-          const PadTrackerOutput out = tracker.process(f, w, height);
-          if (k == 0) continue;
-          if (out.flow.status == VisionStatus::kOk) ++ok;
-          if (out.flow.status == VisionStatus::kDegraded) ++deg;
-          if (out.flow.status == VisionStatus::kLost || !out.flow.v_C_m_s) {
-            ++lost;
-            continue;
-          }
-          const Vec3 truth =
-              test::meanCameraVelocityC(poses[k - 1] * world.T_B_C, poses[k] * world.T_B_C, dt);
-          const Vec3 e = 100.0 * (*out.flow.v_C_m_s - truth);
-          sx += e.x() * e.x();
-          sy += e.y() * e.y();
-          sz += e.z() * e.z();
-          inl += out.flow.inliers;
-          ++n;
-        }
+        const FlowStats st = flowStats(world, o, poses, images, noisy != 0);
         std::printf("| %s | %s | %s | %.2f | %.2f | %.2f | %.2f | %d/%d/%d | %.0f |\n", c.name,
-                    noisy ? "book IMU" : "exact", comp ? "on" : "off", std::sqrt(sx / n),
-                    std::sqrt(sy / n), std::sqrt(sz / n), std::sqrt((sx + sy) / n), ok, deg, lost,
-                    inl / n);
+                    noisy ? "book IMU" : "exact", comp ? "on" : "off", st.rmse_x, st.rmse_y,
+                    st.rmse_z, st.rmse_h, st.ok, st.degraded, st.lost, st.inliers);
       }
+    }
+  }
+  // Other heights: the pad passes under the camera's image centre mid-run, its long side along
+  // the image's x (yaw 90 deg, so that it fits at 0.75 m), translation 0.1 m/s along y_W (image
+  // x), roll/pitch 3 deg at 1 Hz, compensation on.
+  std::printf(
+      "\nOther heights: translation 0.1 m/s, roll/pitch 3 deg at 1 Hz, the pad centred in "
+      "the image at mid-run, yaw 90 deg, compensation on.\n\n");
+  std::printf(
+      "| h (m) | gyro | RMSE x (cm/s) | RMSE y (cm/s) | RMSE z (cm/s) | RMSE horizontal "
+      "(cm/s) | frames ok/degraded/lost | mean inliers |\n");
+  std::printf("|---|---|---|---|---|---|---|---|\n");
+  for (double h : {0.75, 1.0, 1.5, 2.0, 3.0}) {
+    test::TestTrajectory traj;
+    traj.yaw_rad = M_PI / 2;
+    traj.v_W = Vec3(0.0, 0.1, 0.0);
+    traj.tilt_amplitude_rad = 3.0 * M_PI / 180.0;
+    const SE3 mid = world.bodyWithPadAt(h, Eigen::Vector2d(319.5, 239.5), 0, 0, traj.yaw_rad);
+    traj.p0_W = mid.translation() - 1.5 * traj.v_W;
+    std::vector<SE3> poses;
+    std::vector<GrayImage> images;
+    render(world, traj, noise, &poses, &images);
+    for (int noisy = 0; noisy < 2; ++noisy) {
+      const FlowStats st = flowStats(world, shipped, poses, images, noisy != 0);
+      std::printf("| %.2f | %s | %.2f | %.2f | %.2f | %.2f | %d/%d/%d | %.0f |\n", h,
+                  noisy ? "book IMU" : "exact", st.rmse_x, st.rmse_y, st.rmse_z, st.rmse_h, st.ok,
+                  st.degraded, st.lost, st.inliers);
     }
   }
   return 0;

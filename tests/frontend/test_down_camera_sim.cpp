@@ -194,6 +194,7 @@ TEST(PadPrediction, HiddenPadIsPredictedThenLostThenRecovered) {
       const double since = (k - 4) / 15.0;
       EXPECT_EQ(p.status, since <= 1.0 + 1e-9 ? VisionStatus::kPredicted : VisionStatus::kLost)
           << k;
+      EXPECT_NEAR(p.since_detection_s, since, 1e-6) << k;
       // The flow keeps measuring, with the ultrasonic-free depth of the predicted pad or none.
       EXPECT_NE(r.out[static_cast<size_t>(k)].flow.status, VisionStatus::kLost) << k;
     }

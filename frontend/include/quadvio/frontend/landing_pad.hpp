@@ -185,8 +185,8 @@ class LandingPadTracker {
   LandingPadTrackerOptions options_;
   LandingPadDetector detector_;
   OpticalFlowVelocity flow_;
-  std::optional<PadObservation> last_pad_;  ///< last detected or predicted
-  Timestamp last_detection_t_ns_ = 0;
+  std::optional<PadObservation> last_pad_;        ///< last detected or predicted
+  std::optional<Timestamp> last_detection_t_ns_;  ///< since the last reset
 };
 
 }  // namespace quadvio::frontend
