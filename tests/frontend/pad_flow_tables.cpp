@@ -3,6 +3,7 @@
 //   build/tests/pad_flow_tables pad  [samples per altitude] [noise grey levels]
 //   build/tests/pad_flow_tables flow [noise grey levels]
 //   build/tests/pad_flow_tables predict [noise grey levels]
+//   build/tests/pad_flow_tables covariance
 // Deterministic (fixed seeds). Prints Markdown tables.
 #include <cstdio>
 #include <cstdlib>
@@ -320,6 +321,49 @@ int predictTable(double noise) {
   return 0;
 }
 
+// First-order position covariance against Monte Carlo (the test PadCovariance's geometry) for
+// both pose methods.
+int covarianceTable() {
+  const test::PadWorld world;
+  std::printf(
+      "Position covariance: Monte Carlo (3000 samples of 0.3 px white noise on exact "
+      "ellipse-centre centroids) / first order, per axis of p_P_C; camera 1.5 m over the "
+      "pad, tilted (0.06, -0.04) rad, yaw 0.7 rad, offset (0.1, -0.05) m; bias correction "
+      "on.\n\n| method | var x ratio | var y ratio | var z ratio | trace ratio |\n"
+      "|---|---|---|---|---|\n");
+  const SE3 T_P_C((expSO3(Vec3(0, 0, 0.7)) * expSO3(Vec3(0.06, -0.04, 0)) *
+                   Quat(Eigen::AngleAxisd(M_PI, Vec3::UnitX())))
+                      .toRotationMatrix(),
+                  Vec3(0.1, -0.05, 1.5));
+  for (PadPoseMethod m : {PadPoseMethod::kHomography, PadPoseMethod::kIppe}) {
+    PadDetectorOptions o;
+    o.centroid_sigma_px = 0.3;
+    o.pose_method = m;
+    const LandingPadDetector d(world.camera, o);
+    std::array<Eigen::Vector2d, 4> c;
+    for (size_t i = 0; i < 4; ++i) c[i] = d.ellipseCentrePx(T_P_C.inverse(), static_cast<int>(i));
+    const PadObservation ref = d.poseFromCentroids(c, 0, true);
+    std::mt19937 rng(11);
+    std::normal_distribution<double> n(0.0, o.centroid_sigma_px);
+    const int N = 3000;
+    std::vector<Vec3> p;
+    Vec3 mean = Vec3::Zero();
+    for (int k = 0; k < N; ++k) {
+      std::array<Eigen::Vector2d, 4> q = c;
+      for (auto& x : q) x += Eigen::Vector2d(n(rng), n(rng));
+      p.push_back(d.poseFromCentroids(q, 0, true).T_P_C.translation());
+      mean += p.back() / N;
+    }
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (const Vec3& x : p) cov += (x - mean) * (x - mean).transpose() / (N - 1);
+    std::printf("| %s | %.3f | %.3f | %.3f | %.3f |\n",
+                m == PadPoseMethod::kIppe ? "IPPE" : "homography",
+                cov(0, 0) / ref.p_P_C_cov_m2(0, 0), cov(1, 1) / ref.p_P_C_cov_m2(1, 1),
+                cov(2, 2) / ref.p_P_C_cov_m2(2, 2), cov.trace() / ref.p_P_C_cov_m2.trace());
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -329,7 +373,9 @@ int main(int argc, char** argv) {
   }
   if (what == "flow") return flowTable(argc > 2 ? std::atof(argv[2]) : 2.0);
   if (what == "predict") return predictTable(argc > 2 ? std::atof(argv[2]) : 2.0);
+  if (what == "covariance") return covarianceTable();
   std::fprintf(stderr,
-               "usage: pad_flow_tables pad [samples] [noise] | flow [noise] | predict [noise]\n");
+               "usage: pad_flow_tables pad [samples] [noise] | flow [noise] | predict [noise] | "
+               "covariance\n");
   return 2;
 }
