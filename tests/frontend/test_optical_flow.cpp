@@ -248,6 +248,30 @@ TEST(OpticalFlow, BadInputIsLostNeverNaN) {
   EXPECT_EQ(check(textured, "same stamp"), VisionStatus::kLost);
 }
 
+// Few features (a nearly bare floor): measured, but `degraded`, not `ok`.
+TEST(OpticalFlow, FewFeaturesAreDegraded) {
+  const calib::PinholeRadtan cam = bookCamera();
+  Floor sparse;
+  sparse.texture = cv::Mat(2000, 2000, CV_8UC1, cv::Scalar(128));
+  for (int k = 0; k < 4; ++k) {  // four 8 cm squares in the view: 16 corners
+    cv::rectangle(sparse.texture, cv::Rect(820 + 300 * (k % 2), 880 + 200 * (k / 2), 40, 40),
+                  cv::Scalar(20), -1);
+  }
+  OpticalFlowVelocity flow(cam, SE3());
+  FlowInput in;
+  in.distance_m = 1.5;
+  flow.process(sparse.view(cam, downCamera(Vec3(0, 0, 1.5))), 0, in);
+  const FlowMeasurement m =
+      flow.process(sparse.view(cam, downCamera(Vec3(0.01, 0.005, 1.5))), 66666667, in);
+  std::printf("sparse floor: %d features, %d inliers, status %d\n", m.features, m.inliers,
+              static_cast<int>(m.status));
+  EXPECT_EQ(m.status, VisionStatus::kDegraded);
+  EXPECT_GE(m.inliers, flow.options().min_inliers);
+  EXPECT_LT(m.inliers, flow.options().min_inliers_ok);
+  ASSERT_TRUE(m.v_C_m_s.has_value());
+  EXPECT_TRUE(m.v_C_m_s->allFinite());
+}
+
 TEST(OpticalFlow, MeanBodyRate) {
   std::vector<ImuSample> imu;
   for (int k = 0; k < 10; ++k) {
