@@ -2,8 +2,8 @@ quadvio_test(test_backend
   SOURCES test_pose_manifold.cpp test_imu_preintegration.cpp test_imu_factor.cpp
           test_range_factor.cpp test_bias_and_zero_velocity_factors.cpp test_imu_euroc.cpp
           test_propagated_range_factor.cpp test_factor_composition.cpp
-          test_standstill_and_start_factors.cpp
-  LIBS quadvio::backend GTest::gmock)
+          test_standstill_and_start_factors.cpp test_window_parts.cpp
+  LIBS quadvio::backend quadvio::calib GTest::gmock)
 quadvio_benchmark(bench_imu SOURCES bench_imu.cpp LIBS quadvio::backend)
 quadvio_test(test_book_filters SOURCES test_book_filters.cpp test_book_filter_models.cpp LIBS quadvio::backend)
 quadvio_test(test_reprojection_factor SOURCES test_reprojection_factor.cpp LIBS quadvio::backend)

@@ -682,6 +682,12 @@ TEST(SlidingWindow, EurocMicroStandstill) {
   EXPECT_LT(max_dev_m, 0.003);
   EXPECT_LT(yaw_drift_deg, 0.1);
   EXPECT_LT(tilt_err_deg, 0.5);
+  // The rotors' vibration raised the densities in use; the configured options stay as given.
+  EXPECT_GT(est.stats().gyro_noise_density, 1.5 * ds.imuCalibration()->noise.gyro_noise_density);
+  EXPECT_EQ(est.options().imu.noise.gyro_noise_density,
+            ds.imuCalibration()->noise.gyro_noise_density);
+  EXPECT_EQ(est.options().imu.noise.accel_noise_density,
+            ds.imuCalibration()->noise.accel_noise_density);
 }
 
 }  // namespace
