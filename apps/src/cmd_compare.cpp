@@ -25,6 +25,7 @@
 #include "config_paths.hpp"
 #include "estimator_stack.hpp"
 #include "plot.hpp"
+#include "quadvio/core/constants.hpp"
 #include "quadvio/core/error.hpp"
 #include "quadvio/core/trajectory_eval.hpp"
 #include "quadvio/version.hpp"
@@ -195,7 +196,7 @@ Json runCell(const Setup& s, const std::string& estimator, std::uint64_t seed) {
 
   const Timestamp from = fromSeconds(s.settle_s);
   const control::RunMetrics m =
-      control::computeRunMetrics(r.samples, s.scenario.vehicle.mass_kg, 9.81, from);
+      control::computeRunMetrics(r.samples, s.scenario.vehicle.mass_kg, kGravity_m_s2, from);
   std::map<std::string, double> v = {
       {"x_mean_m", m.x_mean_m},         {"x_std_m", m.x_std_m},
       {"y_mean_m", m.y_mean_m},         {"y_std_m", m.y_std_m},

@@ -13,6 +13,7 @@
 #include "compare_report.hpp"
 #include "config_paths.hpp"
 #include "plot.hpp"
+#include "quadvio/core/constants.hpp"
 #include "quadvio/core/error.hpp"
 
 namespace quadvio::apps {
@@ -88,9 +89,9 @@ int run(const Options& o) {
         ++pc.failures;
       } else {
         const Timestamp from = fromSeconds(o.settle_s);
-        const auto f =
-            fields(control::computeRunMetrics(r.samples, scenario.vehicle.mass_kg, 9.81, from), r,
-                   scenario, from);
+        const auto f = fields(
+            control::computeRunMetrics(r.samples, scenario.vehicle.mass_kg, kGravity_m_s2, from), r,
+            scenario, from);
         if (sums.empty()) sums.assign(f.size(), 0.0);
         for (size_t i = 0; i < f.size(); ++i) sums[i] += f[i].second;
         ++used;

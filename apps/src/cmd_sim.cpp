@@ -6,6 +6,7 @@
 #include "commands.hpp"
 #include "config_paths.hpp"
 #include "dataset_runner.hpp"
+#include "quadvio/core/constants.hpp"
 #include "quadvio/core/error.hpp"
 
 namespace quadvio::apps {
@@ -60,7 +61,7 @@ int run(const SimOptions& o) {
   // Steady-state figures after the first 10% (take-off transient).
   const Timestamp from = fromSeconds(0.1 * r.sim_s);
   const control::RunMetrics m =
-      control::computeRunMetrics(r.samples, lo.scenario.vehicle.mass_kg, 9.81, from);
+      control::computeRunMetrics(r.samples, lo.scenario.vehicle.mass_kg, kGravity_m_s2, from);
   std::printf(
       "simulated %.1f s in %.2f s wall (%.0fx real time), %d camera frames%s%s\n", r.sim_s,
       r.wall_s, r.wall_s > 0 ? r.sim_s / r.wall_s : 0.0, r.camera_frames,

@@ -1,4 +1,5 @@
 #include "quadvio/control/pd_loops.hpp"
+#include "quadvio/core/constants.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -36,7 +37,7 @@ AltitudePdParams AltitudePdParams::fromConfig(const ConfigNode& node) {
   a.requireOnlyKeys({"enabled", "up_limit_m_s2", "down_limit_m_s2"});
   p.asymmetric.enabled = a.getBool("enabled");
   p.asymmetric.up_limit_m_s2 = a.getDouble("up_limit_m_s2", 0.01, 100.0);
-  p.asymmetric.down_limit_m_s2 = a.getDouble("down_limit_m_s2", 0.01, 9.81);
+  p.asymmetric.down_limit_m_s2 = a.getDouble("down_limit_m_s2", 0.01, kGravity_m_s2);
   if (p.asymmetric.enabled && p.asymmetric.down_limit_m_s2 >= p.asymmetric.up_limit_m_s2) {
     // §6.4: the descent must saturate sooner than the ascent.
     throw ConfigError(a.where("down_limit_m_s2") + ": must be below up_limit_m_s2 (" +

@@ -1,4 +1,5 @@
 #include "quadvio/core/vehicle.hpp"
+#include "quadvio/core/constants.hpp"
 
 #include <cmath>
 
@@ -130,7 +131,7 @@ VehicleParams loadVehicleParams(const std::string& path) {
   }
   const double max_thrust =
       4.0 * p.thrust_coeff * p.max_rotor_speed_rad_s * p.max_rotor_speed_rad_s;
-  if (max_thrust < 1.2 * p.mass_kg * 9.81) {
+  if (max_thrust < 1.2 * p.mass_kg * kGravity_m_s2) {
     throw ConfigError(path + ": the rotors cannot lift the vehicle (max thrust " +
                       std::to_string(max_thrust) + " N < 1.2 m g)");
   }

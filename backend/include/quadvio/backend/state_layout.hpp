@@ -10,6 +10,7 @@
 //
 // The tangent order (position, rotation) of the pose followed by velocity and biases is the order
 // of StateEstimate::covariance, so a window's marginal covariance maps to it without permutation.
+#include "quadvio/core/constants.hpp"
 #include "quadvio/core/geometry.hpp"
 
 namespace quadvio::backend {
@@ -26,8 +27,6 @@ inline constexpr int kBiasAccelOffset = 3;
 inline constexpr int kStateTangentSize = kPoseTangentSize + kVelocitySize + kBiasSize;  // 15
 inline constexpr int kStateAmbientSize = kPoseAmbientSize + kVelocitySize + kBiasSize;  // 16
 
-/// Gravity in W (z up): g_W = (0, 0, -kGravity_m_s2), docs/conventions.md.
-inline constexpr double kGravity_m_s2 = 9.81;
 inline Vec3 gravityW(double gravity_m_s2 = kGravity_m_s2) {
   return Vec3(0.0, 0.0, -gravity_m_s2);
 }

@@ -13,18 +13,19 @@
 #include "quadvio/control/pd_loops.hpp"
 #include "quadvio/control/position_controller.hpp"
 #include "quadvio/control/types.hpp"
+#include "quadvio/core/constants.hpp"
 #include "quadvio/core/state.hpp"
 #include "quadvio/core/vehicle.hpp"
 
 namespace quadvio::control {
 
 struct FlightControllerConfig {
-  double attitude_rate_hz = 0.0;  ///< attitude loop, torques and mixer
-  double position_rate_hz = 0.0;  ///< position and altitude loops (the book: 13 Hz, §7.2.4)
-  AltitudePdParams altitude;      ///< (6.11), §6.4
-  AnglePdGains yaw;               ///< (6.12)
-  PositionLawParams law;          ///< selected by the file's `controller:` key
-  double gravity_m_s2 = 9.81;     ///< not read from the file
+  double attitude_rate_hz = 0.0;        ///< attitude loop, torques and mixer
+  double position_rate_hz = 0.0;        ///< position and altitude loops (the book: 13 Hz, §7.2.4)
+  AltitudePdParams altitude;            ///< (6.11), §6.4
+  AnglePdGains yaw;                     ///< (6.12)
+  PositionLawParams law;                ///< selected by the file's `controller:` key
+  double gravity_m_s2 = kGravity_m_s2;  ///< not read from the file
 
   std::string lawName() const { return control::lawName(law); }
   /// Multi-line, key: value, for logs and reports.

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "quadvio/control/position_laws.hpp"
+#include "quadvio/core/constants.hpp"
 
 namespace quadvio::control {
 
@@ -71,6 +72,6 @@ std::vector<std::string> positionControllerNames();
 /// config/controllers/nested_saturation.yaml). Throws ConfigError naming the key.
 std::unique_ptr<PositionController> makePositionController(const std::string& name,
                                                            const ConfigNode& config,
-                                                           double gravity_m_s2 = 9.81);
+                                                           double gravity_m_s2 = kGravity_m_s2);
 
 }  // namespace quadvio::control

@@ -16,7 +16,7 @@ namespace quadvio {
 struct ImuSample {
   Timestamp t_ns = 0;
   Vec3 gyro_rad_s = Vec3::Zero();  ///< angular rate of B w.r.t. W, in B
-  Vec3 accel_m_s2 = Vec3::Zero();  ///< specific force in B (reads +9.81 up at rest)
+  Vec3 accel_m_s2 = Vec3::Zero();  ///< specific force in B (reads +g up at rest)
 };
 
 /// 8-bit single-channel image, row-major, tightly packed (stride == width).

@@ -10,6 +10,7 @@
 #include <array>
 #include <string>
 
+#include "quadvio/core/constants.hpp"
 #include "quadvio/core/geometry.hpp"
 
 namespace quadvio {
@@ -64,7 +65,7 @@ struct VehicleParams {
   /// Rotor positions in B, in the numbering above.
   std::array<Vec3, 4> rotorPositions() const;
   static constexpr std::array<double, 4> kSpin{{1.0, -1.0, 1.0, -1.0}};
-  double hoverRotorSpeed(double gravity_m_s2 = 9.81) const;
+  double hoverRotorSpeed(double gravity_m_s2 = kGravity_m_s2) const;
   /// Armature voltage that holds the nominal motor at speed w: k_e w + R k_m w^2 / k_t.
   double nominalMotorVoltage(double w_rad_s) const;
   /// Small-signal time constant of the nominal motor at speed w under a constant voltage (the

@@ -4,6 +4,7 @@
 // exposes only Eigen and quadvio types.
 #include <memory>
 
+#include "quadvio/core/constants.hpp"
 #include "quadvio/core/geometry.hpp"
 #include "quadvio/core/time.hpp"
 
@@ -23,7 +24,8 @@ struct BodyParams {
 
 class PhysicsWorld {
  public:
-  explicit PhysicsWorld(Duration step_ns = fromMicroseconds(1000), double gravity_m_s2 = 9.81);
+  explicit PhysicsWorld(Duration step_ns = fromMicroseconds(1000),
+                        double gravity_m_s2 = kGravity_m_s2);
   ~PhysicsWorld();
   PhysicsWorld(const PhysicsWorld&) = delete;
   PhysicsWorld& operator=(const PhysicsWorld&) = delete;

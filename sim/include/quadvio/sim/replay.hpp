@@ -4,6 +4,7 @@
 // rates and with the same seeded noise streams. Every estimator then sees the very same data.
 #include <functional>
 
+#include "quadvio/core/constants.hpp"
 #include "quadvio/sim/sensors.hpp"
 #include "quadvio/sim/simulator.hpp"
 #include "quadvio/sim/trajectory_spline.hpp"
@@ -17,7 +18,7 @@ class ReplaySimulator {
   using RayFn = SensorSchedule::RayFn;
   ReplaySimulator(const TrajectorySpline& spline, const SensorSuiteParams& sensors,
                   std::uint64_t seed, RayFn ray = {}, Duration step_ns = fromMicroseconds(1000),
-                  double gravity_m_s2 = 9.81);
+                  double gravity_m_s2 = kGravity_m_s2);
 
   /// Advances one step and emits every measurement due, as Simulator::step does.
   void step(SensorSink* sink);

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "quadvio/core/constants.hpp"
 #include "quadvio/core/trajectory_io.hpp"
 
 namespace quadvio::sim {
@@ -53,7 +54,7 @@ struct YawRule {
 /// The rotation R_W_B with z_B along a_W - g_W (g_W = (0, 0, -g)) and the yaw `yaw_rad`: x_B is
 /// the heading (cos yaw, sin yaw, 0) made orthogonal to z_B (y_B = z_B x heading, normalised).
 /// Throws quadvio::Error when a_W - g_W is zero (free fall) or along the heading.
-Mat3 flatnessRotation(const Vec3& a_W, double yaw_rad, double gravity_m_s2 = 9.81);
+Mat3 flatnessRotation(const Vec3& a_W, double yaw_rad, double gravity_m_s2 = kGravity_m_s2);
 
 /// The flatness orientation of a positions-only path: fits the positions with a TrajectorySpline
 /// of knot_spacing_s, and returns poses every knot_spacing_s / 4 over its span with the spline's
@@ -61,6 +62,6 @@ Mat3 flatnessRotation(const Vec3& a_W, double yaw_rad, double gravity_m_s2 = 9.8
 /// TrajectorySpline of the same knot spacing (which then reproduces these positions).
 std::vector<StampedPose> flatnessPoses(const std::vector<StampedPose>& positions,
                                        double knot_spacing_s, const YawRule& yaw,
-                                       double gravity_m_s2 = 9.81);
+                                       double gravity_m_s2 = kGravity_m_s2);
 
 }  // namespace quadvio::sim

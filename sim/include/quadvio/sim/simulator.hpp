@@ -8,6 +8,7 @@
 #include <random>
 #include <vector>
 
+#include "quadvio/core/constants.hpp"
 #include "quadvio/core/vehicle.hpp"
 #include "quadvio/sim/physics_world.hpp"
 #include "quadvio/sim/quadrotor.hpp"
@@ -31,7 +32,7 @@ struct SimulatorConfig {
   SensorSuiteParams sensors;
   std::uint64_t seed = 1;
   Duration physics_step_ns = fromMicroseconds(1000);
-  double gravity_m_s2 = 9.81;
+  double gravity_m_s2 = kGravity_m_s2;
   SE3 initial_T_W_B;  ///< resting pose (on the floor: z = collision half height)
   Vec3 initial_v_W_m_s = Vec3::Zero();
   /// Motors start in equilibrium at these speeds (motorsAtSpeeds); default: idle (min speed).
@@ -87,6 +88,6 @@ class Simulator {
 };
 
 /// Rotor speeds that hold the vehicle still in hover (no drag, no sag).
-RotorSpeeds hoverRotorSpeeds(const VehicleParams& p, double gravity_m_s2 = 9.81);
+RotorSpeeds hoverRotorSpeeds(const VehicleParams& p, double gravity_m_s2 = kGravity_m_s2);
 
 }  // namespace quadvio::sim

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "quadvio/backend/estimator.hpp"
+#include "quadvio/core/constants.hpp"
 #include "quadvio/core/measurements.hpp"
 #include "quadvio/core/state.hpp"
 
@@ -38,7 +39,7 @@ struct UltrasonicOptions {
 
 /// Options shared by the three filters (the `inputs:` mapping of config/estimators/*.yaml).
 struct BookFilterInputOptions {
-  double gravity_m_s2 = 9.81;
+  double gravity_m_s2 = kGravity_m_s2;
   /// An IMU or range sample is used only if an attitude sample at most this old exists; the
   /// attitude is carried to the sample's time with the attitude sensor's body rates.
   double attitude_max_age_s = 0.1;
