@@ -22,4 +22,6 @@ quadvio_module(backend
     src/filters/luenberger_observer.cpp
     src/filters/complementary_filter.cpp
     src/filters/book_filters.cpp
+    # The landing-pad estimator of chapter 6 (§6.1, issue 17).
+    src/pad/pad_estimator.cpp
   PUBLIC_DEPS quadvio::core quadvio::calib Ceres::ceres)

@@ -1,0 +1,448 @@
+#include "quadvio/backend/pad/pad_estimator.hpp"
+
+#include <cmath>
+#include <sstream>
+
+#include "quadvio/core/config.hpp"
+#include "quadvio/core/error.hpp"
+
+namespace quadvio::backend {
+namespace {
+
+Vec3 vec3(const ConfigNode& node, const std::string& key) {
+  const std::vector<double> v = node.getDoubleList(key, 3);
+  return Vec3(v[0], v[1], v[2]);
+}
+
+bool finitePose(const SE3& T) {
+  return T.translation().allFinite() && T.quaternion().coeffs().allFinite() &&
+         T.quaternion().norm() > 0.5;
+}
+
+}  // namespace
+
+PadEstimatorOptions PadEstimatorOptions::fromConfig(const ConfigNode& node) {
+  node.requireOnlyKeys({"mode", "gravity_m_s2", "attitude_max_age_s", "altitude_source",
+                        "use_predicted", "use_degraded", "degraded_after_s", "lost_after_s",
+                        "flow_max_age_s", "ultrasonic", "kalman"});
+  PadEstimatorOptions o;
+  o.mode = node.getChoice("mode", {"direct", "kalman"});
+  o.gravity_m_s2 = node.getDouble("gravity_m_s2", 9.0, 10.5);
+  o.attitude_max_age_s = node.getDouble("attitude_max_age_s", 1e-3, 1.0);
+  o.altitude_source = node.getChoice("altitude_source", {"ultrasonic", "pad"});
+  o.use_predicted = node.getBool("use_predicted");
+  o.use_degraded = node.getBool("use_degraded");
+  o.degraded_after_s = node.getDouble("degraded_after_s", 0.01, 60.0);
+  o.lost_after_s = node.getDouble("lost_after_s", 0.01, 600.0);
+  if (o.lost_after_s <= o.degraded_after_s) {
+    throw ConfigError(node.where("lost_after_s") + ": must exceed degraded_after_s");
+  }
+  o.flow_max_age_s = node.getDouble("flow_max_age_s", 1e-3, 10.0);
+  const ConfigNode us = node.child("ultrasonic");
+  us.requireOnlyKeys({"enabled", "t_B_U_m", "floor_z_W_m", "min_range_m", "max_range_m",
+                      "max_tilt_deg", "max_innovation_m", "relock_after_samples",
+                      "relock_consistency_m", "max_age_s"});
+  UltrasonicOptions& u = o.ultrasonic;
+  u.enabled = us.getBool("enabled");
+  u.t_B_U_m = vec3(us, "t_B_U_m");
+  if (u.t_B_U_m.norm() > 2.0) {
+    throw ConfigError(us.where("t_B_U_m") + ": lever arm longer than 2 m");
+  }
+  u.floor_z_W_m = us.getDouble("floor_z_W_m", -1e4, 1e4);
+  u.min_range_m = us.getDouble("min_range_m", 0.0, 100.0);
+  u.max_range_m = us.getDouble("max_range_m", 0.01, 100.0);
+  if (u.max_range_m <= u.min_range_m) {
+    throw ConfigError(us.where("max_range_m") + ": must exceed min_range_m");
+  }
+  u.max_tilt_deg = us.getDouble("max_tilt_deg", 0.0, 80.0);
+  u.max_innovation_m = us.getDouble("max_innovation_m", 0.0, 100.0);
+  u.relock_after_samples = static_cast<int>(us.getInt("relock_after_samples", 0, 10000));
+  u.relock_consistency_m = us.getDouble("relock_consistency_m", 0.0, 10.0);
+  u.max_age_s = us.getDouble("max_age_s", 1e-3, 10.0);
+  if (o.altitude_source == "ultrasonic" && !u.enabled) {
+    throw ConfigError(node.where("altitude_source") +
+                      ": 'ultrasonic' needs ultrasonic.enabled: true");
+  }
+  const ConfigNode k = node.child("kalman");
+  k.requireOnlyKeys({"accel_noise_m_s2", "accel_bias_walk_m_s3", "pad_position_min_std_m",
+                     "flow_velocity_min_std_m_s", "ultrasonic_std_m", "initial_velocity_std_m_s",
+                     "initial_bias_std_m_s2", "gate_sigma"});
+  PadKalmanOptions& kf = o.kalman;
+  kf.accel_noise_m_s2 = k.getDouble("accel_noise_m_s2", 1e-4, 100.0);
+  kf.accel_bias_walk_m_s3 = k.getDouble("accel_bias_walk_m_s3", 0.0, 10.0);
+  kf.pad_position_min_std_m = k.getDouble("pad_position_min_std_m", 1e-5, 10.0);
+  kf.flow_velocity_min_std_m_s = k.getDouble("flow_velocity_min_std_m_s", 1e-5, 10.0);
+  kf.ultrasonic_std_m = k.getDouble("ultrasonic_std_m", 1e-5, 10.0);
+  kf.initial_velocity_std_m_s = k.getDouble("initial_velocity_std_m_s", 1e-5, 100.0);
+  kf.initial_bias_std_m_s2 = k.getDouble("initial_bias_std_m_s2", 0.0, 100.0);
+  kf.gate_sigma = k.getDouble("gate_sigma", 0.0, 1000.0);
+  return o;
+}
+
+std::string PadEstimatorOptions::describe() const {
+  std::ostringstream os;
+  const UltrasonicOptions& u = ultrasonic;
+  const PadKalmanOptions& k = kalman;
+  os << "pad: mode " << mode << ", gravity_m_s2 " << gravity_m_s2 << ", attitude_max_age_s "
+     << attitude_max_age_s << ", altitude_source " << altitude_source << "\n"
+     << "pad observations: use_predicted " << (use_predicted ? "yes" : "no") << ", use_degraded "
+     << (use_degraded ? "yes" : "no") << ", degraded_after_s " << degraded_after_s
+     << ", lost_after_s " << lost_after_s << ", flow_max_age_s " << flow_max_age_s << "\n"
+     << "ultrasonic: " << (u.enabled ? "on" : "off") << ", t_B_U_m [" << u.t_B_U_m.transpose()
+     << "], floor_z_W_m " << u.floor_z_W_m << ", range_m [" << u.min_range_m << ", "
+     << u.max_range_m << "], max_tilt_deg " << u.max_tilt_deg << ", max_innovation_m "
+     << u.max_innovation_m << " (relock after " << u.relock_after_samples << " within "
+     << u.relock_consistency_m << " m), max_age_s " << u.max_age_s << "\n";
+  if (mode == "kalman") {
+    os << "kalman: accel_noise_m_s2 " << k.accel_noise_m_s2 << ", accel_bias_walk_m_s3 "
+       << k.accel_bias_walk_m_s3 << ", pad_position_min_std_m " << k.pad_position_min_std_m
+       << ", flow_velocity_min_std_m_s " << k.flow_velocity_min_std_m_s << ", ultrasonic_std_m "
+       << k.ultrasonic_std_m << ", initial_velocity_std_m_s " << k.initial_velocity_std_m_s
+       << ", initial_bias_std_m_s2 " << k.initial_bias_std_m_s2 << ", gate_sigma " << k.gate_sigma
+       << "\n";
+  }
+  return os.str();
+}
+
+PadEstimatorOptions padEstimatorOptionsFromNode(const ConfigNode& root) {
+  root.requireOnlyKeys({"estimator", "pad"});
+  root.getChoice("estimator", {"pad"});
+  return PadEstimatorOptions::fromConfig(root.child("pad"));
+}
+
+PadEstimatorOptions loadPadEstimatorOptions(const std::string& path) {
+  return padEstimatorOptionsFromNode(ConfigNode::loadFile(path));
+}
+
+PadEstimator::PadEstimator(const PadEstimatorOptions& options, const PadGeometry& geometry)
+    : options_(options), geometry_(geometry) {
+  if (!finitePose(geometry.T_W_P) || !finitePose(geometry.T_B_C)) {
+    throw Error("PadEstimator: non-finite pad or camera pose");
+  }
+}
+
+Vec3 PadEstimator::bodyPositionFromPad(const PadObservation& pad, const PadGeometry& g,
+                                       const Quat& q_W_B) {
+  const Vec3 p_W_C = g.T_W_P * pad.T_P_C.translation();
+  return p_W_C - q_W_B * g.T_B_C.translation();
+}
+
+std::optional<Vec3> PadEstimator::bodyVelocityFromFlow(const FlowMeasurement& flow,
+                                                       const PadGeometry& g, const Quat& q_W_B,
+                                                       const Vec3& omega_B_rad_s,
+                                                       double camera_height_m) {
+  const Quat q_W_C = q_W_B * g.T_B_C.quaternion();
+  Vec3 v_C;
+  if (flow.v_C_m_s && flow.v_C_m_s->allFinite()) {
+    v_C = *flow.v_C_m_s;
+  } else {
+    // Depth of the pad plane along the optical axis: h / cos(angle of z_C from -z_W).
+    const double cos_axis = -(q_W_C * Vec3::UnitZ()).z();
+    if (!(cos_axis > 0.3) || !(camera_height_m > 0.05) || !flow.pseudo_speed_C_1_s.allFinite()) {
+      return std::nullopt;
+    }
+    v_C = flow.pseudo_speed_C_1_s * (camera_height_m / cos_axis);
+  }
+  // The camera moves with the body plus omega x lever arm.
+  return Vec3(q_W_C * v_C - q_W_B * omega_B_rad_s.cross(g.T_B_C.translation()));
+}
+
+void PadEstimator::checkTime(Timestamp t_ns, const char* what) {
+  if (last_t_ns_ && t_ns < *last_t_ns_) {
+    throw Error(name() + ": " + what + " at t_ns " + std::to_string(t_ns) +
+                " is earlier than the previous measurement at t_ns " + std::to_string(*last_t_ns_) +
+                " (measurements must come in time order)");
+  }
+  last_t_ns_ = t_ns;
+}
+
+std::optional<Quat> PadEstimator::attitudeAt(Timestamp t_ns) const {
+  if (!attitude_) return std::nullopt;
+  const double age_s = toSeconds(t_ns - attitude_->t_ns);
+  if (age_s > options_.attitude_max_age_s) return std::nullopt;
+  return (attitude_->q_W_B * expSO3(attitude_->omega_B_rad_s * age_s)).normalized();
+}
+
+void PadEstimator::addAttitude(const AttitudeSample& s) {
+  checkTime(s.t_ns, "attitude sample");
+  if (!s.q_W_B.coeffs().allFinite() || !s.omega_B_rad_s.allFinite() || s.q_W_B.norm() < 0.5) {
+    ++diag_.non_finite_dropped;
+    return;
+  }
+  attitude_ = s;
+  attitude_->q_W_B.normalize();
+}
+
+void PadEstimator::initAxis(int i, double p, double p_var) {
+  Axis& a = axes_[i];
+  a.initialised = true;
+  const double v0 = (flow_t_ns_ ? flow_v_W_[i] : 0.0);
+  a.x = Eigen::Vector3d(p, v0, 0.0);
+  const PadKalmanOptions& k = options_.kalman;
+  a.P = Eigen::Vector3d(p_var, k.initial_velocity_std_m_s * k.initial_velocity_std_m_s,
+                        k.initial_bias_std_m_s2 * k.initial_bias_std_m_s2)
+            .asDiagonal();
+}
+
+bool PadEstimator::update(int i, int k, double z, double var, bool force) {
+  Axis& a = axes_[i];
+  const double innovation = z - a.x[k];
+  const double S = a.P(k, k) + var;
+  const double gate = options_.kalman.gate_sigma;
+  if (!force && gate > 0.0 && innovation * innovation > gate * gate * S) return false;
+  const Eigen::Vector3d K = a.P.col(k) / S;
+  a.x += K * innovation;
+  // Joseph form for (I - K H) P (I - K H)^T + K R K^T, symmetric by construction.
+  Eigen::Matrix3d IKH = Eigen::Matrix3d::Identity();
+  IKH.col(k) -= K;
+  a.P = IKH * a.P * IKH.transpose() + K * var * K.transpose();
+  return true;
+}
+
+void PadEstimator::addImu(const ImuSample& s) {
+  checkTime(s.t_ns, "IMU sample");
+  if (options_.mode != "kalman") return;
+  if (!s.accel_m_s2.allFinite() || !s.gyro_rad_s.allFinite()) {
+    ++diag_.non_finite_dropped;
+    return;
+  }
+  const std::optional<Quat> q = attitudeAt(s.t_ns);
+  if (!q) {
+    ++diag_.no_attitude;
+    imu_t_ns_.reset();
+    return;
+  }
+  ++diag_.imu_used;
+  const Vec3 a_W = BookFilterBase::worldAcceleration(*q, s.accel_m_s2, options_.gravity_m_s2);
+  if (imu_t_ns_) {
+    const double dt = toSeconds(s.t_ns - *imu_t_ns_);
+    // p' = v, v' = a_meas - b, b' = w_b: exact discretisation for a held acceleration.
+    Eigen::Matrix3d F;
+    F << 1.0, dt, -0.5 * dt * dt, 0.0, 1.0, -dt, 0.0, 0.0, 1.0;
+    const double qa = options_.kalman.accel_noise_m_s2 * options_.kalman.accel_noise_m_s2;
+    const double qb = options_.kalman.accel_bias_walk_m_s3 * options_.kalman.accel_bias_walk_m_s3;
+    Eigen::Matrix3d Q = Eigen::Matrix3d::Zero();
+    Q(0, 0) = qa * dt * dt * dt / 3.0;
+    Q(0, 1) = Q(1, 0) = qa * dt * dt / 2.0;
+    Q(1, 1) = qa * dt;
+    Q(2, 2) = qb * dt;
+    for (int i = 0; i < 3; ++i) {
+      Axis& ax = axes_[i];
+      if (!ax.initialised) continue;
+      ax.x = F * ax.x + Eigen::Vector3d(0.5 * dt * dt, dt, 0.0) * a_W[i];
+      ax.P = F * ax.P * F.transpose() + Q;
+    }
+  }
+  imu_t_ns_ = s.t_ns;
+}
+
+double PadEstimator::currentZ() const {
+  if (options_.mode == "kalman" && axes_[2].initialised) return axes_[2].x[0];
+  return z_m_;
+}
+
+void PadEstimator::setHeight(Timestamp t_ns, double z_m, double std_m) {
+  if (options_.mode == "kalman") {
+    if (!axes_[2].initialised) {
+      initAxis(2, z_m, std_m * std_m);
+    } else if (!update(2, 0, z_m, std_m * std_m, false)) {
+      return;
+    }
+  }
+  z_t_ns_ = t_ns;
+  z_m_ = z_m;
+}
+
+void PadEstimator::addRange(const RangeSample& r) {
+  checkTime(r.t_ns, "range sample");
+  const UltrasonicOptions& us = options_.ultrasonic;
+  if (!us.enabled || options_.altitude_source != "ultrasonic") return;
+  if (!r.valid || !std::isfinite(r.range_m) || r.range_m < us.min_range_m ||
+      r.range_m > us.max_range_m) {
+    ++(std::isfinite(r.range_m) ? diag_.range_rejected : diag_.non_finite_dropped);
+    return;
+  }
+  const std::optional<Quat> q = attitudeAt(r.t_ns);
+  if (!q) {
+    ++diag_.no_attitude;
+    return;
+  }
+  const std::optional<double> z = BookFilterBase::heightFromRange(*q, r.range_m, us);
+  if (!z) {
+    ++diag_.range_rejected;
+    return;
+  }
+  // Outliers: gated against the current altitude, unless a run of consistent heights says the
+  // estimate is what is off (the book filters' rule).
+  const bool consistent =
+      last_height_m_ && std::abs(*z - *last_height_m_) <= us.relock_consistency_m;
+  consistent_run_ = consistent ? consistent_run_ + 1 : 1;
+  last_height_m_ = *z;
+  if (z_t_ns_ && us.max_innovation_m > 0.0 && std::abs(*z - currentZ()) > us.max_innovation_m &&
+      (us.relock_after_samples == 0 || consistent_run_ < us.relock_after_samples)) {
+    ++diag_.range_rejected;
+    return;
+  }
+  ++diag_.range_used;
+  if (options_.mode == "kalman" && axes_[2].initialised && us.max_innovation_m > 0.0 &&
+      std::abs(*z - currentZ()) > us.max_innovation_m) {
+    // Relocked: the filter's altitude is what is off; restart the axis on the sensor.
+    initAxis(2, *z, options_.kalman.ultrasonic_std_m * options_.kalman.ultrasonic_std_m);
+  }
+  setHeight(r.t_ns, *z, options_.kalman.ultrasonic_std_m);
+}
+
+void PadEstimator::addPad(const PadObservation& pad) {
+  checkTime(pad.t_ns, "pad observation");
+  const bool usable = pad.status == VisionStatus::kOk ||
+                      (pad.status == VisionStatus::kDegraded && options_.use_degraded) ||
+                      (pad.status == VisionStatus::kPredicted && options_.use_predicted);
+  if (!usable) {
+    ++diag_.pad_skipped_status;
+    return;
+  }
+  if (!finitePose(pad.T_P_C) || !pad.p_P_C_cov_m2.allFinite()) {
+    ++diag_.non_finite_dropped;
+    return;
+  }
+  const std::optional<Quat> q = attitudeAt(pad.t_ns);
+  if (!q) {
+    ++diag_.no_attitude;
+    return;
+  }
+  const Vec3 p_W_B = bodyPositionFromPad(pad, geometry_, *q);
+  const Mat3 R_W_P = geometry_.T_W_P.rotationMatrix();
+  const Mat3 cov_W = R_W_P * pad.p_P_C_cov_m2 * R_W_P.transpose();
+  const bool after_loss = !pad_t_ns_ || toSeconds(pad.t_ns - *pad_t_ns_) > options_.lost_after_s;
+  const int axes = options_.altitude_source == "pad" ? 3 : 2;
+  if (options_.mode == "kalman") {
+    const double floor = options_.kalman.pad_position_min_std_m;
+    bool any = false;
+    for (int i = 0; i < axes; ++i) {
+      const double var = std::max(cov_W(i, i), floor * floor);
+      if (!axes_[i].initialised || (after_loss && i < 2)) {
+        if (axes_[i].initialised) ++diag_.pad_resets;
+        initAxis(i, p_W_B[i], var);
+        any = true;
+      } else {
+        any = update(i, 0, p_W_B[i], var, false) || any;
+      }
+    }
+    if (!any) {
+      ++diag_.pad_gated;
+      return;
+    }
+  }
+  if (axes == 3) {
+    z_t_ns_ = pad.t_ns;
+    z_m_ = p_W_B.z();
+  }
+  ++diag_.pad_used;
+  pad_t_ns_ = pad.t_ns;
+  pad_weak_ = pad.status != VisionStatus::kOk;
+  pad_xy_ = p_W_B.head<2>();
+}
+
+void PadEstimator::addFlow(const FlowMeasurement& flow) {
+  checkTime(flow.t_ns, "flow measurement");
+  if (!(flow.status == VisionStatus::kOk || flow.status == VisionStatus::kDegraded)) {
+    ++diag_.flow_skipped;
+    return;
+  }
+  if (!flow.pseudo_speed_C_1_s.allFinite() || !flow.pseudo_speed_cov.allFinite()) {
+    ++diag_.non_finite_dropped;
+    return;
+  }
+  const std::optional<Quat> q = attitudeAt(flow.t_ns);
+  if (!q) {
+    ++diag_.no_attitude;
+    return;
+  }
+  // The camera's height over the pad plane, from the current altitude.
+  const double h =
+      currentZ() + (*q * geometry_.T_B_C.translation()).z() - geometry_.T_W_P.translation().z();
+  const std::optional<Vec3> v =
+      bodyVelocityFromFlow(flow, geometry_, *q, attitude_->omega_B_rad_s, z_t_ns_ ? h : -1.0);
+  if (!v || !v->allFinite()) {
+    ++diag_.flow_skipped;
+    return;
+  }
+  if (options_.mode == "kalman") {
+    // Velocity covariance: the pseudo-speed's times the depth squared, rotated to W, floored.
+    const Quat q_W_C = *q * geometry_.T_B_C.quaternion();
+    const double depth = flow.depth_m > 0.0 ? flow.depth_m : std::max(h, 0.1);
+    const Mat3 R = q_W_C.toRotationMatrix();
+    const Mat3 cov_W = depth * depth * R * flow.pseudo_speed_cov * R.transpose();
+    const double floor = options_.kalman.flow_velocity_min_std_m_s;
+    bool any = false;
+    for (int i = 0; i < 3; ++i) {
+      if (!axes_[i].initialised) continue;
+      any = update(i, 1, (*v)[i], std::max(cov_W(i, i), floor * floor), false) || any;
+    }
+    if (!any && axes_[0].initialised) {
+      ++diag_.flow_skipped;
+      return;
+    }
+  }
+  ++diag_.flow_used;
+  flow_t_ns_ = flow.t_ns;
+  flow_v_W_ = *v;
+}
+
+bool PadEstimator::initialised() const {
+  return pad_t_ns_.has_value() && z_t_ns_.has_value();
+}
+
+std::optional<Eigen::Matrix2d> PadEstimator::axisCovariance(int axis) const {
+  if (options_.mode != "kalman" || axis < 0 || axis > 2 || !axes_[axis].initialised) {
+    return std::nullopt;
+  }
+  return Eigen::Matrix2d(axes_[axis].P.topLeftCorner<2, 2>());
+}
+
+StateEstimate PadEstimator::estimate() const {
+  StateEstimate e;
+  e.t_ns = last_t_ns_.value_or(0);
+  Quat q = Quat::Identity();
+  if (attitude_) {
+    q = attitudeAt(e.t_ns).value_or(attitude_->q_W_B);
+    e.omega_B_rad_s = attitude_->omega_B_rad_s;
+  }
+  if (!initialised()) {
+    e.T_W_B = SE3(q, Vec3::Zero());
+    e.status = StateEstimate::Status::kNotInitialised;
+    return e;
+  }
+  Vec3 p(pad_xy_.x(), pad_xy_.y(), z_m_);
+  Vec3 v = Vec3::Zero();
+  const bool flow_fresh = flow_t_ns_ && toSeconds(e.t_ns - *flow_t_ns_) <= options_.flow_max_age_s;
+  if (options_.mode == "kalman") {
+    // The filter runs at the IMU's time, at most one IMU period behind e.t_ns.
+    for (int i = 0; i < 3; ++i) {
+      if (!axes_[i].initialised) continue;
+      p[i] = axes_[i].x[0];
+      v[i] = axes_[i].x[1];
+    }
+  } else if (flow_fresh) {
+    v = flow_v_W_;
+  }
+  e.T_W_B = SE3(q, p);
+  e.v_W_m_s = v;
+  const double since_pad_s = toSeconds(e.t_ns - *pad_t_ns_);
+  if (since_pad_s > options_.lost_after_s) {
+    e.status = StateEstimate::Status::kLost;
+  } else if (since_pad_s > options_.degraded_after_s || pad_weak_ || !flow_fresh) {
+    e.status = StateEstimate::Status::kDegraded;
+  } else {
+    e.status = StateEstimate::Status::kTracking;
+  }
+  if (!e.T_W_B.translation().allFinite() || !e.v_W_m_s.allFinite()) {
+    // Never pass a NaN on (cannot happen with finite inputs; defensive).
+    e.T_W_B = SE3(q, Vec3::Zero());
+    e.v_W_m_s.setZero();
+    e.status = StateEstimate::Status::kLost;
+  }
+  return e;
+}
+
+}  // namespace quadvio::backend

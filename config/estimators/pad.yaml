@@ -1,0 +1,34 @@
+# The landing-pad estimator, the book's direct feedback (§6.1.6, §6.2.4): position from the pad's
+# homography, velocity from the optical flow, altitude from the ultrasonic, attitude from the
+# attitude sensor (docs/estimators.md, "pad"); keys in docs/config.md.
+estimator: pad
+pad:
+  mode: direct                # direct (the book) or kalman (per-axis filter on the IMU, PX4)
+  gravity_m_s2: 9.81
+  attitude_max_age_s: 0.1     # pad/flow/range/IMU samples need an attitude sample this recent
+  altitude_source: ultrasonic # ultrasonic or pad (the homography's height)
+  use_predicted: true         # use pad positions predicted by the flow ((6.9)-(6.10))
+  use_degraded: true          # use pad observations with status degraded
+  degraded_after_s: 0.5       # no pad position for this long: status degraded
+  lost_after_s: 2.0           # ... for this long: lost (PX4's landing-target timeout)
+  flow_max_age_s: 0.3         # direct: an older flow velocity is not used (velocity 0, degraded)
+  ultrasonic:                 # as the book filters' `inputs.ultrasonic` (docs/config.md)
+    enabled: true
+    t_B_U_m: [0.0, 0.0, -0.05]
+    floor_z_W_m: 0.0
+    min_range_m: 0.15
+    max_range_m: 4.0
+    max_tilt_deg: 30.0
+    max_innovation_m: 0.5
+    relock_after_samples: 10
+    relock_consistency_m: 0.1
+    max_age_s: 0.2
+  kalman:                     # used by mode kalman only (pad_kf.yaml)
+    accel_noise_m_s2: 0.3
+    accel_bias_walk_m_s3: 0.01
+    pad_position_min_std_m: 0.01
+    flow_velocity_min_std_m_s: 0.05
+    ultrasonic_std_m: 0.02
+    initial_velocity_std_m_s: 0.5
+    initial_bias_std_m_s2: 0.2
+    gate_sigma: 5.0
