@@ -114,7 +114,20 @@ void FlightController::latchPosition(Timestamp t_ns, const StateEstimate& est,
                       est.T_W_B.quaternion().coeffs().allFinite() && est.v_W_m_s.allFinite();
   estimate_valid_ = finite && (est.status == StateEstimate::Status::kTracking ||
                                est.status == StateEstimate::Status::kDegraded);
-  if (!estimate_valid_) return;  // hold what we had
+  if (finite && est.status == StateEstimate::Status::kLost) {
+    // Lost (e.g. the landing pad out of view past its timeout, §6.1.3.3): the horizontal state is
+    // not known, so hold level attitude (zero error and velocity: the laws' reference tilt is 0,
+    // "setting the reference pitch angle to zero equals to stop the latter displacement", §6.1.4.2)
+    // rather than the last latched tilt, which would keep accelerating the vehicle; the altitude
+    // PD keeps running on the estimate's z and v_z, which every estimator here still takes from
+    // its altitude sensor (ultrasonic) when vision is lost.
+    position_.setHorizontalState(HorizontalState{});
+    tilt_ref_rad_ = position_.tiltReference();
+    altitude_term_ = altitudePdTerm(config_.altitude, vehicle_.mass_kg,
+                                    est.T_W_B.translation().z() - sp.p_W_m.z(), est.v_W_m_s.z());
+    return;
+  }
+  if (!estimate_valid_) return;  // not initialised or not finite: hold what we had
   estimate_age_ns_ = t_ns - est.t_ns;
   // Heading frame of the estimate's yaw: (6.13)-(6.14) reduce to (6.17)-(6.18) there.
   const Mat3 R_W_B = est.T_W_B.rotationMatrix();

@@ -69,7 +69,7 @@ TEST(FlightController, LoopsRunAtTheirRatesAndHoldBetween) {
   EXPECT_EQ(fc.positionPeriodNs(), 76'923'077);
 }
 
-TEST(FlightController, StaleOrLostEstimatesAreHeldNotLatched) {
+TEST(FlightController, StaleOrUninitialisedEstimatesAreHeldNotLatched) {
   const VehicleParams v = xFlyer();
   FlightController fc(shipped("backstepping"), v);
   PositionSetpoint sp;
@@ -82,9 +82,10 @@ TEST(FlightController, StaleOrLostEstimatesAreHeldNotLatched) {
   EXPECT_LT(c.euler_acc_cmd_rad_s2.y(), 0.0);
   EXPECT_LT(c.rpy_ref_rad.y(), 0.0);
   const double held_ref = c.rpy_ref_rad.y();
-  // Next position tick: the estimator is lost and reports nonsense; the last latch is held.
+  // Next position tick: the estimator is not initialised (again) and reports nonsense; the last
+  // latch is held.
   StateEstimate lost = estimateAt(0, Vec3(-100, 0, 0));
-  lost.status = StateEstimate::Status::kLost;
+  lost.status = StateEstimate::Status::kNotInitialised;
   const Timestamp t1 = t0 + fc.positionPeriodNs();
   c = fc.update(t1, lost, levelAt(t1), sp);
   EXPECT_TRUE(c.position_updated);
@@ -102,6 +103,51 @@ TEST(FlightController, StaleOrLostEstimatesAreHeldNotLatched) {
   AttitudeState bad = levelAt(t2);
   bad.omega_B_rad_s.x() = std::nan("");
   EXPECT_THROW(fc.update(t2 + fc.attitudePeriodNs(), lost, bad, sp), Error);
+}
+
+TEST(FlightController, LostEstimatesHoldLevelAttitudeAndTheAltitude) {
+  const VehicleParams v = xFlyer();
+  for (const std::string& name : positionControllerNames()) {
+    FlightController fc(shipped(name), v);
+    PositionSetpoint sp;
+    sp.p_W_m = Vec3(0, 0, 1.5);
+    // Tracking, 0.3 m off and moving: the laws tilt the vehicle back.
+    const Timestamp t0 = fromMilliseconds(100);
+    StateEstimate e = estimateAt(t0, Vec3(0.3, -0.2, 1.5));
+    e.v_W_m_s = Vec3(0.2, 0.1, 0.0);
+    FlightCommand c = fc.update(t0, e, levelAt(t0), sp);
+    EXPECT_GT(c.rpy_ref_rad.head<2>().norm(), 1e-3) << name;
+    // Lost: whatever horizontal position and velocity it reports, the tilt reference is level,
+    // and a level vehicle gets no roll/pitch acceleration.
+    StateEstimate lost = estimateAt(t0, Vec3(-100, 40, 1.5));
+    lost.v_W_m_s = Vec3(3.0, -2.0, 0.0);
+    lost.status = StateEstimate::Status::kLost;
+    Timestamp t = t0 + fc.positionPeriodNs();
+    c = fc.update(t, lost, levelAt(t), sp);
+    EXPECT_TRUE(c.position_updated) << name;
+    EXPECT_FALSE(c.estimate_valid) << name;
+    EXPECT_NEAR(c.rpy_ref_rad.x(), 0.0, 1e-9) << name;
+    EXPECT_NEAR(c.rpy_ref_rad.y(), 0.0, 1e-9) << name;
+    EXPECT_NEAR(c.euler_acc_cmd_rad_s2.x(), 0.0, 1e-9) << name;
+    EXPECT_NEAR(c.euler_acc_cmd_rad_s2.y(), 0.0, 1e-9) << name;
+    // At the set altitude, at rest: hover thrust. 0.2 m low: more thrust; sinking: more too.
+    EXPECT_NEAR(c.thrust_N, v.mass_kg * 9.81, 1e-9) << name;
+    lost.T_W_B = SE3(Quat::Identity(), Vec3(-100, 40, 1.3));
+    t += fc.positionPeriodNs();
+    c = fc.update(t, lost, levelAt(t), sp);
+    EXPECT_GT(c.thrust_N, v.mass_kg * 9.81 + 0.5) << name;
+    lost.T_W_B = SE3(Quat::Identity(), Vec3(-100, 40, 1.5));
+    lost.v_W_m_s.z() = -0.3;
+    t += fc.positionPeriodNs();
+    c = fc.update(t, lost, levelAt(t), sp);
+    EXPECT_GT(c.thrust_N, v.mass_kg * 9.81 + 0.5) << name;
+    // A non-finite lost estimate changes nothing.
+    lost.T_W_B = SE3(Quat::Identity(), Vec3(0, 0, std::nan("")));
+    const double held = c.thrust_N;
+    t += fc.positionPeriodNs();
+    c = fc.update(t, lost, levelAt(t), sp);
+    EXPECT_NEAR(c.thrust_N, held, 1e-9) << name;
+  }
 }
 
 TEST(FlightController, UpsideDownOrAt90DegPitchDoesNotThrow) {

@@ -68,8 +68,9 @@ class FlightController {
   /// Call as often as the caller likes with non-decreasing t_ns (throws quadvio::Error if time
   /// goes back or the attitude is not finite). The position loop latches `estimate` when its
   /// period is due (an estimate not tracking or degraded, or not finite, is not latched: the
-  /// last one is held, at start the setpoint, i.e. zero error); the attitude loop runs when
-  /// due, otherwise the last command is returned.
+  /// last one is held, at start the setpoint, i.e. zero error; a finite lost estimate makes the
+  /// laws hold level attitude, zero horizontal error and velocity, while the altitude PD uses
+  /// its z and v_z); the attitude loop runs when due, otherwise the last command is returned.
   FlightCommand update(Timestamp t_ns, const StateEstimate& estimate, const AttitudeState& attitude,
                        const PositionSetpoint& setpoint);
 
