@@ -58,6 +58,11 @@ class LoopSink : public sim::SensorSink {
   }
   void onCameraTrigger(const sim::TrueState& s) override {
     ++frames_;
+    if (stack_->usesDownward()) {
+      // The estimator flies on the downward camera: the stereo pair is only recorded.
+      if (writer_ && renderer_) writer_->writeStereo(renderer_->render(s.t_ns, s.T_W_B));
+      return;
+    }
     // The exact state at the exposure: what "truth" delivers, and the reference for the others.
     StateEstimate truth;
     truth.t_ns = s.t_ns;
@@ -83,9 +88,22 @@ class LoopSink : public sim::SensorSink {
     }
     collect();
   }
-  // The downward camera (§5.4) is only recorded: no estimator uses it yet.
+  // The downward camera (§5.4): recorded, and given to the estimators that use it (chapter 6).
   void onDownCameraTrigger(const sim::TrueState& s) override {
-    if (down_ && writer_) writer_->writeCamera("cam2", s.t_ns, down_->render(s.T_W_B * T_B_down_));
+    if (!down_ || (!writer_ && !stack_->usesDownward())) return;
+    DownwardFrame f;
+    f.t_ns = s.t_ns;
+    f.gray = down_->render(s.T_W_B * T_B_down_);
+    if (writer_) writer_->writeCamera("cam2", s.t_ns, f.gray);
+    if (!stack_->usesDownward()) return;
+    StateEstimate truth;
+    truth.t_ns = s.t_ns;
+    truth.T_W_B = s.T_W_B;
+    truth.v_W_m_s = s.v_W_m_s;
+    truth.omega_B_rad_s = s.omega_B_rad_s;
+    truth.status = StateEstimate::Status::kTracking;
+    stack_->addDownward(f, truth);
+    collect();
   }
 
   // Estimates the stack has finished reach the controller `latency` after their frame.
@@ -93,7 +111,8 @@ class LoopSink : public sim::SensorSink {
     for (FrameEstimate& f : stack_->takeReady()) {
       pending_.push_back({f.truth.t_ns + o_.estimate_latency_ns, f.estimate});
       const std::optional<double> z_us = ultrasonicHeight(f.truth.t_ns, f.estimate.T_W_B);
-      pairs_->push_back({std::move(f.estimate), std::move(f.truth), std::move(f.vo), z_us});
+      pairs_->push_back(
+          {std::move(f.estimate), std::move(f.truth), std::move(f.vo), z_us, f.pad_status});
     }
   }
 
@@ -233,6 +252,19 @@ void runLoop(const ClosedLoopOptions& o, Plant& plant, LoopSink& sink, AslWriter
 
 }  // namespace
 
+std::string visionStatusName(VisionStatus s) {
+  switch (s) {
+    case VisionStatus::kOk:
+      return "ok";
+    case VisionStatus::kDegraded:
+      return "degraded";
+    case VisionStatus::kPredicted:
+      return "predicted";
+    default:
+      return "lost";
+  }
+}
+
 std::string frontendConfigPath(const std::string& config_dir, const std::string& frontend_config,
                                const std::string& camera_mode) {
   if (!frontend_config.empty()) return frontend_config;
@@ -249,11 +281,13 @@ frontend::FrontendOptions frontendOptionsFor(const ClosedLoopOptions& o,
 }
 
 ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
-  if (o.camera_mode == "none" && o.estimator != "truth") {
+  const bool downward = estimatorUsesDownward(o.estimator);
+  if (o.camera_mode == "none" && o.estimator != "truth" && !downward) {
     throw Error("estimator '" + o.estimator + "' needs camera data: use features or images mode");
   }
   const auto wall0 = std::chrono::steady_clock::now();
   sim::SimulatorConfig sc = o.scenario.simulatorConfig(o.seed);
+  if (downward) sc.sensors.down_camera.enabled = true;  // the estimator's only camera
   const sim::Scene scene = sim::makeIndoorRoom(o.scenario.scene);
   for (const sim::SceneBox& b : scene.collisionBoxes()) {
     sc.scene_boxes.push_back({b.T_W_box, b.half_extents_m});
@@ -274,7 +308,8 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   }
 
   std::unique_ptr<AslWriter> writer;
-  std::unique_ptr<sim::Renderer> down;  // rendered only to be saved
+  std::unique_ptr<sim::Renderer> down;  // rendered to be saved or for a downward estimator
+  if (downward) down = std::make_unique<sim::Renderer>(scene, sc.sensors.down_camera.camera);
   if (!o.save_dataset_dir.empty()) {
     AslWriterOptions wo;
     AslImuCalibration imu;
@@ -300,7 +335,7 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
       wo.cam1 = camCalib(rig.cam1, rig.T_B_C1());
     }
     if (sc.sensors.down_camera.enabled) {
-      down = std::make_unique<sim::Renderer>(scene, sc.sensors.down_camera.camera);
+      if (!down) down = std::make_unique<sim::Renderer>(scene, sc.sensors.down_camera.camera);
       wo.extra_cameras.push_back({"cam2", sim::aslCalibration(sc.sensors.down_camera)});
     }
     writer = std::make_unique<AslWriter>(o.save_dataset_dir, wo);
@@ -315,8 +350,18 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   // pose, or the replay's first pose (its heading is the recording's, not 0).
   const SE3 T_W_B0 =
       replay_spline ? replay_spline->pose(replay_spline->startNs()) : sc.initial_T_W_B;
-  EstimatorStack stack(o.estimator, rig, T_W_B0, o.config_dir,
-                       frontendOptionsFor(o, o.camera_mode));
+  std::optional<DownwardSetup> down_setup;
+  if (downward) {
+    if (!scene.landingPad()) {
+      throw Error("estimator '" + o.estimator + "' needs a landing pad: scenario '" +
+                  o.scenario.name + "' has scene.landing_pad.enabled false");
+    }
+    down_setup =
+        DownwardSetup{sc.sensors.down_camera.camera, sc.sensors.down_camera.T_B_C,
+                      scene.landingPad()->T_W_pad, o.config_dir + "/frontend/down_camera.yaml"};
+  }
+  EstimatorStack stack(o.estimator, rig, T_W_B0, o.config_dir, frontendOptionsFor(o, o.camera_mode),
+                       down_setup);
   ClosedLoopResult r;
   LoopSink sink(o, writer.get(), features.get(), renderer.get(), &stack, &r.estimate_vs_truth,
                 down.get(), sc.sensors.down_camera.T_B_C);
@@ -334,7 +379,10 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
     duration = std::min(duration, toSeconds(plant.sim->durationNs()));
     runLoop(o, plant, sink, writer.get(), duration, &r);
   } else {
-    ClosedLoopPlant plant(sc, o.controller);
+    control::FlightControllerConfig controller = o.controller;
+    // The position loop runs at the rate of its feedback: the downward camera's 15 Hz (§6.1.5).
+    if (downward) controller.position_rate_hz = sc.sensors.down_camera.rate_hz;
+    ClosedLoopPlant plant(sc, controller);
     runLoop(o, plant, sink, writer.get(), duration, &r);
   }
   if (writer) writer->close();
@@ -377,7 +425,7 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
   fr << "t_s,status,p_x_m,p_y_m,p_z_m,v_x_m_s,v_y_m_s,v_z_m_s,true_p_x_m,true_p_y_m,true_p_z_m,"
         "true_v_x_m_s,true_v_y_m_s,true_v_z_m_s,vo_status,vo_p_x_m,vo_p_y_m,vo_p_z_m,"
         "roll_deg,pitch_deg,yaw_deg,true_roll_deg,true_pitch_deg,true_yaw_deg,vo_roll_deg,"
-        "vo_pitch_deg,vo_yaw_deg,ultrasonic_z_m\n";
+        "vo_pitch_deg,vo_yaw_deg,ultrasonic_z_m,pad_status\n";
   fr.precision(9);
   const auto statusName = [](StateEstimate::Status s) {
     switch (s) {
@@ -422,6 +470,8 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
     }
     fr << ",";
     if (p.ultrasonic_z_m) fr << *p.ultrasonic_z_m;
+    fr << ",";
+    if (p.pad_status) fr << visionStatusName(*p.pad_status);
     fr << "\n";
   }
   if (!fr) throw Error(dir + "/frames.csv: write failed");
@@ -450,6 +500,11 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
   std::ofstream f(dir + "/stats.json");
   f << j.dump(2) << "\n";
   if (!f) throw Error(dir + "/stats.json: write failed");
+}
+
+double defaultLatencyS(const sim::Scenario& scenario, const std::string& estimator) {
+  return 1.0 / (estimatorUsesDownward(estimator) ? scenario.sensors.down_camera.rate_hz
+                                                 : scenario.sensors.camera.rate_hz);
 }
 
 std::vector<control::FlightSample> estimateFlightSamples(const std::vector<EstimatePair>& pairs,

@@ -9,6 +9,7 @@
 
 #include "quadvio/control/flight_controller.hpp"
 #include "quadvio/control/metrics.hpp"
+#include "quadvio/core/downward.hpp"
 #include "quadvio/core/measurements.hpp"
 #include "quadvio/core/trajectory_io.hpp"
 #include "quadvio/frontend/stereo_frontend.hpp"
@@ -47,6 +48,8 @@ struct EstimatePair {
   /// and its mounting turned by the estimate's attitude, floor z = 0): Fig. 7.11's altitude
   /// sensor. Empty without a valid range within 0.5 s.
   std::optional<double> ultrasonic_z_m;
+  /// Downward estimators: the pad tracker's status at the frame (detected, predicted, lost).
+  std::optional<VisionStatus> pad_status;
 };
 
 /// The estimate at each camera frame as flight samples (position and Euler angles as the
@@ -91,8 +94,18 @@ struct ClosedLoopResult {
   double wall_s = 0.0;
 };
 
-/// Runs one closed-loop flight. Deterministic: same options, same result.
+/// Runs one closed-loop flight. Deterministic: same options, same result. An estimator on the
+/// downward camera (estimatorUsesDownward: pad, pad_kf) turns the scenario's downward camera on,
+/// runs the position loop at its rate (the vision rate: 15 Hz, §6.1.5) and needs a landing pad
+/// in the scene; the stereo camera then feeds nobody.
 ClosedLoopResult runClosedLoop(const ClosedLoopOptions& options);
+
+/// One period of the camera the estimator `name` flies on (the downward camera's for pad and
+/// pad_kf, else the stereo camera's): the default estimate latency (§7.2.4).
+double defaultLatencyS(const sim::Scenario& scenario, const std::string& estimator);
+
+/// "ok", "degraded", "predicted", "lost" (frames.csv's pad_status).
+std::string visionStatusName(VisionStatus status);
 
 /// groundtruth.tum, groundtruth.csv, estimate.tum, frames.csv (per camera frame: truth, estimate,
 /// VO) and stats.json in `dir`.

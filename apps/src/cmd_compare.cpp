@@ -127,6 +127,7 @@ struct Setup {
   sim::Scenario scenario;
   control::FlightControllerConfig controller;
   double latency_s = 0.0;
+  bool latency_given = false;  // --latency-ms; else one period of each estimator's camera
   double settle_s = 10.0;
   bool open_loop = false;
   std::string camera_mode = "features";
@@ -148,6 +149,7 @@ Setup makeSetup(const std::string& scenario, const std::string& mode, const Opti
   const std::string controller_file = resolveConfig("controllers", o.controller);
   s.controller = control::loadFlightControllerConfig(controller_file);
   s.latency_s = o.latency_ms >= 0 ? o.latency_ms * 1e-3 : 1.0 / s.scenario.sensors.camera.rate_hz;
+  s.latency_given = o.latency_ms >= 0;
   s.settle_s = o.settle_s;
   s.open_loop = o.open_loop;
   s.camera_mode = mode;
@@ -190,7 +192,9 @@ Json runCell(const Setup& s, const std::string& estimator, std::uint64_t seed) {
   lo.camera_mode = s.camera_mode;
   lo.render_threads = s.render_threads;
   lo.frontend_config = s.frontend_config;
-  lo.estimate_latency_ns = fromSeconds(s.latency_s);
+  // Default latency: one period of the estimator's own camera (pad: the downward camera's).
+  lo.estimate_latency_ns =
+      fromSeconds(s.latency_given ? s.latency_s : defaultLatencyS(s.scenario, estimator));
   const ClosedLoopResult r = runClosedLoop(lo);
 
   const Timestamp from = fromSeconds(s.settle_s);
@@ -373,8 +377,11 @@ int run(const Options& o) {
   const Setup s = makeSetup(o.scenario, o.mode, o);
   std::vector<std::string> names = o.estimators;
   if (names.empty()) {
+    // full_batch: on request (slow); the downward estimators only where there is a pad.
     for (const auto& n : estimatorNames())
-      if (n != "vo" && n != "full_batch") names.push_back(n);  // full_batch: on request (slow)
+      if (n != "vo" && n != "full_batch" &&
+          (!estimatorUsesDownward(n) || s.scenario.scene.landing_pad))
+        names.push_back(n);
   }
   for (const auto& n : names) checkEstimatorName(n);
   if (o.list_cells) {

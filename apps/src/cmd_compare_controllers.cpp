@@ -1,5 +1,6 @@
 // quadvio compare-controllers: the book's controller comparison (§6.2.4, Tables 6.1-6.3) in the
 // simulated closed loop, over several noise seeds.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -45,10 +46,29 @@ std::vector<std::pair<std::string, double>> fields(const control::RunMetrics& m,
   f.push_back({"roll_mean_deg", t.roll_mean_deg});
   f.push_back({"pitch_mean_deg", t.pitch_mean_deg});
   f.push_back({"yaw_mean_deg", t.yaw_mean_deg});
+  // §6.1.6: "the pitch and roll angles remain in the interval (-1.5, 1.5) degrees": the largest
+  // |roll| and |pitch| of the true flight after settling.
+  double roll_max = 0.0, pitch_max = 0.0;
+  for (const control::FlightSample& s : r.samples) {
+    if (s.t_ns < from) continue;
+    roll_max = std::max(roll_max, std::abs(s.rpy_rad.x()) * 180.0 / M_PI);
+    pitch_max = std::max(pitch_max, std::abs(s.rpy_rad.y()) * 180.0 / M_PI);
+  }
+  f.push_back({"roll_max_abs_deg", roll_max});
+  f.push_back({"pitch_max_abs_deg", pitch_max});
   const std::vector<control::FlightSample> est =
       estimateFlightSamples(r.estimate_vs_truth, scenario);
   for (const auto& kv : bookTableFields(bookTableStats(est, from), "est_")) f.push_back(kv);
   return f;
+}
+
+// A run whose estimate went non-finite counts as a failure (the loop never passes one on).
+bool finiteSamples(const ClosedLoopResult& r) {
+  for (const EstimatePair& p : r.estimate_vs_truth) {
+    if (!p.estimate.T_W_B.translation().allFinite() || !p.estimate.v_W_m_s.allFinite())
+      return false;
+  }
+  return true;
 }
 
 // The first table prints the control::metricFields columns (its header below).
@@ -62,7 +82,9 @@ int run(const Options& o) {
   }
   struct PerController {
     std::vector<std::pair<std::string, double>> mean;
+    std::vector<std::pair<std::string, double>> worst;  // max over the seeds (max_abs keys)
     int failures = 0;
+    int crashes = 0;
     ClosedLoopResult first;  // seed 0's run, for the plots
   };
   std::map<std::string, PerController> results;
@@ -75,7 +97,7 @@ int run(const Options& o) {
     lo.estimator = o.estimator;
     lo.config_dir = configDir();
     lo.camera_mode = o.estimator == "truth" ? "none" : "features";
-    lo.estimate_latency_ns = fromSeconds(1.0 / scenario.sensors.camera.rate_hz);
+    lo.estimate_latency_ns = fromSeconds(defaultLatencyS(scenario, o.estimator));
     PerController pc;
     std::vector<double> sums;
     int used = 0;
@@ -84,7 +106,8 @@ int run(const Options& o) {
       std::fprintf(stderr, "\rcompare-controllers: run %d/%d (%s, seed %llu)   ", ++done, total,
                    name.c_str(), static_cast<unsigned long long>(lo.seed));
       ClosedLoopResult r = runClosedLoop(lo);
-      if (r.crashed) {
+      if (r.crashed) ++pc.crashes;
+      if (r.crashed || !finiteSamples(r)) {
         ++pc.failures;
       } else {
         const Timestamp from = fromSeconds(o.settle_s);
@@ -94,7 +117,10 @@ int run(const Options& o) {
         if (sums.empty()) sums.assign(f.size(), 0.0);
         for (size_t i = 0; i < f.size(); ++i) sums[i] += f[i].second;
         ++used;
-        if (pc.mean.empty()) pc.mean = f;
+        if (pc.mean.empty()) pc.mean = pc.worst = f;
+        for (size_t i = 0; i < f.size(); ++i) {
+          pc.worst[i].second = std::max(pc.worst[i].second, f[i].second);
+        }
       }
       if (k == 0) pc.first = std::move(r);
     }
@@ -148,6 +174,20 @@ int run(const Options& o) {
     }
   }
 
+  std::printf("largest |roll|, |pitch| after settling (mean over the seeds / worst seed), deg\n");
+  for (const std::string& name : o.controllers) {
+    const PerController& pc = results[name];
+    double v[4] = {NAN, NAN, NAN, NAN};
+    for (size_t i = 0; i < pc.mean.size(); ++i) {
+      if (pc.mean[i].first == "roll_max_abs_deg")
+        v[0] = pc.mean[i].second, v[1] = pc.worst[i].second;
+      if (pc.mean[i].first == "pitch_max_abs_deg")
+        v[2] = pc.mean[i].second, v[3] = pc.worst[i].second;
+    }
+    std::printf("%-18s roll %7.3f / %7.3f   pitch %7.3f / %7.3f\n", name.c_str(), v[0], v[1], v[2],
+                v[3]);
+  }
+
   if (!o.json_path.empty()) {
     nlohmann::ordered_json j;
     j["scenario"] = scenario.name;
@@ -157,7 +197,13 @@ int run(const Options& o) {
     for (const std::string& name : o.controllers) {
       nlohmann::ordered_json c;
       for (const auto& [k, v] : results[name].mean) c[k] = v;
+      // The worst seed of the max_abs figures (the mean over seeds is above).
+      for (const auto& [k, v] : results[name].worst) {
+        if (k == "roll_max_abs_deg" || k == "pitch_max_abs_deg")
+          c[k + std::string("_worst_seed")] = v;
+      }
       c["failures"] = results[name].failures;
+      c["crashes"] = results[name].crashes;
       j["controllers"][name] = c;
     }
     std::ofstream f(o.json_path);
@@ -192,12 +238,29 @@ int run(const Options& o) {
         ang[a].series.push_back(sa[a]);
       }
     }
+    // Fig. 6.6: velocities (true, first seed).
+    std::vector<Panel> vel(3);
+    const char* vel_names[3] = {"v_x [m/s]", "v_y [m/s]", "v_z [m/s]"};
+    for (int a = 0; a < 3; ++a) vel[a] = {vel_names[a], "t [s]", vel_names[a], {}};
+    for (const std::string& name : o.controllers) {
+      Series sv[3];
+      for (int a = 0; a < 3; ++a) sv[a].name = name;
+      for (const auto& g : results[name].first.ground_truth) {
+        for (int a = 0; a < 3; ++a) {
+          sv[a].x.push_back(toSeconds(g.t_ns));
+          sv[a].y.push_back(g.v_W_m_s[a]);
+        }
+      }
+      for (int a = 0; a < 3; ++a) vel[a].series.push_back(sv[a]);
+    }
+    plotPanels(o.report_dir + "/velocities.png",
+               "Velocity per controller (" + scenario.name + ", true)", vel);
     plotPanels(o.report_dir + "/positions.png", "Position per controller (" + scenario.name + ")",
                pos);
     plotPanels(o.report_dir + "/angles.png", "Euler angles per controller (" + scenario.name + ")",
                ang);
-    std::printf("report: %s/positions.png, %s/angles.png\n", o.report_dir.c_str(),
-                o.report_dir.c_str());
+    std::printf("report: %s/positions.png, %s/velocities.png, %s/angles.png\n",
+                o.report_dir.c_str(), o.report_dir.c_str(), o.report_dir.c_str());
   }
   return 0;
 }

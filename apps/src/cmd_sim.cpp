@@ -38,7 +38,7 @@ int run(const SimOptions& o) {
   lo.duration_s = o.duration_s;
   // Default latency: one vision period (the book's finding, §7.2.4).
   const double latency_s =
-      o.latency_ms >= 0 ? o.latency_ms * 1e-3 : 1.0 / lo.scenario.sensors.camera.rate_hz;
+      o.latency_ms >= 0 ? o.latency_ms * 1e-3 : defaultLatencyS(lo.scenario, o.estimator);
   lo.estimate_latency_ns = fromSeconds(latency_s);
   lo.save_dataset_dir = o.save_dataset;
   lo.camera_mode = o.mode;
@@ -108,7 +108,7 @@ Command addSim(CLI::App& app) {
          "--scenario", o->scenario,
          "Scenario file, or the name of a shipped one (hover, square, altitude_sweep, "
          "takeoff_land, hall_loop, motor_mismatch, motor_mismatch_esc, tilt_vo, replay_v1_02, "
-         "replay_v1_02_flatness)")
+         "replay_v1_02_flatness, pad_hover, pad_offset)")
       ->required();
   sub->add_option("--controller", o->controller,
                   "Position controller: pd, nested_saturation, backstepping, sliding_mode, or a "
@@ -117,7 +117,8 @@ Command addSim(CLI::App& app) {
   sub->add_option("--estimator", o->estimator,
                   "State source for the controller: truth, vo, kalman, luenberger, complementary, "
                   "their book variants kalman_book, luenberger_book, complementary_book, "
-                  "sliding_window")
+                  "sliding_window, full_batch, pad, pad_kf (the landing pad on the downward "
+                  "camera, chapter 6: pad scenarios)")
       ->capture_default_str();
   sub->add_option("--mode", o->mode, "Camera simulation: features or images")
       ->check(CLI::IsMember({"features", "images"}))

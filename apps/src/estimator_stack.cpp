@@ -1,8 +1,11 @@
 #include "estimator_stack.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 
 #include "quadvio/backend/filters/book_filters.hpp"
+#include "quadvio/backend/pad/pad_estimator.hpp"
 #include "quadvio/backend/sliding_window.hpp"
 #include "quadvio/core/error.hpp"
 
@@ -19,12 +22,19 @@ std::vector<std::string> estimatorNames() {
   for (const auto& b : backend::bookFilterVariantNames()) n.push_back(b);
   n.push_back("sliding_window");
   n.push_back("full_batch");  // the window with nothing marginalised: its accuracy limit
+  n.push_back("pad");         // chapter 6: the landing pad's direct feedback (§6.1.6)
+  n.push_back("pad_kf");      // ... and its per-axis Kalman filter on the IMU
   return n;
+}
+
+bool estimatorUsesDownward(const std::string& name) {
+  return name == "pad" || name == "pad_kf";
 }
 
 EstimatorStack::EstimatorStack(const std::string& name, const calib::StereoRig& rig,
                                const SE3& T_W_B0, const std::string& config_dir,
-                               const frontend::FrontendOptions& frontend)
+                               const frontend::FrontendOptions& frontend,
+                               const std::optional<DownwardSetup>& downward)
     : name_(name), rig_(rig), T_W_B0_(T_W_B0), frontend_options_(frontend) {
   const auto names = estimatorNames();
   if (std::find(names.begin(), names.end(), name) == names.end()) {
@@ -42,6 +52,25 @@ EstimatorStack::EstimatorStack(const std::string& name, const calib::StereoRig& 
     auto sw = std::make_unique<backend::SlidingWindowEstimator>(options, rig);
     sw->setStartGauge(T_W_B0);  // the same take-off pose the book's VO and filters start from
     estimator_ = std::move(sw);
+  } else if (estimatorUsesDownward(name)) {
+    if (!downward) {
+      throw Error("estimator '" + name +
+                  "' needs the downward camera and a landing pad (scene: landing_pad)");
+    }
+    const std::string file = config_dir + "/estimators/" + name + ".yaml";
+    const backend::PadEstimatorOptions options = backend::loadPadEstimatorOptions(file);
+    if ((name == "pad_kf") != (options.mode == "kalman")) {
+      throw Error(file + ": estimator '" + name +
+                  "' needs pad.mode: " + (name == "pad_kf" ? "kalman" : "direct"));
+    }
+    auto pad = std::make_unique<backend::PadEstimator>(
+        options, backend::PadGeometry{downward->T_W_pad, downward->T_B_C});
+    pad->setStartPose(T_W_B0);  // the take-off point, until the pad is in view
+    estimator_ = std::move(pad);
+    downward_ = downward;
+    downward_tracker_ = std::make_unique<frontend::LandingPadTracker>(
+        downward->camera, downward->T_B_C,
+        frontend::LandingPadTrackerOptions::loadFile(downward->tracker_config));
   } else if (name != "truth" && name != "vo") {
     estimator_ = backend::loadBookFilter(config_dir + "/estimators/" + name + ".yaml");
   }
@@ -63,6 +92,7 @@ void EstimatorStack::release() {
     const auto t0 = std::chrono::steady_clock::now();
     switch (it.kind) {
       case 0:
+        if (downward_tracker_) down_imu_.push_back(it.imu);
         if (estimator_) estimator_->addImu(it.imu);
         pending_ms_ += msSince(t0);
         recordBackendStages();
@@ -78,8 +108,11 @@ void EstimatorStack::release() {
       case 3:
         ready_.push_back(onTracks(it.tracks, it.truth));
         break;
-      default:
+      case 4:
         ready_.push_back(onImages(it.images, it.truth));
+        break;
+      default:
+        ready_.push_back(onDownward(it.downward, it.truth));
         break;
     }
   }
@@ -116,6 +149,14 @@ void EstimatorStack::addImages(const StereoFrame& frame, const StateEstimate& tr
   Item it;
   it.kind = 4;
   it.images = frame;
+  it.truth = truth;
+  push(frame.t_ns, std::move(it));
+}
+
+void EstimatorStack::addDownward(const DownwardFrame& frame, const StateEstimate& truth) {
+  Item it;
+  it.kind = 5;
+  it.downward = frame;
   it.truth = truth;
   push(frame.t_ns, std::move(it));
 }
@@ -168,7 +209,7 @@ FrameEstimate EstimatorStack::afterVo(const FrameTracks& tracks, const VoMeasure
   const double vo_cost_ms = estimator_ && !estimator_->usesVo() ? 0.0 : vo_ms;
   update_ms_.push_back(vo_cost_ms + msSince(t0) + pending_ms_);
   pending_ms_ = 0.0;
-  FrameEstimate f{e, truth, std::nullopt};
+  FrameEstimate f{e, truth, std::nullopt, std::nullopt};
   if (name_ != "truth") f.vo = vo;
   return f;
 }
@@ -192,6 +233,36 @@ FrameEstimate EstimatorStack::onImages(const StereoFrame& frame, const StateEsti
   frontend_ms_.push_back(total - vo_ms);
   if (name_ == "truth") return afterVo(out.tracks, out.vo.measurement, truth, 0.0);
   return afterVo(out.tracks, out.vo.measurement, truth, vo_ms);
+}
+
+FrameEstimate EstimatorStack::onDownward(const DownwardFrame& frame, const StateEstimate& truth) {
+  if (!downward_tracker_) throw Error("estimator '" + name_ + "' does not use the downward camera");
+  // The gyro's mean rate since the previous frame removes the rotational flow (5.43); the camera's
+  // height from the estimate (ultrasonic) gives the flow its depth when the pad gives none.
+  std::optional<Vec3> omega;
+  if (last_down_ns_) omega = frontend::meanBodyRate(down_imu_, *last_down_ns_, frame.t_ns);
+  down_imu_.clear();
+  last_down_ns_ = frame.t_ns;
+  const StateEstimate before = estimator_->estimate();
+  std::optional<double> altitude_m;
+  if (before.status != StateEstimate::Status::kNotInitialised) {
+    const double h = before.T_W_B.translation().z() +
+                     (before.T_W_B.quaternion() * downward_->T_B_C.translation()).z() -
+                     downward_->T_W_pad.translation().z();
+    if (h > 0.05 && std::isfinite(h)) altitude_m = h;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  frontend::PadTrackerOutput out = downward_tracker_->process(frame, omega, altitude_m);
+  frontend_ms_.push_back(msSince(t0));
+  out.flow.t_ns = out.pad.t_ns = frame.t_ns;  // the estimator wants every input stamped
+  const auto t1 = std::chrono::steady_clock::now();
+  estimator_->addFlow(out.flow);
+  estimator_->addPad(out.pad);
+  const StateEstimate e = estimator_->estimate();
+  update_ms_.push_back(msSince(t1) + pending_ms_);
+  pending_ms_ = 0.0;
+  FrameEstimate f{e, truth, std::nullopt, out.pad.status};
+  return f;
 }
 
 }  // namespace quadvio::apps

@@ -4,6 +4,8 @@
 //   vo             the book's stereo VO pose alone (§7.1.4), velocity by differencing
 //   kalman, luenberger, complementary   the book's filters (§7.2) on VO + IMU + ultrasonic
 //   sliding_window the optimiser on every feature track, the IMU and the ultrasonic ranges
+//   pad, pad_kf    the landing-pad estimator of chapter 6 (§6.1) on the downward camera: the
+//                  frontend's pad tracker and optical flow run on its frames
 // The same interface serves the closed loop (sim) and, later, recorded datasets.
 #include <limits>
 #include <map>
@@ -13,7 +15,9 @@
 #include <vector>
 
 #include "quadvio/backend/estimator.hpp"
+#include "quadvio/calib/camera.hpp"
 #include "quadvio/calib/rig.hpp"
+#include "quadvio/frontend/landing_pad.hpp"
 #include "quadvio/frontend/stereo_frontend.hpp"
 #include "quadvio/frontend/stereo_vo.hpp"
 
@@ -21,6 +25,17 @@ namespace quadvio::apps {
 
 /// Names accepted by EstimatorStack.
 std::vector<std::string> estimatorNames();
+/// Whether the estimator `name` runs on the downward camera (pad, pad_kf) rather than the stereo
+/// camera: the loop then renders the downward camera and feeds addDownward().
+bool estimatorUsesDownward(const std::string& name);
+
+/// The downward camera and the pad, for the estimators that use them.
+struct DownwardSetup {
+  calib::PinholeRadtan camera;
+  SE3 T_B_C;
+  SE3 T_W_pad;                 ///< the landing pad in W (the scene's)
+  std::string tracker_config;  ///< a `down_camera:` file, e.g. config/frontend/down_camera.yaml
+};
 
 /// What the stack produced for one camera frame.
 struct FrameEstimate {
@@ -28,6 +43,8 @@ struct FrameEstimate {
   StateEstimate truth;
   /// The book VO's measurement of this frame (not for "truth").
   std::optional<VoMeasurement> vo;
+  /// The downward frontend's pad status at this frame (downward estimators only).
+  std::optional<VisionStatus> pad_status;
 };
 
 class EstimatorStack {
@@ -35,11 +52,15 @@ class EstimatorStack {
   /// `config_dir` holds estimators/<name>.yaml. `T_W_B0`: the body pose at the first frame (the
   /// book's VO and filters start from the take-off point, §7.2.4).
   /// `frontend`: the tracker (images) and book-VO settings (both modes).
+  /// `downward`: required by the downward estimators (estimatorUsesDownward), ignored otherwise.
   EstimatorStack(const std::string& name, const calib::StereoRig& rig, const SE3& T_W_B0,
-                 const std::string& config_dir, const frontend::FrontendOptions& frontend);
+                 const std::string& config_dir, const frontend::FrontendOptions& frontend,
+                 const std::optional<DownwardSetup>& downward = std::nullopt);
   ~EstimatorStack();
 
   const std::string& name() const { return name_; }
+  /// The estimator runs on the downward camera: give it addDownward() frames, not stereo ones.
+  bool usesDownward() const { return downward_tracker_ != nullptr; }
   // Measurements arrive as the sensors deliver them; an IMU sample (a point sample at its stamp,
   // delivered a little later) comes after the camera frames stamped before it. The stack holds
   // everything until an IMU sample at or after it has arrived and feeds the estimator in time
@@ -51,6 +72,9 @@ class EstimatorStack {
   void addTracks(const FrameTracks& tracks, const StateEstimate& truth);
   /// One camera frame given as images (the frontend tracks them first).
   void addImages(const StereoFrame& frame, const StateEstimate& truth);
+  /// One downward-camera frame (downward estimators): the pad tracker and the optical flow run
+  /// on it, their results go to the estimator, and the frame gets an estimate.
+  void addDownward(const DownwardFrame& frame, const StateEstimate& truth);
   /// Every frame processed since the last call.
   std::vector<FrameEstimate> takeReady();
   /// Wall time of each frame's estimator update (estimator calls since the previous frame, plus
@@ -69,13 +93,15 @@ class EstimatorStack {
                         const StateEstimate& truth, double vo_ms);
   FrameEstimate onTracks(const FrameTracks& tracks, const StateEstimate& truth);
   FrameEstimate onImages(const StereoFrame& frame, const StateEstimate& truth);
+  FrameEstimate onDownward(const DownwardFrame& frame, const StateEstimate& truth);
   struct Item {
-    int kind = 0;  // 0 imu, 1 attitude, 2 range, 3 tracks, 4 images
+    int kind = 0;  // 0 imu, 1 attitude, 2 range, 3 tracks, 4 images, 5 downward
     ImuSample imu;
     AttitudeSample attitude;
     RangeSample range;
     FrameTracks tracks;
     StereoFrame images;
+    DownwardFrame downward;
     StateEstimate truth;
   };
   void push(Timestamp t, Item item);
@@ -87,9 +113,13 @@ class EstimatorStack {
   std::vector<FrameEstimate> ready_;
 
   std::string name_;
-  std::unique_ptr<backend::Estimator> estimator_;       // null for truth and vo
-  std::unique_ptr<frontend::StereoVo> vo_;              // feature mode
-  std::unique_ptr<frontend::StereoFrontend> frontend_;  // image mode
+  std::unique_ptr<backend::Estimator> estimator_;                  // null for truth and vo
+  std::unique_ptr<frontend::StereoVo> vo_;                         // feature mode
+  std::unique_ptr<frontend::StereoFrontend> frontend_;             // image mode
+  std::unique_ptr<frontend::LandingPadTracker> downward_tracker_;  // downward estimators
+  std::optional<DownwardSetup> downward_;
+  std::vector<ImuSample> down_imu_;  // gyro since the previous downward frame
+  std::optional<Timestamp> last_down_ns_;
   calib::StereoRig rig_;
   SE3 T_W_B0_;
   frontend::FrontendOptions frontend_options_;

@@ -29,6 +29,7 @@ pad:
     pad_position_min_std_m: 0.01
     flow_velocity_min_std_m_s: 0.05
     ultrasonic_std_m: 0.02
+    initial_position_std_m: 0.05   # prior on the take-off pose
     initial_velocity_std_m_s: 0.5
     initial_bias_std_m_s2: 0.2
     gate_sigma: 5.0

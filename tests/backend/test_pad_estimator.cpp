@@ -161,6 +161,7 @@ TEST(PadEstimatorConfig, ShippedFilesEqualTheDefaultsInCode) {
     EXPECT_EQ(o->kalman.pad_position_min_std_m, d.kalman.pad_position_min_std_m);
     EXPECT_EQ(o->kalman.flow_velocity_min_std_m_s, d.kalman.flow_velocity_min_std_m_s);
     EXPECT_EQ(o->kalman.ultrasonic_std_m, d.kalman.ultrasonic_std_m);
+    EXPECT_EQ(o->kalman.initial_position_std_m, d.kalman.initial_position_std_m);
     EXPECT_EQ(o->kalman.initial_velocity_std_m_s, d.kalman.initial_velocity_std_m_s);
     EXPECT_EQ(o->kalman.initial_bias_std_m_s2, d.kalman.initial_bias_std_m_s2);
     EXPECT_EQ(o->kalman.gate_sigma, d.kalman.gate_sigma);
@@ -183,7 +184,8 @@ pad:
                max_range_m: 4, max_tilt_deg: 30, max_innovation_m: 0.5, relock_after_samples: 10,
                relock_consistency_m: 0.1, max_age_s: 0.2}
   kalman: {accel_noise_m_s2: 0.3, accel_bias_walk_m_s3: 0.01, pad_position_min_std_m: 0.01,
-           flow_velocity_min_std_m_s: 0.05, ultrasonic_std_m: 0.02, initial_velocity_std_m_s: 0.5,
+           flow_velocity_min_std_m_s: 0.05, ultrasonic_std_m: 0.02, initial_position_std_m: 0.05,
+           initial_velocity_std_m_s: 0.5,
            initial_bias_std_m_s2: 0.2, gate_sigma: 5}
 )";
   EXPECT_NO_THROW(padEstimatorOptionsFromNode(ConfigNode::fromString(good, "pad.yaml")));
@@ -298,6 +300,32 @@ TEST(PadEstimator, PadOutOfViewDegradesThenLosesThenRecovers) {
   PadEstimator kf(shipped("pad_kf.yaml"), g);
   fly(kf, g, 20.0, Noise{}, 8.0, 13.0, 2);
   EXPECT_EQ(kf.diagnostics().pad_resets, 2);  // x and y restarted on the returning pad
+}
+
+TEST(PadEstimator, StartsFromTheTakeOffPoseUntilThePadIsSeen) {
+  const PadGeometry g = bookGeometry();
+  for (const char* file : {"pad.yaml", "pad_kf.yaml"}) {
+    PadEstimator est(shipped(file), g);
+    const SE3 T_W_B0(truthAt(0.0).q, truthAt(0.0).p);
+    est.setStartPose(T_W_B0);
+    std::vector<std::pair<double, StateEstimate::Status>> st;
+    // The pad is not seen for the first 4 s (resting on it, it is too close to detect).
+    const Errors e = fly(est, g, 12.0, Noise{}, 0.0, 4.0, 4, &st);
+    EXPECT_TRUE(e.all_finite) << file;
+    using S = StateEstimate::Status;
+    for (const auto& [t, s] : st) {
+      if (t < 1.9) {
+        EXPECT_EQ(s, S::kDegraded) << file << " t " << t;
+      } else if (t > 2.1 && t < 3.9) {
+        EXPECT_EQ(s, S::kLost) << file << " t " << t;
+      } else if (t > 4.1) {
+        EXPECT_EQ(s, S::kTracking) << file << " t " << t;
+      }
+    }
+    // Once the pad is seen the take-off prior is forgotten: errors as in the other tests.
+    EXPECT_LT(e.p_rmse_xy, 0.025) << file;
+    EXPECT_THROW(est.setStartPose(T_W_B0), Error) << file;
+  }
 }
 
 TEST(PadEstimator, KalmanPredictsThroughAShortGapOnTheImuAndTheFlow) {

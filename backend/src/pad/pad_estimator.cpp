@@ -65,14 +65,15 @@ PadEstimatorOptions PadEstimatorOptions::fromConfig(const ConfigNode& node) {
   }
   const ConfigNode k = node.child("kalman");
   k.requireOnlyKeys({"accel_noise_m_s2", "accel_bias_walk_m_s3", "pad_position_min_std_m",
-                     "flow_velocity_min_std_m_s", "ultrasonic_std_m", "initial_velocity_std_m_s",
-                     "initial_bias_std_m_s2", "gate_sigma"});
+                     "flow_velocity_min_std_m_s", "ultrasonic_std_m", "initial_position_std_m",
+                     "initial_velocity_std_m_s", "initial_bias_std_m_s2", "gate_sigma"});
   PadKalmanOptions& kf = o.kalman;
   kf.accel_noise_m_s2 = k.getDouble("accel_noise_m_s2", 1e-4, 100.0);
   kf.accel_bias_walk_m_s3 = k.getDouble("accel_bias_walk_m_s3", 0.0, 10.0);
   kf.pad_position_min_std_m = k.getDouble("pad_position_min_std_m", 1e-5, 10.0);
   kf.flow_velocity_min_std_m_s = k.getDouble("flow_velocity_min_std_m_s", 1e-5, 10.0);
   kf.ultrasonic_std_m = k.getDouble("ultrasonic_std_m", 1e-5, 10.0);
+  kf.initial_position_std_m = k.getDouble("initial_position_std_m", 1e-5, 100.0);
   kf.initial_velocity_std_m_s = k.getDouble("initial_velocity_std_m_s", 1e-5, 100.0);
   kf.initial_bias_std_m_s2 = k.getDouble("initial_bias_std_m_s2", 0.0, 100.0);
   kf.gate_sigma = k.getDouble("gate_sigma", 0.0, 1000.0);
@@ -97,9 +98,9 @@ std::string PadEstimatorOptions::describe() const {
     os << "kalman: accel_noise_m_s2 " << k.accel_noise_m_s2 << ", accel_bias_walk_m_s3 "
        << k.accel_bias_walk_m_s3 << ", pad_position_min_std_m " << k.pad_position_min_std_m
        << ", flow_velocity_min_std_m_s " << k.flow_velocity_min_std_m_s << ", ultrasonic_std_m "
-       << k.ultrasonic_std_m << ", initial_velocity_std_m_s " << k.initial_velocity_std_m_s
-       << ", initial_bias_std_m_s2 " << k.initial_bias_std_m_s2 << ", gate_sigma " << k.gate_sigma
-       << "\n";
+       << k.ultrasonic_std_m << ", initial_position_std_m " << k.initial_position_std_m
+       << ", initial_velocity_std_m_s " << k.initial_velocity_std_m_s << ", initial_bias_std_m_s2 "
+       << k.initial_bias_std_m_s2 << ", gate_sigma " << k.gate_sigma << "\n";
   }
   return os.str();
 }
@@ -147,7 +148,28 @@ std::optional<Vec3> PadEstimator::bodyVelocityFromFlow(const FlowMeasurement& fl
   return Vec3(q_W_C * v_C - q_W_B * omega_B_rad_s.cross(g.T_B_C.translation()));
 }
 
+void PadEstimator::setStartPose(const SE3& T_W_B0) {
+  if (last_t_ns_) throw Error(name() + ": setStartPose after the first measurement");
+  if (!finitePose(T_W_B0)) throw Error(name() + ": non-finite start pose");
+  start_pose_ = T_W_B0;
+}
+
+void PadEstimator::applyStartPose(Timestamp t_ns) {
+  // A fix of the take-off point: weak (degraded) and aging like a pad position.
+  const Vec3 p = start_pose_->translation();
+  pad_t_ns_ = t_ns;
+  pad_weak_ = true;
+  pad_xy_ = p.head<2>();
+  z_t_ns_ = t_ns;
+  z_m_ = p.z();
+  if (options_.mode == "kalman") {
+    const double s = options_.kalman.initial_position_std_m;
+    for (int i = 0; i < 3; ++i) initAxis(i, p[i], s * s);
+  }
+}
+
 void PadEstimator::checkTime(Timestamp t_ns, const char* what) {
+  if (!last_t_ns_ && start_pose_) applyStartPose(t_ns);
   if (last_t_ns_ && t_ns < *last_t_ns_) {
     throw Error(name() + ": " + what + " at t_ns " + std::to_string(t_ns) +
                 " is earlier than the previous measurement at t_ns " + std::to_string(*last_t_ns_) +

@@ -37,6 +37,7 @@ struct PadKalmanOptions {
   double pad_position_min_std_m = 0.01;  ///< floor on the pad's position std (its cov can be tiny)
   double flow_velocity_min_std_m_s = 0.05;  ///< floor on the flow velocity std
   double ultrasonic_std_m = 0.02;
+  double initial_position_std_m = 0.05;  ///< of the start pose (setStartPose)
   double initial_velocity_std_m_s = 0.5;
   double initial_bias_std_m_s2 = 0.2;
   double gate_sigma = 5.0;  ///< innovations beyond this many sigmas are rejected (0: no gate)
@@ -98,6 +99,12 @@ class PadEstimator final : public Estimator {
   void addPad(const PadObservation& pad) override;
   bool usesDownward() const override { return true; }
   StateEstimate estimate() const override;
+  /// The take-off pose (the book's filters start from it too, §7.2.4): until the pad is first
+  /// seen the position is this pose's (and z until the ultrasonic gives a height; kalman: the
+  /// filter's prior, predicted on the IMU and the flow), with status degraded, lost after
+  /// lost_after_s. A vehicle resting on the pad sees too little of it to detect it (at 8 cm a
+  /// 640 x 480 image covers 8 x 6 cm). Call before the first measurement.
+  void setStartPose(const SE3& T_W_B0);
 
   const PadEstimatorOptions& options() const { return options_; }
   const PadEstimatorDiagnostics& diagnostics() const { return diag_; }
@@ -149,6 +156,8 @@ class PadEstimator final : public Estimator {
   // Kalman mode.
   std::array<Axis, 3> axes_;
   std::optional<Timestamp> imu_t_ns_;
+  std::optional<SE3> start_pose_;  // applied at the first measurement
+  void applyStartPose(Timestamp t_ns);
 };
 
 /// Loads config/estimators/pad*.yaml (`estimator: pad`, then a `pad:` mapping).
