@@ -19,5 +19,8 @@ setpoints:
 wind: []
 # As in hover.yaml: indoor air and rotor wash, so seeds differ as the book's flights did.
 turbulence: {force_std_N: [0.15, 0.15, 0.06], time_constant_s: 2.0}
+# The pad's long side (0.66 m over the circles) along the image's width: 90 deg + psi_d. At 1.5 m
+# the 640 x 480 view (K of (5.19), principal point off-centre) then leaves ~20 cm of margin round
+# the pad; turned the other way only ~10 cm, and the vehicle's hover motion loses the pad.
 scene:
-  landing_pad: {enabled: true, centre_m: [0.0, 0.0], yaw_deg: 0.0}
+  landing_pad: {enabled: true, centre_m: [0.0, 0.0], yaw_deg: 95.0}
