@@ -280,16 +280,17 @@ TEST(SimCli, FramesCsvLogsTheVoEulerAnglesBesideTheImuAndTheTruth) {
       simFrames("--scenario square --estimator kalman_book --duration 12", out, &log);
   const std::string tail =
       "roll_deg,pitch_deg,yaw_deg,true_roll_deg,true_pitch_deg,true_yaw_deg,vo_roll_deg,"
-      "vo_pitch_deg,vo_yaw_deg,ultrasonic_z_m";
+      "vo_pitch_deg,vo_yaw_deg,ultrasonic_z_m,pad_status";
   ASSERT_GE(fr.header.size(), tail.size()) << log;
   EXPECT_EQ(fr.header.substr(fr.header.size() - tail.size()), tail) << fr.header;
   int rows = 0;
   double worst_vo = 0.0, worst_imu = 0.0, largest_tilt = 0.0, worst_us = 0.0;
   int us_rows = 0;
   for (const auto& c : fr.rows) {
-    // 28 columns; the last (the ultrasonic's height, Fig. 7.11) is empty without a valid range.
+    // 29 columns; the 28th (the ultrasonic's height, Fig. 7.11) is empty without a valid range,
+    // the 29th (the pad tracker's status) for every estimator but pad and pad_kf.
     ASSERT_TRUE(c.size() == 27u || c.size() == 28u) << c.size();
-    if (c.size() == 28u) {
+    if (c.size() == 28u && !c[27].empty()) {
       worst_us = std::max(worst_us, std::abs(std::stod(c[27]) - std::stod(c[10])));
       ++us_rows;
     }
