@@ -56,6 +56,15 @@ std::vector<std::pair<std::string, double>> fields(const control::RunMetrics& m,
   }
   f.push_back({"roll_max_abs_deg", roll_max});
   f.push_back({"pitch_max_abs_deg", pitch_max});
+  // Seconds after settling the estimate the controller flew on said lost (e.g. the landing pad
+  // out of view past its timeout: the laws then hold level attitude, docs/control.md).
+  double lost_s = 0.0;
+  for (size_t i = 1; i < r.estimate_vs_truth.size(); ++i) {
+    const EstimatePair& p = r.estimate_vs_truth[i];
+    if (p.truth.t_ns < from || p.estimate.status != StateEstimate::Status::kLost) continue;
+    lost_s += toSeconds(p.truth.t_ns - r.estimate_vs_truth[i - 1].truth.t_ns);
+  }
+  f.push_back({"est_lost_s", lost_s});
   const std::vector<control::FlightSample> est =
       estimateFlightSamples(r.estimate_vs_truth, scenario);
   for (const auto& kv : bookTableFields(bookTableStats(est, from), "est_")) f.push_back(kv);
@@ -184,8 +193,12 @@ int run(const Options& o) {
       if (pc.mean[i].first == "pitch_max_abs_deg")
         v[2] = pc.mean[i].second, v[3] = pc.worst[i].second;
     }
-    std::printf("%-18s roll %7.3f / %7.3f   pitch %7.3f / %7.3f\n", name.c_str(), v[0], v[1], v[2],
-                v[3]);
+    double lost = NAN;
+    for (const auto& [k, x] : pc.mean) {
+      if (k == "est_lost_s") lost = x;
+    }
+    std::printf("%-18s roll %7.3f / %7.3f   pitch %7.3f / %7.3f   estimate lost %.1f s (mean)\n",
+                name.c_str(), v[0], v[1], v[2], v[3], lost);
   }
 
   if (!o.json_path.empty()) {

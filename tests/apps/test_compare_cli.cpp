@@ -400,9 +400,22 @@ TEST(CompareControllersCli, TableJsonAndFigures) {
                             "est_pitch_mean_deg",
                             "est_pitch_std_deg",
                             "est_yaw_mean_deg",
-                            "est_yaw_std_deg"}) {
+                            "est_yaw_std_deg",
+                            "roll_max_abs_deg",
+                            "pitch_max_abs_deg",
+                            "roll_max_abs_deg_worst_seed",
+                            "pitch_max_abs_deg_worst_seed",
+                            "est_lost_s",
+                            "crashes"}) {
       EXPECT_TRUE(c.contains(key)) << name << " lacks " << key;
     }
+    // The largest |angle| bounds the standard deviation; the worst seed bounds the mean.
+    for (const char* a : {"roll", "pitch"}) {
+      const double max = c[std::string(a) + "_max_abs_deg"].get<double>();
+      EXPECT_GT(max, c[std::string(a) + "_std_deg"].get<double>()) << name;
+      EXPECT_GE(c[std::string(a) + "_max_abs_deg_worst_seed"].get<double>(), max) << name;
+    }
+    EXPECT_EQ(c["est_lost_s"], 0.0) << name;  // truth is never lost
     // With truth feedback the estimate is the flight at the camera frames.
     EXPECT_NEAR(c["est_x_std_m"].get<double>(), c["x_std_m"].get<double>(),
                 0.1 * c["x_std_m"].get<double>() + 1e-3)
@@ -412,6 +425,7 @@ TEST(CompareControllersCli, TableJsonAndFigures) {
   }
   EXPECT_GT(fs::file_size(dir / "rep/positions.png"), 10000u);
   EXPECT_GT(fs::file_size(dir / "rep/angles.png"), 10000u);
+  EXPECT_GT(fs::file_size(dir / "rep/velocities.png"), 10000u);
 }
 
 namespace {
