@@ -448,8 +448,8 @@ Command addCompare(CLI::App& app) {
   CLI::Option* estimators =
       sub->add_option(
              "--estimators", o->estimators,
-             "Comma-separated list (default: every available one but vo and full_batch; see "
-             "docs/estimators.md)")
+             "Comma-separated list (default: every available one but vo and full_batch, and "
+             "pad, pad_kf only where the scene has a landing pad; see docs/estimators.md)")
           ->delimiter(',');
   sub->add_option("--controller", o->controller,
                   "Position controller (book §7.2.4: nested_saturation)")

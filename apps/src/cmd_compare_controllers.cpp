@@ -292,7 +292,9 @@ Command addCompareControllers(CLI::App& app) {
   sub->add_option("--seeds", o->seeds, "Number of noise seeds per controller")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
-  sub->add_option("--estimator", o->estimator, "State source for the controllers (truth)")
+  sub->add_option(
+         "--estimator", o->estimator,
+         "State source for the controllers (truth; pad or pad_kf on the pad scenarios, §6.2.4)")
       ->capture_default_str();
   sub->add_option("--controllers", o->controllers, "Subset of controllers to compare")
       ->delimiter(',');
