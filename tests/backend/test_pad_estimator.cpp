@@ -180,6 +180,7 @@ pad:
   degraded_after_s: 0.5
   lost_after_s: 2.0
   flow_max_age_s: 0.3
+  altitude_rate_baseline_s: 0.2
   ultrasonic: {enabled: true, t_B_U_m: [0, 0, -0.05], floor_z_W_m: 0, min_range_m: 0.15,
                max_range_m: 4, max_tilt_deg: 30, max_innovation_m: 0.5, relock_after_samples: 10,
                relock_consistency_m: 0.1, max_age_s: 0.2}
@@ -326,6 +327,41 @@ TEST(PadEstimator, StartsFromTheTakeOffPoseUntilThePadIsSeen) {
     EXPECT_LT(e.p_rmse_xy, 0.025) << file;
     EXPECT_THROW(est.setStartPose(T_W_B0), Error) << file;
   }
+}
+
+TEST(PadEstimator, DirectModeWithoutFlowTakesTheVerticalVelocityFromTheAltitude) {
+  // A climb at 0.4 m/s over the pad's plain centre: the flow finds nothing (status lost), the
+  // altitude PD still needs v_z.
+  const PadGeometry g = bookGeometry();
+  PadEstimator est(shipped("pad.yaml"), g);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> N(0.0, 0.01);
+  const Quat q = Quat::Identity();
+  StateEstimate s;
+  double worst = 0.0;
+  for (Timestamp t = 0; t <= fromSeconds(3.0); t += fromMilliseconds(10)) {
+    const double ts = toSeconds(t);
+    const Vec3 p(0.0, 0.0, 0.5 + 0.4 * ts);
+    est.addAttitude({t, q, Vec3::Zero()});
+    const std::int64_t ms = t / fromMilliseconds(1);
+    if (ms % 50 == 0) est.addRange({t, p.z() - 0.05 + N(rng), true});
+    if (ms % 70 == 0) {
+      FlowMeasurement f;
+      f.t_ns = t;
+      f.status = VisionStatus::kLost;
+      est.addFlow(f);
+      PadObservation o;
+      o.t_ns = t;
+      o.status = VisionStatus::kOk;
+      o.T_P_C = g.T_W_P.inverse() * SE3(q * g.T_B_C.quaternion(), p + q * g.T_B_C.translation());
+      est.addPad(o);
+      s = est.estimate();
+      if (ts > 0.5) worst = std::max(worst, std::abs(s.v_W_m_s.z() - 0.4));
+    }
+  }
+  EXPECT_EQ(s.status, StateEstimate::Status::kDegraded);  // no flow velocity
+  EXPECT_LT(worst, 0.25);  // 1 cm over >= 0.2 s: ~7 cm/s of noise per sample, 3.5 sigma
+  EXPECT_NEAR(s.v_W_m_s.x(), 0.0, 1e-12);
 }
 
 TEST(PadEstimator, KalmanPredictsThroughAShortGapOnTheImuAndTheFlow) {

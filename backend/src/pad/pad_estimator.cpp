@@ -24,7 +24,7 @@ bool finitePose(const SE3& T) {
 PadEstimatorOptions PadEstimatorOptions::fromConfig(const ConfigNode& node) {
   node.requireOnlyKeys({"mode", "gravity_m_s2", "attitude_max_age_s", "altitude_source",
                         "use_predicted", "use_degraded", "degraded_after_s", "lost_after_s",
-                        "flow_max_age_s", "ultrasonic", "kalman"});
+                        "flow_max_age_s", "altitude_rate_baseline_s", "ultrasonic", "kalman"});
   PadEstimatorOptions o;
   o.mode = node.getChoice("mode", {"direct", "kalman"});
   o.gravity_m_s2 = node.getDouble("gravity_m_s2", 9.0, 10.5);
@@ -38,6 +38,7 @@ PadEstimatorOptions PadEstimatorOptions::fromConfig(const ConfigNode& node) {
     throw ConfigError(node.where("lost_after_s") + ": must exceed degraded_after_s");
   }
   o.flow_max_age_s = node.getDouble("flow_max_age_s", 1e-3, 10.0);
+  o.altitude_rate_baseline_s = node.getDouble("altitude_rate_baseline_s", 0.01, 10.0);
   const ConfigNode us = node.child("ultrasonic");
   us.requireOnlyKeys({"enabled", "t_B_U_m", "floor_z_W_m", "min_range_m", "max_range_m",
                       "max_tilt_deg", "max_innovation_m", "relock_after_samples",
@@ -88,7 +89,8 @@ std::string PadEstimatorOptions::describe() const {
      << attitude_max_age_s << ", altitude_source " << altitude_source << "\n"
      << "pad observations: use_predicted " << (use_predicted ? "yes" : "no") << ", use_degraded "
      << (use_degraded ? "yes" : "no") << ", degraded_after_s " << degraded_after_s
-     << ", lost_after_s " << lost_after_s << ", flow_max_age_s " << flow_max_age_s << "\n"
+     << ", lost_after_s " << lost_after_s << ", flow_max_age_s " << flow_max_age_s
+     << ", altitude_rate_baseline_s " << altitude_rate_baseline_s << "\n"
      << "ultrasonic: " << (u.enabled ? "on" : "off") << ", t_B_U_m [" << u.t_B_U_m.transpose()
      << "], floor_z_W_m " << u.floor_z_W_m << ", range_m [" << u.min_range_m << ", "
      << u.max_range_m << "], max_tilt_deg " << u.max_tilt_deg << ", max_innovation_m "
@@ -162,6 +164,7 @@ void PadEstimator::applyStartPose(Timestamp t_ns) {
   pad_xy_ = p.head<2>();
   z_t_ns_ = t_ns;
   z_m_ = p.z();
+  heights_.assign(1, {t_ns, p.z()});
   if (options_.mode == "kalman") {
     const double s = options_.kalman.initial_position_std_m;
     for (int i = 0; i < 3; ++i) initAxis(i, p[i], s * s);
@@ -273,6 +276,21 @@ void PadEstimator::setHeight(Timestamp t_ns, double z_m, double std_m) {
   }
   z_t_ns_ = t_ns;
   z_m_ = z_m;
+  heights_.push_back({t_ns, z_m});
+  // Keep what the backward difference needs: the newest height older than the baseline.
+  const Timestamp keep = fromSeconds(options_.altitude_rate_baseline_s);
+  while (heights_.size() > 2 && t_ns - heights_[1].first >= keep) heights_.pop_front();
+}
+
+double PadEstimator::altitudeRate() const {
+  if (heights_.size() < 2) return 0.0;
+  const auto& [t0, z0] = heights_.front();
+  const auto& [t1, z1] = heights_.back();
+  const double dt = toSeconds(t1 - t0);
+  if (dt < options_.altitude_rate_baseline_s || dt > 5.0 * options_.altitude_rate_baseline_s) {
+    return 0.0;
+  }
+  return (z1 - z0) / dt;
 }
 
 void PadEstimator::addRange(const RangeSample& r) {
@@ -355,7 +373,9 @@ void PadEstimator::addPad(const PadObservation& pad) {
       return;
     }
   }
-  if (axes == 3) {
+  if (axes == 3 && options_.mode != "kalman") {
+    setHeight(pad.t_ns, p_W_B.z(), 0.0);
+  } else if (axes == 3) {
     z_t_ns_ = pad.t_ns;
     z_m_ = p_W_B.z();
   }
@@ -447,6 +467,10 @@ StateEstimate PadEstimator::estimate() const {
     }
   } else if (flow_fresh) {
     v = flow_v_W_;
+  } else {
+    // No flow: the vertical velocity from the altitude, so that the altitude PD keeps its
+    // damping (without it a take-off from the pad's plain centre overshoots by a metre).
+    v.z() = altitudeRate();
   }
   e.T_W_B = SE3(q, p);
   e.v_W_m_s = v;

@@ -19,6 +19,7 @@
 // older than flow_max_age_s; tracking otherwise. Non-finite inputs are dropped (counted): the
 // estimate is always finite.
 #include <array>
+#include <deque>
 #include <optional>
 #include <string>
 
@@ -52,7 +53,11 @@ struct PadEstimatorOptions {
   bool use_degraded = true;   ///< use pad observations with status degraded
   double degraded_after_s = 0.5;
   double lost_after_s = 2.0;    ///< PX4's landing-target timeout
-  double flow_max_age_s = 0.3;  ///< direct: an older flow velocity is not used (velocity 0)
+  double flow_max_age_s = 0.3;  ///< direct: an older flow velocity is not used (see below)
+  /// Direct mode without a fresh flow velocity (e.g. taking off from the pad's plain centre,
+  /// where the flow finds no texture): v_z is the altitude's backward difference over at least
+  /// this long (the ultrasonic's 1 cm noise over 0.2 s: about 7 cm/s); v_x, v_y are 0.
+  double altitude_rate_baseline_s = 0.2;
   /// The ultrasonic as the book filters read it (keys of their `ultrasonic:` mapping, same
   /// meaning); max_age_s: direct mode holds a height this long.
   UltrasonicOptions ultrasonic;
@@ -135,6 +140,8 @@ class PadEstimator final : public Estimator {
   bool update(int i, int k, double z, double var, bool force);
   void initAxis(int i, double p, double p_var);
   double currentZ() const;
+  /// Direct mode: the altitude's backward difference over altitude_rate_baseline_s (0 if none).
+  double altitudeRate() const;
   bool initialised() const;
 
   PadEstimatorOptions options_;
@@ -150,6 +157,7 @@ class PadEstimator final : public Estimator {
   double z_m_ = 0.0;
   std::optional<Timestamp> flow_t_ns_;
   Vec3 flow_v_W_ = Vec3::Zero();
+  std::deque<std::pair<Timestamp, double>> heights_;  // direct: recent altitudes, for v_z
   // Ultrasonic gate: a run of mutually consistent heights wins over the gate.
   std::optional<double> last_height_m_;
   int consistent_run_ = 0;
