@@ -15,6 +15,8 @@ quadvio_module(backend
     src/sliding_window_marginalisation.cpp
     src/sliding_window_init.cpp
     src/sliding_window_options.cpp
+    src/sliding_window_health.cpp
+    src/imu_gate.cpp
     src/visual_inertial_alignment.cpp
     # The book's three filters (§7.2, issue 8).
     src/filters/book_filter_inputs.cpp

@@ -135,6 +135,10 @@ void SlidingWindowEstimator::Impl::processFrame(const FrameTracks& f) {
     NavState x;
     ImuBias b;
     bool moving = false;
+    if (waitForVision(f)) {  // lost: the restart waits for a frame with features
+      rememberFrame(f);
+      return;
+    }
     if (init_state) {
       x = *init_state;
       b = *init_bias;
@@ -162,7 +166,9 @@ void SlidingWindowEstimator::Impl::processFrame(const FrameTracks& f) {
       moving = true;
       init_failure.clear();
     }
-    startWindow(f.t_ns, x, b, f, startSigmas(moving));
+    startWindow(f.t_ns, x, b, f, startSigmas(moving || restarting));
+    restarting = false;
+    last_visual_ns = f.t_ns;
     rememberFrame(f);
     Built built = build({});
     updateCovariance(&built);
@@ -171,6 +177,11 @@ void SlidingWindowEstimator::Impl::processFrame(const FrameTracks& f) {
   }
   State* newest = states.back().get();
   if (f.t_ns <= newest->t_ns) return;  // out of order or duplicate: ignored
+  if (visionOutageTooLong(f)) {
+    restartFromNewest();
+    rememberFrame(f);
+    return;
+  }
   // Predict the new state from the newest one.
   auto s = std::make_unique<State>();
   s->uid = next_uid++;
@@ -262,7 +273,7 @@ StateEstimate SlidingWindowEstimator::Impl::stateEstimate(const State& s) const 
   e.bias_gyro_rad_s = b.gyro_rad_s;
   e.bias_accel_m_s2 = b.accel_m_s2;
   e.covariance = covariance;
-  e.status = StateEstimate::Status::kTracking;
+  setHealth(&e);
   for (auto it = imu.rbegin(); it != imu.rend(); ++it) {
     if (it->t_ns <= s.t_ns) {
       e.omega_B_rad_s = it->gyro_rad_s - b.gyro_rad_s;
@@ -296,6 +307,7 @@ SlidingWindowEstimator::SlidingWindowEstimator(const SlidingWindowOptions& optio
     throw Error("SlidingWindowEstimator: every IMU noise density must be positive");
   }
   impl_->o = options;
+  impl_->imu_gate = ImuGate(o.imu_gate);
   impl_->rig = rig;
   const SE3 T_B_C[2] = {rig.T_B_C0, rig.T_B_C1()};
   for (int c = 0; c < 2; ++c) {
@@ -313,9 +325,7 @@ SlidingWindowEstimator::~SlidingWindowEstimator() = default;
 void SlidingWindowEstimator::addImu(const ImuSample& sample) {
   auto& im = *impl_;
   if (!sample.gyro_rad_s.allFinite() || !sample.accel_m_s2.allFinite()) return;
-  if (!im.imu.empty() && sample.t_ns <= im.imu.back().t_ns) return;  // out of order: dropped
-  im.imu.push_back(sample);
-  im.processPending();
+  if (im.addGatedImu(sample)) im.processPending();  // spikes and out-of-order ones dropped
 }
 
 void SlidingWindowEstimator::addRange(const RangeSample& sample) {
@@ -371,9 +381,26 @@ StateEstimate SlidingWindowEstimator::propagatedEstimate(Timestamp t_ns) const {
 }
 
 StateEstimate SlidingWindowEstimator::estimate() const {
-  if (!impl_->initialised || impl_->states.empty()) return frameEstimate();
-  const Timestamp t = impl_->imu.empty() ? 0 : impl_->imu.back().t_ns;
-  if (t <= impl_->states.back()->t_ns) return frameEstimate();
+  const auto& im = *impl_;
+  if (!im.initialised && im.restarting) return im.restartEstimate();
+  if (!im.initialised || im.states.empty()) return frameEstimate();
+  // Through the gate's held-back sample too when it looks sound (no output latency).
+  const std::vector<ImuSample> with_pending = im.imuWithPending();
+  if (!with_pending.empty()) {
+    const State& s = *im.states.back();
+    StateEstimate e = im.stateEstimate(s);
+    const ImuBias b = im.biasOf(s);
+    const auto pre = ImuPreintegration::between(with_pending, s.t_ns, with_pending.back().t_ns,
+                                                im.o.imu_noise, b, im.pre_options);
+    const NavState x = pre.predict(e.T_W_B, e.v_W_m_s, b);
+    e.t_ns = with_pending.back().t_ns;
+    e.T_W_B = x.T_W_B;
+    e.v_W_m_s = x.v_W;
+    e.omega_B_rad_s = with_pending.back().gyro_rad_s - b.gyro_rad_s;
+    return e;
+  }
+  const Timestamp t = im.imu.empty() ? 0 : im.imu.back().t_ns;
+  if (t <= im.states.back()->t_ns) return frameEstimate();
   return propagatedEstimate(t);
 }
 

@@ -6,6 +6,7 @@
 //   sliding_window_problem.cpp          the Ceres problem of the window, the solve, outliers
 //   sliding_window_marginalisation.cpp  Schur-complement marginalisation (FEJ) and covariance
 //   sliding_window_init.cpp             rest tests, standstill detection, static initialisation
+//   sliding_window_health.cpp           IMU gate, camera outages, restart when lost, health
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/loss_function.h>
 #include <ceres/problem.h>
@@ -255,6 +256,28 @@ struct SlidingWindowEstimator::Impl {
   Eigen::VectorXd startSigmas(bool moving) const;
   void startWindow(Timestamp t_ns, const NavState& x, const ImuBias& b, const FrameTracks& f,
                    const Eigen::VectorXd& sigma);
+
+  // --- IMU gate, outages and health (sliding_window_health.cpp) ------------------------------
+  ImuGate imu_gate;
+  Timestamp last_visual_ns = 0;              // newest frame with >= health_min_tracks features
+  std::optional<Timestamp> last_imu_gap_ns;  // newest IMU gap (> 5 periods) seen
+  std::optional<Timestamp> lost_at_ns;       // newest time the window was lost
+  bool restarting = false;                   // lost, waiting for the restart (kReinitialising)
+  std::string lost_reason;
+  /// A sample through the gate into the buffer (the gate holds one back); false if none went in.
+  bool addGatedImu(const ImuSample& sample);
+  /// The pending (held-back) sample, if it would pass the gate, after the buffer: for outputs.
+  std::vector<ImuSample> imuWithPending() const;
+  /// Books a frame's vision; true when the IMU alone has carried the window too long (lost).
+  bool visionOutageTooLong(const FrameTracks& f);
+  /// Lost: the window is emptied and restarts from its newest state (initialiseWith's path).
+  void restartFromNewest();
+  /// Waiting to restart: a frame without enough features is not taken as the first keyframe.
+  bool waitForVision(const FrameTracks& f) const;
+  /// While restarting: the last state propagated by the IMU to the newest sample.
+  StateEstimate restartEstimate() const;
+  /// Status and reason of an estimate at e->t_ns.
+  void setHealth(StateEstimate* e) const;
 
   // --- the update (sliding_window.cpp) ---------------------------------------------------------
   State* stateByUid(std::uint64_t uid) const;

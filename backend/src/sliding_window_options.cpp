@@ -35,8 +35,8 @@ const char* lossName(RobustLoss l) {
 }  // namespace
 
 SlidingWindowOptions SlidingWindowOptions::fromConfig(const ConfigNode& node) {
-  node.requireOnlyKeys(
-      {"window", "imu", "vision", "ultrasonic", "standstill", "initialisation", "solver"});
+  node.requireOnlyKeys({"window", "imu", "imu_gate", "health", "vision", "ultrasonic", "standstill",
+                        "initialisation", "solver"});
   SlidingWindowOptions o;
   {
     const auto n = node.child("window");
@@ -64,6 +64,14 @@ SlidingWindowOptions SlidingWindowOptions::fromConfig(const ConfigNode& node) {
     o.integration = n.getChoice("integration", {"midpoint", "euler"}) == "euler"
                         ? ImuIntegrationMethod::kEuler
                         : ImuIntegrationMethod::kMidpoint;
+  }
+  o.imu_gate = ImuGateOptions::fromConfig(node.child("imu_gate"));
+  {
+    const auto n = node.child("health");
+    n.requireOnlyKeys({"min_tracks", "max_imu_only_s", "recent_fault_s"});
+    o.health_min_tracks = static_cast<int>(n.getInt("min_tracks", 0, 100000));
+    o.health_max_imu_only_s = n.getDouble("max_imu_only_s", 0.01, 1e4);
+    o.health_recent_fault_s = n.getDouble("recent_fault_s", 0.0, 1e4);
   }
   {
     const auto n = node.child("vision");
@@ -185,6 +193,10 @@ std::string SlidingWindowOptions::describe() const {
      << imu_noise.gyro_random_walk << "; accel " << imu_noise.accel_noise_density
      << " m/s^2/sqrt(Hz), rw " << imu_noise.accel_random_walk << "; g " << gravity_m_s2
      << " m/s^2; " << (integration == ImuIntegrationMethod::kEuler ? "euler" : "midpoint") << "\n"
+     << "  " << imu_gate.describe() << "\n"
+     << "  health: camera outage below " << health_min_tracks
+     << " features, IMU only for <= " << health_max_imu_only_s
+     << " s then lost and restarted; faults within " << health_recent_fault_s << " s: degraded\n"
      << "  vision: sigma " << pixel_sigma_px << " px, " << lossName(visual_loss) << " at "
      << visual_loss_scale << " sigma, depth [" << min_depth_m << ", " << max_depth_m
      << "] m, outliers above " << max_reprojection_error_px << " px\n"

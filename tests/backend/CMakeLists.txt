@@ -1,7 +1,7 @@
 quadvio_test(test_backend
   SOURCES test_pose_manifold.cpp test_imu_preintegration.cpp test_imu_factor.cpp
           test_range_factor.cpp test_bias_and_zero_velocity_factors.cpp test_imu_euroc.cpp
-          test_propagated_range_factor.cpp test_factor_composition.cpp
+          test_propagated_range_factor.cpp test_factor_composition.cpp test_imu_gate.cpp
   LIBS quadvio::backend GTest::gmock)
 quadvio_benchmark(bench_imu SOURCES bench_imu.cpp LIBS quadvio::backend)
 quadvio_test(test_book_filters SOURCES test_book_filters.cpp test_book_filter_models.cpp LIBS quadvio::backend)

@@ -3,6 +3,7 @@
 // rig and sensors) and a SensorSink feeding an estimator.
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -70,9 +71,17 @@ class Feeder final : public sim::SensorSink {
  public:
   Feeder(SlidingWindowEstimator* est, sim::FeatureCamera* cam) : est_(est), cam_(cam) {}
   void onImu(const ImuSample& s) override {
-    est_->addImu(s);
-    imu.push_back(s);
+    imu.push_back(s);  // the truth's IMU (dead reckoning); the estimator gets the faulted one
+    if (imu_fault) {
+      ImuSample f = s;
+      imu_fault(&f);
+      est_->addImu(f);
+    } else {
+      est_->addImu(s);
+    }
   }
+  /// Optional: alters each sample before the estimator sees it (fault tests).
+  std::function<void(ImuSample*)> imu_fault;
   void onRange(const RangeSample& s) override { est_->addRange(s); }
   void onCameraTrigger(const sim::TrueState& truth) override {
     est_->addTracks(cam_->observe(truth));

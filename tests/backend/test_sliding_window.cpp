@@ -7,7 +7,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <memory>
+#include <random>
 #include <vector>
 
 #include "../frontend/frontend_fixtures.hpp"
@@ -47,10 +49,12 @@ struct RunResult {
   int standstill_frames = 0;
   int marginalisations = 0;
   double mean_nees_pose = 0.0;
+  std::int64_t imu_spikes = 0;  // dropped by the window's gate
 };
 
 RunResult runSim(const SimSetup& setup, const std::vector<StampedPose>& poses,
-                 const SlidingWindowOptions& options, std::uint64_t seed, int max_features = 150) {
+                 const SlidingWindowOptions& options, std::uint64_t seed, int max_features = 150,
+                 std::function<void(ImuSample*)> imu_fault = {}) {
   const sim::TrajectorySpline spline(poses, 0.05);
   sim::ReplaySimulator replay(spline, setup.sensors, seed);
   sim::FeatureCameraOptions fo;
@@ -59,6 +63,7 @@ RunResult runSim(const SimSetup& setup, const std::vector<StampedPose>& poses,
   sim::FeatureCamera camera(setup.scene, setup.rig, fo, seed + 100);
   SlidingWindowEstimator est(options, setup.rig);
   Feeder feeder(&est, &camera);
+  feeder.imu_fault = std::move(imu_fault);
   RunResult res;
   std::optional<SE3> T_est0, T_true0;
   // Dead reckoning from the estimator's first state with its bias, IMU only.
@@ -120,6 +125,7 @@ RunResult runSim(const SimSetup& setup, const std::vector<StampedPose>& poses,
   res.init_failure = est.lastInitialisationFailure();
   res.marginalisations = est.stats().num_marginalisations;
   res.mean_nees_pose = nees_n > 0 ? nees_sum / nees_n : 0.0;
+  res.imu_spikes = est.stats().imu_spikes;
   return res;
 }
 
@@ -254,6 +260,45 @@ TEST(SlidingWindow, TracksASimulatedFlightFarBetterThanDeadReckoning) {
   // at the static start (about 0.2 deg) and only partly observable later.
   EXPECT_LT(r.max_rot_err_deg, 2.0);
   EXPECT_LT(r.mean_nees_pose, 10.0);
+}
+
+// Issue 18: spikes on 1 % of the IMU samples (+5 rad/s or +50 m/s^2 on one axis) wrecked the
+// window (600 mm, 17.8 deg on a saved square flight); the gate drops them.
+TEST(SlidingWindow, ImuSpikesOnOnePercentOfSamplesAreGated) {
+  const SimSetup setup = makeSimSetup();
+  const auto poses = makeTrajectory(1.0, 9.0, 1.0);
+  const SlidingWindowOptions o = shippedOptions();
+  const RunResult clean = runSim(setup, poses, o, 11);
+  int injected = 0;
+  std::mt19937_64 rng(18);
+  const auto spikes = [&](ImuSample* s) {
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    if (u(rng) >= 0.01) return;
+    ++injected;
+    const int axis = static_cast<int>(u(rng) * 3.0) % 3;
+    if (u(rng) < 0.5) {
+      s->gyro_rad_s[axis] += 5.0;
+    } else {
+      s->accel_m_s2[axis] += 50.0;
+    }
+  };
+  const RunResult gated = runSim(setup, poses, o, 11, 150, spikes);
+  SlidingWindowOptions off = o;
+  off.imu_gate.enabled = false;
+  injected = 0;
+  rng.seed(18);
+  const RunResult ungated = runSim(setup, poses, off, 11, 150, spikes);
+  print("clean", clean);
+  print("1 % IMU spikes, gated", gated);
+  print("1 % IMU spikes, gate off", ungated);
+  std::printf("[sliding window] %d spikes injected, %lld dropped by the gate\n", injected,
+              static_cast<long long>(gated.imu_spikes));
+  ASSERT_TRUE(gated.initialised) << gated.init_failure;
+  EXPECT_EQ(gated.imu_spikes, injected);
+  EXPECT_LT(gated.max_pos_err_m, 2.0 * clean.max_pos_err_m);
+  EXPECT_LT(gated.max_rot_err_deg, 2.0 * clean.max_rot_err_deg);
+  // The fault is real: without the gate the same spikes cost far more.
+  EXPECT_GT(ungated.max_pos_err_m, 3.0 * clean.max_pos_err_m);
 }
 
 TEST(SlidingWindow, DriftsLittleAtASimulatedStandstill) {

@@ -20,6 +20,7 @@
 
 #include "quadvio/backend/estimator.hpp"
 #include "quadvio/backend/factors/range_factor.hpp"
+#include "quadvio/backend/imu_gate.hpp"
 #include "quadvio/backend/imu_preintegration.hpp"
 #include "quadvio/backend/visual_inertial_alignment.hpp"
 #include "quadvio/calib/rig.hpp"
@@ -48,6 +49,20 @@ struct SlidingWindowOptions {
   ImuNoiseParams imu_noise;  ///< continuous-time densities (docs/conventions.md)
   double gravity_m_s2 = kGravity_m_s2;
   ImuIntegrationMethod integration = ImuIntegrationMethod::kMidpoint;
+  /// Spike gate and saturation flag on the IMU samples before they are buffered (imu_gate.hpp);
+  /// ranges of the book's 3DM-GX3-25 (config/sensors/book.yaml).
+  ImuGateOptions imu_gate = [] {
+    ImuGateOptions g;
+    g.gyro_range_rad_s = 5.23599;
+    g.accel_range_m_s2 = 49.0;
+    return g;
+  }();
+  // Health (docs/backend.md, "Health"). A frame with fewer than health_min_tracks features is
+  // a camera outage: the IMU alone carries the window (degraded) for health_max_imu_only_s at
+  // most, then the window is lost and restarts from its last estimate (reinitialising).
+  int health_min_tracks = 10;
+  double health_max_imu_only_s = 5.0;
+  double health_recent_fault_s = 1.0;  ///< a spike or saturation this recent: degraded
   // Vision.
   double pixel_sigma_px = 0.5;
   RobustLoss visual_loss = RobustLoss::kHuber;
@@ -168,6 +183,10 @@ class SlidingWindowEstimator final : public Estimator {
     double moving_gravity_norm_m_s2 = 0.0;
     int moving_min_inliers = 0;
     double moving_residual_rms = 0.0;
+    /// IMU gate (since the start): samples dropped as spikes, flagged saturated.
+    std::int64_t imu_spikes = 0;
+    std::int64_t imu_saturated = 0;
+    int reinitialisations = 0;  ///< restarts after being lost
   };
 
   /// Throws quadvio::Error for inconsistent options (window_size < 2, non-positive sigmas,

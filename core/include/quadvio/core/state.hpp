@@ -9,7 +9,10 @@ namespace quadvio {
 
 /// What every estimator outputs and every controller consumes.
 struct StateEstimate {
-  enum class Status { kNotInitialised, kTracking, kDegraded, kLost };
+  /// The estimator's health (issue 18; docs/estimators.md, "Health"): kTracking is "ok";
+  /// kDegraded: usable but a sensor is faulty or missing (the reason says which); kLost: the
+  /// estimate is not to be trusted; kReinitialising: lost, restarting from the last estimate.
+  enum class Status { kNotInitialised, kTracking, kDegraded, kLost, kReinitialising };
   using Covariance = Eigen::Matrix<double, 15, 15>;
 
   Timestamp t_ns = 0;
@@ -22,7 +25,12 @@ struct StateEstimate {
   /// accelerometer bias (3). Empty when the estimator does not provide one.
   std::optional<Covariance> covariance;
   Status status = Status::kNotInitialised;
+  /// Why the status is not kTracking (empty when it is): the fault seen and its figure.
+  std::string status_reason;
 };
+
+/// Every number of the estimate (pose, velocity, rate, biases, covariance if any) is finite.
+bool allFinite(const StateEstimate& e);
 
 std::string toString(StateEstimate::Status status);
 

@@ -1,0 +1,90 @@
+#pragma once
+// IMU sample gate (issue 18): drops single-sample spikes and flags saturated samples before an
+// estimator integrates them. A pure class, no estimator inside; docs/backend.md, "IMU gate".
+//
+// The model: a spike is ONE sample off, the samples before and after it agree with each other;
+// real motion, however fast, is continuous at the IMU rate (a step in the rate or the specific
+// force stays up on the next sample). So sample k is tested once sample k+1 has arrived, per axis
+// of gyro and accelerometer, against the robust centre and spread of the last `past_samples`
+// accepted samples (median and 1.4826 x MAD):
+//   tol = max(threshold_mad * 1.4826 * MAD, min_jump)       (per axis)
+//   spike  <=>  |x_k - median| > tol  and  |x_{k+1} - median| <= tol  and  |x_k - x_{k+1}| > tol
+// on any axis. A spike is dropped (the integration bridges the 2-period gap); a step (x_{k+1}
+// stays off) is accepted. A sample with an axis at or beyond the sensor's range (minus
+// saturation_margin) is flagged saturated and kept: the clipped value is the best one there is.
+// The gate holds one sample back (the decision needs the next); pending() shows it.
+#include <cstdint>
+#include <deque>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "quadvio/core/config.hpp"
+#include "quadvio/core/measurements.hpp"
+
+namespace quadvio::backend {
+
+struct ImuGateOptions {
+  bool enabled = true;
+  int past_samples = 8;               ///< accepted samples the centre and spread come from (>= 3)
+  double threshold_mad = 8.0;         ///< deviation in robust standard deviations (1.4826 MAD)
+  double min_gyro_jump_rad_s = 1.0;   ///< deviations below this are never a spike
+  double min_accel_jump_m_s2 = 10.0;  ///< (vibration and real motion stay under them)
+  double gyro_range_rad_s = 0.0;      ///< sensor range per axis; 0: no saturation flag
+  double accel_range_m_s2 = 0.0;
+  double saturation_margin = 0.01;  ///< fraction of the range: |x| >= (1 - margin) range
+
+  /// Reads an `imu_gate:` mapping; every key required (docs/config.md).
+  static ImuGateOptions fromConfig(const ConfigNode& node);
+  std::string describe() const;
+};
+
+class ImuGate {
+ public:
+  enum class Verdict { kAccepted, kSpike, kSaturated };
+  struct Decision {
+    ImuSample sample;
+    Verdict verdict = Verdict::kAccepted;
+  };
+  struct Counts {
+    std::int64_t accepted = 0;   ///< released to the estimator (saturated ones included)
+    std::int64_t spikes = 0;     ///< dropped
+    std::int64_t saturated = 0;  ///< flagged (and released)
+  };
+
+  /// Throws quadvio::Error for past_samples < 3 or a non-positive threshold.
+  explicit ImuGate(const ImuGateOptions& options = {});
+
+  /// Feeds the next sample (times increasing: the caller drops the others) and returns the
+  /// decision on the sample before it, if any: kAccepted and kSaturated samples go on to the
+  /// estimator, kSpike ones do not. Disabled: the sample itself is returned at once.
+  std::optional<Decision> push(const ImuSample& sample);
+  /// The sample held back for the next push's decision (none when disabled or before the first).
+  const std::optional<ImuSample>& pending() const { return pending_; }
+  /// Whether `s` would pass the spike test against the accepted past alone (no look-ahead):
+  /// for using the pending sample in an output before its decision.
+  bool plausible(const ImuSample& s) const;
+  /// Per axis (gyro x y z, accel x y z), |x| at the range minus the margin.
+  bool saturated(const ImuSample& s) const;
+  const Counts& counts() const { return counts_; }
+  /// Time of the newest dropped spike / saturated sample (nullopt before the first).
+  std::optional<Timestamp> lastSpikeNs() const { return last_spike_ns_; }
+  std::optional<Timestamp> lastSaturatedNs() const { return last_saturated_ns_; }
+  const ImuGateOptions& options() const { return o_; }
+
+ private:
+  struct AxisStats {
+    double median[6];
+    double tol[6];
+  };
+  AxisStats stats() const;
+  static void axes(const ImuSample& s, double out[6]);
+
+  ImuGateOptions o_;
+  std::deque<ImuSample> past_;  // accepted, newest last
+  std::optional<ImuSample> pending_;
+  Counts counts_;
+  std::optional<Timestamp> last_spike_ns_, last_saturated_ns_;
+};
+
+}  // namespace quadvio::backend

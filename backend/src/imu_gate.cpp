@@ -1,0 +1,153 @@
+#include "quadvio/backend/imu_gate.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "quadvio/core/error.hpp"
+
+namespace quadvio::backend {
+
+namespace {
+
+// 1 / Phi^-1(3/4): MAD times this estimates a Gaussian's standard deviation.
+constexpr double kMadToSigma = 1.4826;
+
+double medianOf(std::vector<double>* v) {
+  const size_t n = v->size();
+  std::nth_element(v->begin(), v->begin() + n / 2, v->end());
+  const double hi = (*v)[n / 2];
+  if (n % 2 == 1) return hi;
+  const double lo = *std::max_element(v->begin(), v->begin() + n / 2);
+  return 0.5 * (lo + hi);
+}
+
+}  // namespace
+
+ImuGateOptions ImuGateOptions::fromConfig(const ConfigNode& n) {
+  n.requireOnlyKeys({"enabled", "past_samples", "threshold_mad", "min_gyro_jump_rad_s",
+                     "min_accel_jump_m_s2", "gyro_range_rad_s", "accel_range_m_s2",
+                     "saturation_margin"});
+  ImuGateOptions o;
+  o.enabled = n.getBool("enabled");
+  o.past_samples = static_cast<int>(n.getInt("past_samples", 3, 1000));
+  o.threshold_mad = n.getDouble("threshold_mad", 1e-3, 1e6);
+  o.min_gyro_jump_rad_s = n.getDouble("min_gyro_jump_rad_s", 0.0, 1e6);
+  o.min_accel_jump_m_s2 = n.getDouble("min_accel_jump_m_s2", 0.0, 1e6);
+  o.gyro_range_rad_s = n.getDouble("gyro_range_rad_s", 0.0, 1e6);
+  o.accel_range_m_s2 = n.getDouble("accel_range_m_s2", 0.0, 1e6);
+  o.saturation_margin = n.getDouble("saturation_margin", 0.0, 0.5);
+  return o;
+}
+
+std::string ImuGateOptions::describe() const {
+  std::ostringstream os;
+  os << "imu_gate: " << (enabled ? "on" : "off") << ", one-sample spikes beyond max("
+     << threshold_mad << " x 1.4826 MAD of the last " << past_samples << " samples, "
+     << min_gyro_jump_rad_s << " rad/s | " << min_accel_jump_m_s2
+     << " m/s^2) dropped; saturation at " << (1.0 - saturation_margin) << " x range ("
+     << gyro_range_rad_s << " rad/s, " << accel_range_m_s2 << " m/s^2; 0: off) flagged";
+  return os.str();
+}
+
+ImuGate::ImuGate(const ImuGateOptions& options) : o_(options) {
+  if (o_.past_samples < 3) throw Error("ImuGate: past_samples must be >= 3");
+  if (!(o_.threshold_mad > 0.0)) throw Error("ImuGate: threshold_mad must be positive");
+}
+
+void ImuGate::axes(const ImuSample& s, double out[6]) {
+  for (int k = 0; k < 3; ++k) {
+    out[k] = s.gyro_rad_s[k];
+    out[3 + k] = s.accel_m_s2[k];
+  }
+}
+
+ImuGate::AxisStats ImuGate::stats() const {
+  AxisStats a{};
+  std::vector<double> v(past_.size()), dev(past_.size());
+  for (int ax = 0; ax < 6; ++ax) {
+    for (size_t i = 0; i < past_.size(); ++i) {
+      double x[6];
+      axes(past_[i], x);
+      v[i] = x[ax];
+    }
+    std::vector<double> tmp = v;
+    const double med = medianOf(&tmp);
+    for (size_t i = 0; i < v.size(); ++i) dev[i] = std::abs(v[i] - med);
+    const double mad = medianOf(&dev);
+    const double floor = ax < 3 ? o_.min_gyro_jump_rad_s : o_.min_accel_jump_m_s2;
+    a.median[ax] = med;
+    a.tol[ax] = std::max(o_.threshold_mad * kMadToSigma * mad, floor);
+  }
+  return a;
+}
+
+bool ImuGate::saturated(const ImuSample& s) const {
+  double x[6];
+  axes(s, x);
+  for (int ax = 0; ax < 6; ++ax) {
+    const double range = ax < 3 ? o_.gyro_range_rad_s : o_.accel_range_m_s2;
+    if (range > 0.0 && std::abs(x[ax]) >= (1.0 - o_.saturation_margin) * range) return true;
+  }
+  return false;
+}
+
+bool ImuGate::plausible(const ImuSample& s) const {
+  if (!o_.enabled || past_.size() < 3) return true;
+  const AxisStats a = stats();
+  double x[6];
+  axes(s, x);
+  for (int ax = 0; ax < 6; ++ax) {
+    if (std::abs(x[ax] - a.median[ax]) > a.tol[ax]) return false;
+  }
+  return true;
+}
+
+std::optional<ImuGate::Decision> ImuGate::push(const ImuSample& sample) {
+  if (!o_.enabled) {
+    Decision d{sample, saturated(sample) ? Verdict::kSaturated : Verdict::kAccepted};
+    ++counts_.accepted;
+    if (d.verdict == Verdict::kSaturated) {
+      ++counts_.saturated;
+      last_saturated_ns_ = sample.t_ns;
+    }
+    return d;
+  }
+  if (!pending_) {
+    pending_ = sample;
+    return std::nullopt;
+  }
+  Decision d{*pending_, Verdict::kAccepted};
+  pending_ = sample;
+  // Too little history (the first samples): accept, the spread is unknown.
+  if (past_.size() >= 3) {
+    const AxisStats a = stats();
+    double xk[6], xn[6];
+    axes(d.sample, xk);
+    axes(sample, xn);
+    for (int ax = 0; ax < 6; ++ax) {
+      const double tol = a.tol[ax];
+      if (std::abs(xk[ax] - a.median[ax]) > tol && std::abs(xn[ax] - a.median[ax]) <= tol &&
+          std::abs(xk[ax] - xn[ax]) > tol) {
+        d.verdict = Verdict::kSpike;
+        break;
+      }
+    }
+  }
+  if (d.verdict == Verdict::kSpike) {
+    ++counts_.spikes;
+    last_spike_ns_ = d.sample.t_ns;
+    return d;
+  }
+  if (saturated(d.sample)) {
+    d.verdict = Verdict::kSaturated;
+    ++counts_.saturated;
+    last_saturated_ns_ = d.sample.t_ns;
+  }
+  ++counts_.accepted;
+  past_.push_back(d.sample);
+  while (static_cast<int>(past_.size()) > o_.past_samples) past_.pop_front();
+  return d;
+}
+
+}  // namespace quadvio::backend

@@ -1,0 +1,141 @@
+// The sliding window's IMU gate, camera-outage bookkeeping, restart when lost and health status
+// (issue 18; docs/backend.md, "IMU gate" and "Health").
+#include <algorithm>
+#include <cmath>
+
+#include "sliding_window_impl.hpp"
+
+namespace quadvio::backend {
+
+using namespace sliding_window_detail;
+
+namespace {
+
+int usableFeatures(const FrameTracks& f) {
+  int n = 0;
+  for (const FeatureTrack& t : f.features) n += t.left_px.allFinite() ? 1 : 0;
+  return n;
+}
+
+// An IMU gap: more than this many nominal periods without a sample (the rate is not known here:
+// 5 periods of 200 Hz).
+constexpr Duration kImuGapNs = 25'000'000;
+
+}  // namespace
+
+bool SlidingWindowEstimator::Impl::addGatedImu(const ImuSample& sample) {
+  const std::optional<ImuSample>& held = imu_gate.pending();
+  const Timestamp last = held ? held->t_ns : (imu.empty() ? sample.t_ns - 1 : imu.back().t_ns);
+  if (sample.t_ns <= last) return false;  // out of order or repeated: dropped
+  if (held || !imu.empty()) {
+    if (sample.t_ns - last > kImuGapNs) last_imu_gap_ns = sample.t_ns;
+  }
+  const auto d = imu_gate.push(sample);
+  stats.imu_spikes = imu_gate.counts().spikes;
+  stats.imu_saturated = imu_gate.counts().saturated;
+  if (!d || d->verdict == ImuGate::Verdict::kSpike) return false;
+  imu.push_back(d->sample);
+  return true;
+}
+
+std::vector<ImuSample> SlidingWindowEstimator::Impl::imuWithPending() const {
+  const std::optional<ImuSample>& held = imu_gate.pending();
+  if (!held || imu.empty() || held->t_ns <= imu.back().t_ns || !imu_gate.plausible(*held)) {
+    return {};
+  }
+  // From the sample at or before the newest state (what propagation starts from).
+  const Timestamp t0 = states.empty() ? imu.back().t_ns : states.back()->t_ns;
+  auto it = std::lower_bound(imu.begin(), imu.end(), t0,
+                             [](const ImuSample& s, Timestamp t) { return s.t_ns < t; });
+  if (it != imu.begin() && (it == imu.end() || it->t_ns > t0)) --it;
+  std::vector<ImuSample> out(it, imu.end());
+  out.push_back(*held);
+  return out;
+}
+
+bool SlidingWindowEstimator::Impl::visionOutageTooLong(const FrameTracks& f) {
+  if (usableFeatures(f) >= o.health_min_tracks) {
+    last_visual_ns = f.t_ns;
+    return false;
+  }
+  return toSeconds(f.t_ns - last_visual_ns) > o.health_max_imu_only_s;
+}
+
+void SlidingWindowEstimator::Impl::restartFromNewest() {
+  const State& s = *states.back();
+  lost_reason = "lost: IMU only for " + fmt(toSeconds(s.t_ns - last_visual_ns)) +
+                " s (health.max_imu_only_s " + fmt(o.health_max_imu_only_s) + ")";
+  init_state = NavState{poseFromBlock(s.pose), Eigen::Map<const Vec3>(s.vel)};
+  init_bias = biasOf(s);
+  init_time_ns = s.t_ns;
+  lost_at_ns = s.t_ns;
+  states.clear();
+  landmarks.clear();
+  prior.reset();
+  prior_uids.clear();
+  prior_factor.reset();
+  static_gravity.reset();
+  pending_static_gravity.reset();
+  covariance.reset();
+  initialised = false;
+  restarting = true;
+  init_failure = lost_reason + "; restarting from the last estimate";
+  ++stats.reinitialisations;
+}
+
+bool SlidingWindowEstimator::Impl::waitForVision(const FrameTracks& f) const {
+  return restarting && usableFeatures(f) < o.health_min_tracks;
+}
+
+StateEstimate SlidingWindowEstimator::Impl::restartEstimate() const {
+  StateEstimate e;
+  e.t_ns = init_time_ns;
+  e.T_W_B = init_state->T_W_B;
+  e.v_W_m_s = init_state->v_W;
+  e.bias_gyro_rad_s = init_bias->gyro_rad_s;
+  e.bias_accel_m_s2 = init_bias->accel_m_s2;
+  if (!imu.empty() && imu.back().t_ns > init_time_ns && imu.front().t_ns <= init_time_ns) {
+    const auto pre = preintegrate(init_time_ns, imu.back().t_ns, *init_bias);
+    const NavState x = pre.predict(e.T_W_B, e.v_W_m_s, *init_bias);
+    e.t_ns = imu.back().t_ns;
+    e.T_W_B = x.T_W_B;
+    e.v_W_m_s = x.v_W;
+    e.omega_B_rad_s = imu.back().gyro_rad_s - init_bias->gyro_rad_s;
+  }
+  setHealth(&e);
+  return e;
+}
+
+void SlidingWindowEstimator::Impl::setHealth(StateEstimate* e) const {
+  e->status = StateEstimate::Status::kTracking;
+  e->status_reason.clear();
+  const auto recent = [&](const std::optional<Timestamp>& t) {
+    return t && e->t_ns - *t <= fromSeconds(o.health_recent_fault_s) && e->t_ns >= *t;
+  };
+  std::vector<std::string> why;
+  if (!states.empty() && states.back()->t_ns > last_visual_ns) {
+    why.push_back("camera outage: IMU only for " +
+                  fmt(toSeconds(states.back()->t_ns - last_visual_ns)) + " s");
+  }
+  if (recent(imu_gate.lastSpikeNs())) {
+    why.push_back("IMU spike dropped at " + formatSeconds(*imu_gate.lastSpikeNs()) + " s (" +
+                  std::to_string(imu_gate.counts().spikes) + " so far)");
+  }
+  if (recent(imu_gate.lastSaturatedNs())) {
+    why.push_back("IMU saturated at " + formatSeconds(*imu_gate.lastSaturatedNs()) + " s");
+  }
+  if (recent(last_imu_gap_ns)) {
+    why.push_back("IMU gap before " + formatSeconds(*last_imu_gap_ns) + " s");
+  }
+  if (restarting) {
+    e->status = StateEstimate::Status::kReinitialising;
+    e->status_reason = lost_reason + "; restarting from the last estimate";
+    return;
+  }
+  if (recent(lost_at_ns)) why.push_back("restarted after: " + lost_reason);
+  if (why.empty()) return;
+  e->status = StateEstimate::Status::kDegraded;
+  for (size_t i = 0; i < why.size(); ++i) e->status_reason += (i ? "; " : "") + why[i];
+}
+
+}  // namespace quadvio::backend
