@@ -26,6 +26,7 @@ add_executable(quadvio
   src/dataset_runner.cpp
   src/plot.cpp
   src/closed_loop.cpp
+  src/fault_figures.cpp
   src/estimator_stack.cpp
   src/config_paths.cpp)
 target_include_directories(quadvio PRIVATE src ${CMAKE_CURRENT_BINARY_DIR}/generated)

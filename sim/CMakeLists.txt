@@ -12,5 +12,6 @@ quadvio_module(sim
     src/scenario.cpp
     src/sensors.cpp
     src/simulator.cpp
+    src/faults.cpp
   PUBLIC_DEPS quadvio::core quadvio::calib
   PRIVATE_DEPS PkgConfig::BULLET opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads)

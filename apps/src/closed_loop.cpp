@@ -13,6 +13,7 @@
 #include "quadvio/calib/rig_io.hpp"
 #include "quadvio/core/asl_writer.hpp"
 #include "quadvio/core/error.hpp"
+#include "quadvio/sim/faults.hpp"
 #include "quadvio/sim/feature_camera.hpp"
 #include "quadvio/sim/renderer.hpp"
 #include "quadvio/sim/replay.hpp"
@@ -66,11 +67,13 @@ class LoopSink : public sim::SensorSink {
     truth.omega_B_rad_s = s.omega_B_rad_s;
     truth.status = StateEstimate::Status::kTracking;
     if (features_) {
-      const FrameTracks tracks = features_->observe(s);
+      FrameTracks tracks = features_->observe(s);
+      if (faults_) tracks = faults_->tracks(tracks);
       feature_sum_ += static_cast<double>(tracks.features.size());
       stack_->addTracks(tracks, truth);
     } else if (renderer_ && (writer_ || stack_->name() != "truth")) {
-      const StereoFrame f = renderer_->render(s.t_ns, s.T_W_B);
+      StereoFrame f = renderer_->render(s.t_ns, s.T_W_B);
+      if (faults_) f = faults_->images(f);
       if (writer_) writer_->writeStereo(f);
       if (stack_->name() != "truth") {
         stack_->addImages(f, truth);
@@ -111,10 +114,29 @@ class LoopSink : public sim::SensorSink {
     return -it->range_m * d_W.z() - t_W.z();
   }
 
-  /// The newest estimate whose delivery time has come.
+  /// Sensor faults (issue 18): the simulator's streams then enter through the FaultSink.
+  void setFaults(sim::FaultInjector* faults, sim::SensorSink* input) {
+    faults_ = faults;
+    input_ = input;
+  }
+  /// Where the simulator sends its measurements: the fault sink, or this.
+  sim::SensorSink* input() { return input_ ? input_ : this; }
+  /// Estimates with a NaN or Inf the loop boundary withheld from the controller.
+  int nonfiniteWithheld() const { return nonfinite_; }
+
+  /// The newest estimate whose delivery time has come. No NaN or Inf passes: such an estimate
+  /// is replaced by the last finite one, marked lost (issue 18).
   const StateEstimate& estimateAt(Timestamp t_ns, std::vector<StampedPose>* log) {
     while (!pending_.empty() && pending_.front().first <= t_ns) {
-      current_ = pending_.front().second;
+      if (allFinite(pending_.front().second)) {
+        current_ = pending_.front().second;
+      } else {
+        ++nonfinite_;
+        current_.status = StateEstimate::Status::kLost;
+        current_.status_reason = "non-finite estimate withheld at the loop boundary";
+        pending_.pop_front();
+        continue;
+      }
       // estimate.tum: initialised estimates only, each once, in time order (evo and
       // `quadvio eval` read it as a trajectory).
       if (current_.status != StateEstimate::Status::kNotInitialised &&
@@ -146,6 +168,9 @@ class LoopSink : public sim::SensorSink {
   std::deque<std::pair<Timestamp, StateEstimate>> pending_;
   std::vector<RangeSample> ranges_;  // valid ones, in time order
   StateEstimate current_;            // kNotInitialised until the first one arrives
+  sim::FaultInjector* faults_ = nullptr;
+  sim::SensorSink* input_ = nullptr;
+  int nonfinite_ = 0;
 };
 
 // The two ways the vehicle moves: flown by the controller in the Bullet world, or replaying a
@@ -166,7 +191,7 @@ struct ClosedLoopPlant {
       const StateEstimate& est = sink.estimateAt(sim.now(), log);
       cmd = controller.update(sim.now(), est, sink.attitude(), sp).rotor_speed_rad_s;
     }
-    sim.step(cmd, &sink);
+    sim.step(cmd, sink.input());
   }
 };
 
@@ -180,7 +205,7 @@ struct ReplayPlant {
   bool crashed() const { return false; }
   void step(LoopSink& sink, const control::PositionSetpoint&, std::vector<StampedPose>* log) {
     sink.estimateAt(sim->now(), log);
-    sim->step(&sink);
+    sim->step(sink.input());
   }
 };
 
@@ -320,6 +345,14 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   ClosedLoopResult r;
   LoopSink sink(o, writer.get(), features.get(), renderer.get(), &stack, &r.estimate_vs_truth,
                 down.get(), sc.sensors.down_camera.T_B_C);
+  std::unique_ptr<sim::FaultInjector> faults;
+  std::unique_ptr<sim::FaultSink> fault_sink;
+  if (!o.scenario.faults.empty()) {
+    faults = std::make_unique<sim::FaultInjector>(o.scenario.faults, o.seed, sc.sensors.imu);
+    fault_sink =
+        std::make_unique<sim::FaultSink>(faults.get(), &sink, sc.sensors.ultrasonic.min_range_m);
+    sink.setFaults(faults.get(), fault_sink.get());
+  }
 
   double duration = o.duration_s > 0 ? o.duration_s : o.scenario.duration_s;
   if (o.scenario.kind == "replay") {
@@ -343,6 +376,8 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   r.frontend_ms = stack.frontendMs();
   r.backend_stage_ms = stack.backendStageMs();
   r.mean_features = sink.meanFeatures();
+  r.nonfinite_withheld = sink.nonfiniteWithheld();
+  if (faults) r.fault_intervals = faults->intervals();
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return r;
 }
@@ -379,25 +414,13 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
         "roll_deg,pitch_deg,yaw_deg,true_roll_deg,true_pitch_deg,true_yaw_deg,vo_roll_deg,"
         "vo_pitch_deg,vo_yaw_deg,ultrasonic_z_m\n";
   fr.precision(9);
-  const auto statusName = [](StateEstimate::Status s) {
-    switch (s) {
-      case StateEstimate::Status::kNotInitialised:
-        return "not_initialised";
-      case StateEstimate::Status::kTracking:
-        return "tracking";
-      case StateEstimate::Status::kDegraded:
-        return "degraded";
-      default:
-        return "lost";
-    }
-  };
   // Euler angles (roll, pitch, yaw of R = Rz Ry Rx) in degrees: Fig. 7.9 compares the VO's with
   // the IMU's (the book filters' estimate carries the attitude sensor's).
   const auto rpyDeg = [](const SE3& T) {
     return Vec3(rollPitchYawFromRotation(T.rotationMatrix()) * 180.0 / M_PI);
   };
   for (const EstimatePair& p : r.estimate_vs_truth) {
-    fr << toSeconds(p.truth.t_ns) << "," << statusName(p.estimate.status);
+    fr << toSeconds(p.truth.t_ns) << "," << toString(p.estimate.status);
     const Vec3 pe = p.estimate.T_W_B.translation(), pt = p.truth.T_W_B.translation();
     for (const Vec3* v : {&pe, &p.estimate.v_W_m_s, &pt, &p.truth.v_W_m_s})
       fr << "," << v->x() << "," << v->y() << "," << v->z();
@@ -432,6 +455,28 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
   j["camera_frames"] = r.camera_frames;
   j["mean_features"] = r.mean_features;
   j["crashed"] = r.crashed;
+  j["nonfinite_withheld"] = r.nonfinite_withheld;
+  // Health (issue 18): frames per status, and the first frame of each status change with its
+  // reason (at most 50).
+  {
+    nlohmann::ordered_json counts, changes = nlohmann::json::array();
+    for (const char* k : {"not_initialised", "tracking", "degraded", "lost", "reinitialising"})
+      counts[k] = 0;
+    std::string last;
+    for (const EstimatePair& p : r.estimate_vs_truth) {
+      const std::string st = toString(p.estimate.status);
+      counts[st] = counts[st].get<int>() + 1;
+      const std::string key = st + ":" + p.estimate.status_reason.substr(0, 20);
+      if (key != last && changes.size() < 50) {
+        changes.push_back({{"t_s", toSeconds(p.truth.t_ns)},
+                           {"status", st},
+                           {"reason", p.estimate.status_reason}});
+      }
+      last = key;
+    }
+    j["status_frames"] = counts;
+    j["status_changes"] = changes;
+  }
   if (r.crashed) j["crashed_at_s"] = r.crashed_at_s;
   // Estimator timing: the update's wall time per frame, and the sliding window's own parts
   // (thread CPU time per update), median and 99th percentile.

@@ -87,6 +87,10 @@ struct ClosedLoopResult {
   double mean_features = 0.0;  ///< per frame (features mode)
   bool crashed = false;
   double crashed_at_s = -1.0;
+  /// Estimates with a NaN or Inf that the loop boundary kept from the controller (issue 18).
+  int nonfinite_withheld = 0;
+  /// [start, end) of each injected fault (the scenario's `faults:`), for the fault figures.
+  std::vector<std::pair<Timestamp, Timestamp>> fault_intervals;
   double sim_s = 0.0;
   double wall_s = 0.0;
 };

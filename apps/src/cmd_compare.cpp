@@ -24,6 +24,7 @@
 #include "compare_report.hpp"
 #include "config_paths.hpp"
 #include "estimator_stack.hpp"
+#include "fault_figures.hpp"
 #include "plot.hpp"
 #include "quadvio/core/error.hpp"
 #include "quadvio/core/trajectory_eval.hpp"
@@ -52,6 +53,7 @@ struct Options {
   bool mode_given = false;        // --mode on the command line (a cell's own mode must agree)
   std::string json_path;
   std::string report_dir;
+  std::string faults_file;  // --faults: appended to the scenario's faults
 };
 
 // 64-bit FNV-1a: a fingerprint of files (not a cryptographic hash: it tells builds and
@@ -87,7 +89,7 @@ struct Provenance {
 };
 
 Provenance makeProvenance(const sim::Scenario& sc, const std::string& controller_file,
-                          const std::string& frontend_file) {
+                          const std::string& frontend_file, const std::string& faults_file) {
   Provenance p;
   p.build_id = hex64(fnv1a64(readBytes("/proc/self/exe")));
   p.files = {{"scenario", sc.file},
@@ -97,6 +99,7 @@ Provenance makeProvenance(const sim::Scenario& sc, const std::string& controller
   if (sc.kind == "replay") p.files.push_back({"trajectory", sc.trajectory_file});
   p.files.push_back({"controller", controller_file});
   p.files.push_back({"frontend", frontend_file});
+  if (!faults_file.empty()) p.files.push_back({"faults", faults_file});
   // Every estimator's file, whichever the cell runs: one hash for all cells of a campaign.
   for (const auto& n : estimatorNames()) {
     const std::string f = configDir() + "/estimators/" + n + ".yaml";
@@ -138,6 +141,9 @@ struct Setup {
 Setup makeSetup(const std::string& scenario, const std::string& mode, const Options& o) {
   Setup s;
   s.scenario = sim::loadScenario(resolveConfig("scenarios", scenario));
+  if (!o.faults_file.empty()) {
+    for (const sim::Fault& f : sim::loadFaultFile(o.faults_file)) s.scenario.faults.push_back(f);
+  }
   if (o.open_loop && s.scenario.kind != "replay") {
     throw Error("--open-loop needs a replay scenario (kind: replay), e.g. replay_v1_02; '" +
                 s.scenario.name + "' is " + s.scenario.kind);
@@ -153,8 +159,9 @@ Setup makeSetup(const std::string& scenario, const std::string& mode, const Opti
   s.camera_mode = mode;
   s.frontend_config = o.frontend_config;
   s.render_threads = o.render_threads;
-  s.provenance = makeProvenance(s.scenario, controller_file,
-                                frontendConfigPath(configDir(), o.frontend_config, mode));
+  s.provenance =
+      makeProvenance(s.scenario, controller_file,
+                     frontendConfigPath(configDir(), o.frontend_config, mode), o.faults_file);
   return s;
 }
 
@@ -167,6 +174,11 @@ Json setupJson(const Setup& s) {
   j["open_loop"] = s.open_loop;
   j["camera_mode"] = s.camera_mode;
   j["frontend_config"] = s.frontend_config;
+  if (!s.scenario.faults.empty()) {
+    Json f = Json::array();
+    for (const sim::Fault& x : s.scenario.faults) f.push_back(x.describe());
+    j["faults"] = f;
+  }
   return j;
 }
 
@@ -288,6 +300,7 @@ Json runCell(const Setup& s, const std::string& estimator, std::uint64_t seed) {
   j["failed"] = failed;
   j["crashed"] = r.crashed;
   j["max_position_error_m"] = worst;
+  if (!r.fault_intervals.empty()) j["faults"] = faultFiguresJson(computeFaultFigures(r));
   Json f;
   for (const auto& k : runKeys()) f[k] = number(v[k]);
   j["figures"] = f;
@@ -489,6 +502,10 @@ Command addCompare(CLI::App& app) {
       ->excludes(jobs)
       ->excludes(report);
   sub->add_option("--json", o->json_path, "Write the figures as JSON (with --cell: the cell)");
+  sub->add_option("--faults", o->faults_file,
+                  "Sensor faults file (config/faults/*.yaml) added to the scenario's: the fault "
+                  "figures join the table, JSON and report (docs/reliability.md)")
+      ->check(CLI::ExistingFile);
   sub->add_flag("--list-cells", o->list_cells,
                 "Print the campaign's cells (from --scenario, --seeds, --estimators, --mode), one "
                 "exact --cell argument a line, and run nothing (scripts/campaign)");

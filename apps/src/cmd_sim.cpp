@@ -6,6 +6,7 @@
 #include "commands.hpp"
 #include "config_paths.hpp"
 #include "dataset_runner.hpp"
+#include "fault_figures.hpp"
 #include "quadvio/core/error.hpp"
 
 namespace quadvio::apps {
@@ -24,6 +25,7 @@ struct SimOptions {
   std::string save_dataset;
   std::string frontend_config;
   bool down_camera = false;
+  std::string faults_file;
   int render_threads = 1;
   bool quiet = false;
 };
@@ -45,6 +47,10 @@ int run(const SimOptions& o) {
   lo.frontend_config = o.frontend_config;
   lo.render_threads = o.render_threads;
   if (o.down_camera) lo.scenario.sensors.down_camera.enabled = true;
+  if (!o.faults_file.empty()) {
+    for (const sim::Fault& f : sim::loadFaultFile(o.faults_file)) lo.scenario.faults.push_back(f);
+  }
+  for (const sim::Fault& f : lo.scenario.faults) std::cerr << "sim: fault " << f.describe() << "\n";
   if (!o.quiet) {
     lo.progress = [](double t, double d) {
       std::fprintf(stderr, "\rsim: %6.1f / %.1f s", t, d);
@@ -86,6 +92,12 @@ int run(const SimOptions& o) {
                   stage("build"), stage("solve"), stage("covariance"));
     }
     std::printf("\n");
+  }
+  if (!r.fault_intervals.empty()) {
+    std::printf("%s\n", describeFaultFigures(computeFaultFigures(r)).c_str());
+  }
+  if (r.nonfinite_withheld > 0) {
+    std::printf("non-finite estimates withheld from the controller: %d\n", r.nonfinite_withheld);
   }
   if (!o.out_dir.empty()) {
     writeRunOutputs(o.out_dir, r);
@@ -144,6 +156,10 @@ Command addSim(CLI::App& app) {
                   "about twice the rendering speed on two free cores)")
       ->check(CLI::Range(1, 2))
       ->capture_default_str();
+  sub->add_option("--faults", o->faults_file,
+                  "Sensor faults file (config/faults/*.yaml) added to the scenario's `faults:` "
+                  "(docs/sim.md, Faults)")
+      ->check(CLI::ExistingFile);
   sub->add_flag("-q,--quiet", o->quiet, "No progress line");
   return [o] { return run(*o); };
 }

@@ -10,6 +10,7 @@
 
 #include "compare_report.hpp"
 #include "estimator_stack.hpp"
+#include "fault_figures.hpp"
 #include "quadvio/core/error.hpp"
 
 namespace quadvio::apps::compare_cells {
@@ -148,6 +149,12 @@ int summarise(std::vector<Json> cells, const std::string& json_path,
     failed_runs.push_back(fr);
   }
   j["failed_runs"] = failed_runs;
+  // Fault figures (issue 18), when the cells carry faults.
+  const Json fault_summary = summariseFaultCells(cells, names);
+  if (!fault_summary.empty()) {
+    j["faults"] = setup["faults"];
+    j["fault_figures"] = fault_summary;
+  }
 
   std::ostringstream t;
   t << "scenario " << scenario << ", " << mode << " mode, " << seeds.size()
@@ -221,6 +228,7 @@ int summarise(std::vector<Json> cells, const std::string& json_path,
       t << "\n";
     }
   }
+  t << faultTable(fault_summary, names);
   for (const Json& fr : failed_runs) {
     t << "failed: " << fr["estimator"].get<std::string>() << " seed " << fr["seed"]
       << (fr["crashed"].get<bool>() ? " (vehicle crashed)" : "") << ", largest position error "
@@ -236,7 +244,7 @@ int summarise(std::vector<Json> cells, const std::string& json_path,
   if (report_dir.empty()) return 0;
 
   writeCompareReport(report_dir, {cells, names, seeds, table, failed_runs, scenario, controller,
-                                  mode, latency_s, settle_s});
+                                  mode, latency_s, settle_s, faultTableHtml(fault_summary, names)});
   return 0;
 }
 

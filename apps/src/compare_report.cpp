@@ -238,6 +238,7 @@ void writeCompareReport(const std::string& report_dir, const CompareSummary& s) 
     }
     h << "</p>\n";
   }
+  h << s.fault_table_html << "\n";
   h << "<h2>All estimators, seed " << first_seed << "</h2>\n";
   for (const auto& [png, cap] : std::vector<std::pair<std::string, std::string>>{
            {"positions.png", "True position of each estimator's flight"},

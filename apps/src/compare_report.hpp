@@ -43,6 +43,7 @@ struct CompareSummary {
   const std::string& camera_mode;  ///< features | images
   double latency_s;
   double settle_s;
+  std::string fault_table_html;  ///< the fault figures' table (issue 18); empty without faults
 };
 
 /// Writes the figures and index.html into dir (created). Throws quadvio::Error when a file cannot

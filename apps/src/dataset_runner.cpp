@@ -134,7 +134,8 @@ DatasetRunResult runDataset(const AslDataset& ds, const calib::StereoRig& rig,
   r.estimator = o.estimator;
   r.frames_total = static_cast<int>(pairs.size());
   r.recording_s = toSeconds(pairs.back().t_ns - pairs.front().t_ns);
-  for (const char* s : {"not_initialised", "tracking", "degraded", "lost"}) r.status_counts[s] = 0;
+  for (const char* s : {"not_initialised", "tracking", "degraded", "lost", "reinitialising"})
+    r.status_counts[s] = 0;
 
   const auto& imu = ds.imu();
   const auto& ranges = ds.ranges();

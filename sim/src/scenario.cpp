@@ -258,7 +258,7 @@ Scenario loadScenario(const std::string& path) {
   if (s.kind == "replay") {
     c.requireOnlyKeys({"name", "kind", "duration_s", "seed", "vehicle", "sensors", "trajectory",
                        "knot_spacing_s", "start_at_origin", "T_Btraj_B", "attitude", "yaw",
-                       "smoothing_s", "time_scale", "scene"});
+                       "smoothing_s", "time_scale", "scene", "faults"});
     s.duration_s = c.getDouble("duration_s", 0.01, 36000.0);
     s.seed = static_cast<std::uint64_t>(c.getInt("seed", 0));
     s.vehicle_file = resolve(path, c.getString("vehicle"));
@@ -320,11 +320,13 @@ Scenario loadScenario(const std::string& path) {
     } catch (const Error& e) {
       throw ConfigError(c.where("trajectory") + ": " + e.what());
     }
+    if (c.has("faults")) s.faults = readFaults(c);
     return s;
   }
   c.requireOnlyKeys({"name", "kind", "duration_s", "seed", "vehicle", "sensors",
                      "initial_position_m", "initial_yaw_deg", "setpoints", "wind", "turbulence",
-                     "scene"});
+                     "scene", "faults"});
+  if (c.has("faults")) s.faults = readFaults(c);
   s.duration_s = c.getDouble("duration_s", 0.01, 36000.0);
   s.seed = static_cast<std::uint64_t>(c.getInt("seed", 0));
   s.vehicle_file = resolve(path, c.getString("vehicle"));

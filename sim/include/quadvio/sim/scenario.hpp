@@ -7,6 +7,7 @@
 #include "quadvio/core/config.hpp"
 #include "quadvio/core/trajectory_io.hpp"
 #include "quadvio/core/vehicle.hpp"
+#include "quadvio/sim/faults.hpp"
 #include "quadvio/sim/replay_track.hpp"
 #include "quadvio/sim/scene.hpp"
 #include "quadvio/sim/sensors.hpp"
@@ -51,6 +52,8 @@ struct Scenario {
   YawRule yaw;               ///< attitude flatness only
   double smoothing_s = 0.0;  ///< Gaussian smoothing of the track's positions (sigma, s; 0: off)
   double time_scale = 1.0;   ///< the track plays this many times as fast (0.5..2)
+  /// Sensor faults (the optional `faults:` list; `--faults FILE` appends a file's).
+  std::vector<Fault> faults;
 
   /// The set-point in force at time t (the last one with t_s <= t).
   const ScenarioSetpoint& setpointAt(double t_s) const;
