@@ -25,12 +25,13 @@ double medianOf(std::vector<double>* v) {
 }  // namespace
 
 ImuGateOptions ImuGateOptions::fromConfig(const ConfigNode& n) {
-  n.requireOnlyKeys({"enabled", "past_samples", "threshold_mad", "min_gyro_jump_rad_s",
-                     "min_accel_jump_m_s2", "gyro_range_rad_s", "accel_range_m_s2",
-                     "saturation_margin"});
+  n.requireOnlyKeys({"enabled", "past_samples", "max_spike_samples", "threshold_mad",
+                     "min_gyro_jump_rad_s", "min_accel_jump_m_s2", "gyro_range_rad_s",
+                     "accel_range_m_s2", "saturation_margin"});
   ImuGateOptions o;
   o.enabled = n.getBool("enabled");
   o.past_samples = static_cast<int>(n.getInt("past_samples", 3, 1000));
+  o.max_spike_samples = static_cast<int>(n.getInt("max_spike_samples", 1, 100));
   o.threshold_mad = n.getDouble("threshold_mad", 1e-3, 1e6);
   o.min_gyro_jump_rad_s = n.getDouble("min_gyro_jump_rad_s", 0.0, 1e6);
   o.min_accel_jump_m_s2 = n.getDouble("min_accel_jump_m_s2", 0.0, 1e6);
@@ -42,16 +43,18 @@ ImuGateOptions ImuGateOptions::fromConfig(const ConfigNode& n) {
 
 std::string ImuGateOptions::describe() const {
   std::ostringstream os;
-  os << "imu_gate: " << (enabled ? "on" : "off") << ", one-sample spikes beyond max("
-     << threshold_mad << " x 1.4826 MAD of the last " << past_samples << " samples, "
-     << min_gyro_jump_rad_s << " rad/s | " << min_accel_jump_m_s2
-     << " m/s^2) dropped; saturation at " << (1.0 - saturation_margin) << " x range ("
-     << gyro_range_rad_s << " rad/s, " << accel_range_m_s2 << " m/s^2; 0: off) flagged";
+  os << "imu_gate: " << (enabled ? "on" : "off") << ", glitches of <= " << max_spike_samples
+     << " samples beyond max(" << threshold_mad << " x 1.4826 MAD of the last " << past_samples
+     << " samples, " << min_gyro_jump_rad_s << " rad/s | " << min_accel_jump_m_s2
+     << " m/s^2) or beyond the range dropped; saturation at " << (1.0 - saturation_margin)
+     << " x range (" << gyro_range_rad_s << " rad/s, " << accel_range_m_s2
+     << " m/s^2; 0: off) flagged";
   return os.str();
 }
 
 ImuGate::ImuGate(const ImuGateOptions& options) : o_(options) {
   if (o_.past_samples < 3) throw Error("ImuGate: past_samples must be >= 3");
+  if (o_.max_spike_samples < 1) throw Error("ImuGate: max_spike_samples must be >= 1");
   if (!(o_.threshold_mad > 0.0)) throw Error("ImuGate: threshold_mad must be positive");
 }
 
@@ -92,7 +95,18 @@ bool ImuGate::saturated(const ImuSample& s) const {
   return false;
 }
 
+bool ImuGate::outOfRange(const ImuSample& s) const {
+  double x[6];
+  axes(s, x);
+  for (int ax = 0; ax < 6; ++ax) {
+    const double range = ax < 3 ? o_.gyro_range_rad_s : o_.accel_range_m_s2;
+    if (range > 0.0 && std::abs(x[ax]) > (1.0 + o_.saturation_margin) * range) return true;
+  }
+  return false;
+}
+
 bool ImuGate::plausible(const ImuSample& s) const {
+  if (outOfRange(s)) return false;
   if (!o_.enabled || past_.size() < 3) return true;
   const AxisStats a = stats();
   double x[6];
@@ -106,6 +120,7 @@ bool ImuGate::plausible(const ImuSample& s) const {
 std::optional<ImuGate::Decision> ImuGate::push(const ImuSample& sample) {
   if (!o_.enabled) {
     Decision d{sample, saturated(sample) ? Verdict::kSaturated : Verdict::kAccepted};
+    // Off: nothing is dropped (an impossible reading is still flagged saturated).
     ++counts_.accepted;
     if (d.verdict == Verdict::kSaturated) {
       ++counts_.saturated;
@@ -113,24 +128,26 @@ std::optional<ImuGate::Decision> ImuGate::push(const ImuSample& sample) {
     }
     return d;
   }
-  if (!pending_) {
-    pending_ = sample;
-    return std::nullopt;
-  }
-  Decision d{*pending_, Verdict::kAccepted};
-  pending_ = sample;
-  // Too little history (the first samples): accept, the spread is unknown.
-  if (past_.size() >= 3) {
+  pending_.push_back(sample);
+  if (static_cast<int>(pending_.size()) <= o_.max_spike_samples) return std::nullopt;
+  Decision d{pending_.front(), Verdict::kAccepted};
+  pending_.pop_front();
+  if (outOfRange(d.sample)) {
+    d.verdict = Verdict::kSpike;
+  } else if (past_.size() >= 3) {  // before: too little history, the spread is unknown
     const AxisStats a = stats();
-    double xk[6], xn[6];
+    double xk[6];
     axes(d.sample, xk);
-    axes(sample, xn);
-    for (int ax = 0; ax < 6; ++ax) {
+    for (int ax = 0; ax < 6 && d.verdict == Verdict::kAccepted; ++ax) {
       const double tol = a.tol[ax];
-      if (std::abs(xk[ax] - a.median[ax]) > tol && std::abs(xn[ax] - a.median[ax]) <= tol &&
-          std::abs(xk[ax] - xn[ax]) > tol) {
-        d.verdict = Verdict::kSpike;
-        break;
+      if (std::abs(xk[ax] - a.median[ax]) <= tol) continue;
+      for (const ImuSample& later : pending_) {  // back to the past's level soon after?
+        double xj[6];
+        axes(later, xj);
+        if (std::abs(xj[ax] - a.median[ax]) <= tol && std::abs(xk[ax] - xj[ax]) > tol) {
+          d.verdict = Verdict::kSpike;
+          break;
+        }
       }
     }
   }

@@ -24,10 +24,11 @@ constexpr Duration kImuGapNs = 25'000'000;
 }  // namespace
 
 bool SlidingWindowEstimator::Impl::addGatedImu(const ImuSample& sample) {
-  const std::optional<ImuSample>& held = imu_gate.pending();
-  const Timestamp last = held ? held->t_ns : (imu.empty() ? sample.t_ns - 1 : imu.back().t_ns);
+  const std::deque<ImuSample>& held = imu_gate.pending();
+  const Timestamp last =
+      !held.empty() ? held.back().t_ns : (imu.empty() ? sample.t_ns - 1 : imu.back().t_ns);
   if (sample.t_ns <= last) return false;  // out of order or repeated: dropped
-  if (held || !imu.empty()) {
+  if (!held.empty() || !imu.empty()) {
     if (sample.t_ns - last > kImuGapNs) last_imu_gap_ns = sample.t_ns;
   }
   const auto d = imu_gate.push(sample);
@@ -39,17 +40,22 @@ bool SlidingWindowEstimator::Impl::addGatedImu(const ImuSample& sample) {
 }
 
 std::vector<ImuSample> SlidingWindowEstimator::Impl::imuWithPending() const {
-  const std::optional<ImuSample>& held = imu_gate.pending();
-  if (!held || imu.empty() || held->t_ns <= imu.back().t_ns || !imu_gate.plausible(*held)) {
-    return {};
+  const std::deque<ImuSample>& held = imu_gate.pending();
+  if (held.empty() || imu.empty() || held.front().t_ns <= imu.back().t_ns) return {};
+  // The held-back samples that look sound on the past alone, up to the first that does not.
+  std::vector<ImuSample> sound;
+  for (const ImuSample& h : held) {
+    if (!imu_gate.plausible(h)) break;
+    sound.push_back(h);
   }
+  if (sound.empty()) return {};
   // From the sample at or before the newest state (what propagation starts from).
   const Timestamp t0 = states.empty() ? imu.back().t_ns : states.back()->t_ns;
   auto it = std::lower_bound(imu.begin(), imu.end(), t0,
                              [](const ImuSample& s, Timestamp t) { return s.t_ns < t; });
   if (it != imu.begin() && (it == imu.end() || it->t_ns > t0)) --it;
   std::vector<ImuSample> out(it, imu.end());
-  out.push_back(*held);
+  out.insert(out.end(), sound.begin(), sound.end());
   return out;
 }
 

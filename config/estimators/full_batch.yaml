@@ -20,15 +20,16 @@ sliding_window:
     accelerometer_random_walk: 3.0e-3        # m/s^3/sqrt(Hz)
     gravity_m_s2: 9.81
     integration: midpoint           # midpoint | euler
-  imu_gate:                         # one-sample spikes dropped, saturation flagged (docs/backend.md, "IMU gate")
+  imu_gate:                         # short glitches and impossible readings dropped, saturation flagged (docs/backend.md, "IMU gate")
     enabled: true
     past_samples: 8                 # accepted samples giving the median and MAD per axis
-    threshold_mad: 8.0              # spike: > 8 x 1.4826 MAD from the median, the next sample back
+    max_spike_samples: 2            # glitches up to 2 samples dropped (2 samples held back: 10 ms at 200 Hz)
+    threshold_mad: 8.0              # spike: > 8 x 1.4826 MAD from the median, a next sample back
     min_gyro_jump_rad_s: 1.0        # smaller deviations are never a spike
     min_accel_jump_m_s2: 10.0
     gyro_range_rad_s: 5.23599       # 3DM-GX3-25: +-300 deg/s (config/sensors/book.yaml); 0: no flag
     accel_range_m_s2: 49.0          # +-5 g (as config/sensors/book.yaml)
-    saturation_margin: 0.01         # |x| >= 0.99 range: saturated
+    saturation_margin: 0.01         # |x| >= 0.99 range: saturated (kept); > 1.01 range: impossible (dropped)
   health:                           # docs/backend.md, "Health"
     min_tracks: 10                  # fewer features in a frame: camera outage, IMU only (degraded)
     max_imu_only_s: 5.0             # longer: lost, the window restarts from its last estimate

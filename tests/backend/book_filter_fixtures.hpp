@@ -205,11 +205,7 @@ inline Vec3 meanVelocityError(const std::vector<Record>& recs, double t0, double
   return n > 0 ? Vec3(sum / n) : Vec3::Zero();
 }
 
-inline bool allFinite(const StateEstimate& e) {
-  bool ok = e.T_W_B.translation().allFinite() && e.T_W_B.quaternion().coeffs().allFinite() &&
-            e.v_W_m_s.allFinite() && e.omega_B_rad_s.allFinite();
-  if (e.covariance) ok = ok && e.covariance->allFinite();
-  return ok;
-}
+// allFinite(const StateEstimate&): core's (quadvio/core/state.hpp).
+using quadvio::allFinite;
 
 }  // namespace quadvio::backend::book_filter_test

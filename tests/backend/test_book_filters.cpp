@@ -399,7 +399,7 @@ TEST_P(BookFilterRobustness, UltrasonicIsNotLockedOutByADriftingVo) {
   EXPECT_LT(with, 0.7 * without);
 }
 
-TEST_P(BookFilterRobustness, TimeGoingBackwardsThrows) {
+TEST_P(BookFilterRobustness, LateMeasurementsAreDroppedAndCounted) {
   const auto f = makeFromShippedFile(GetParam());
   AttitudeSample a;
   a.t_ns = fromSeconds(1.0);
@@ -409,17 +409,24 @@ TEST_P(BookFilterRobustness, TimeGoingBackwardsThrows) {
   s.accel_m_s2 = Vec3(0.0, 0.0, kG);
   f->addImu(s);
   s.t_ns = fromSeconds(1.0);  // equal stamps are fine
-  EXPECT_NO_THROW(f->addImu(s));
+  f->addImu(s);
+  EXPECT_EQ(f->diagnostics().out_of_order_dropped, 0);
+  EXPECT_EQ(f->diagnostics().imu_used, 2);
   s.t_ns = fromSeconds(0.5);
-  EXPECT_THROW(f->addImu(s), Error);
+  s.accel_m_s2 = Vec3(50.0, 0.0, kG);  // would move the filter if it were used
+  f->addImu(s);
   VoMeasurement vo;
   vo.t_ns = fromSeconds(0.9);
   vo.status = VoMeasurement::Status::kOk;
-  EXPECT_THROW(f->addVo(vo), Error);
+  f->addVo(vo);
   RangeSample r;
   r.t_ns = fromSeconds(0.2);
-  EXPECT_THROW(f->addRange(r), Error);
-  EXPECT_THROW(f->addAttitude(a = AttitudeSample{}), Error);
+  f->addRange(r);
+  f->addAttitude(a = AttitudeSample{});
+  EXPECT_EQ(f->diagnostics().out_of_order_dropped, 4);
+  EXPECT_EQ(f->diagnostics().imu_used, 2);
+  EXPECT_EQ(f->diagnostics().vo_used, 0);
+  EXPECT_EQ(f->estimate().t_ns, fromSeconds(1.0));
   f->addTracks(FrameTracks{});  // ignored, whatever its time
 }
 

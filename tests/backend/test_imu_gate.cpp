@@ -56,20 +56,22 @@ Outcome runGate(ImuGate& gate, const std::vector<ImuSample>& in) {
   return o;
 }
 
-TEST(ImuGate, DropsOneSampleGyroAndAccelSpikesAndNothingElse) {
+TEST(ImuGate, DropsOneAndTwoSampleSpikesAndNothingElse) {
   std::vector<ImuSample> in = smoothStream(2000, 0.0, 3);
   in[500].gyro_rad_s.x() += 5.0;  // the magnitudes
   in[900].accel_m_s2.y() += 50.0;
   in[1300].gyro_rad_s.z() -= 5.0;
   in[1301].accel_m_s2.z() -= 50.0;  // two spikes in a row, on different sensors
+  in[1600].gyro_rad_s.y() += 5.0;   // and two in a row on the same axis
+  in[1601].gyro_rad_s.y() += 5.0;
   ImuGate gate;
   const Outcome o = runGate(gate, in);
-  EXPECT_EQ(o.spikes,
-            (std::vector<Timestamp>{in[500].t_ns, in[900].t_ns, in[1300].t_ns, in[1301].t_ns}));
-  EXPECT_EQ(gate.counts().spikes, 4);
-  EXPECT_EQ(o.released.size(), in.size() - 1 - 4);  // the last one is held back
-  ASSERT_TRUE(gate.pending().has_value());
-  EXPECT_EQ(gate.pending()->t_ns, in.back().t_ns);
+  EXPECT_EQ(o.spikes, (std::vector<Timestamp>{in[500].t_ns, in[900].t_ns, in[1300].t_ns,
+                                              in[1301].t_ns, in[1600].t_ns, in[1601].t_ns}));
+  EXPECT_EQ(gate.counts().spikes, 6);
+  EXPECT_EQ(o.released.size(), in.size() - 2 - 6);  // the last two are held back
+  ASSERT_EQ(gate.pending().size(), 2u);
+  EXPECT_EQ(gate.pending().back().t_ns, in.back().t_ns);
 }
 
 TEST(ImuGate, AcceptsRealSteps) {
@@ -112,6 +114,11 @@ TEST(ImuGate, FlagsSaturationAndKeepsTheSample) {
   // The first clipped sample is a step (the next stays up), not a spike; the last is the step
   // back down.
   EXPECT_TRUE(o.spikes.empty());
+  // A reading beyond the range no sensor of that range gives: dropped, even without history.
+  ImuGate fresh(go);
+  std::vector<ImuSample> two = {in[0], in[1], in[2]};
+  two[0].accel_m_s2.z() = 59.8;  // 9.81 + 50 on a +-49 m/s^2 sensor
+  EXPECT_EQ(runGate(fresh, two).spikes, std::vector<Timestamp>{in[0].t_ns});
   ASSERT_TRUE(gate.lastSaturatedNs().has_value());
   EXPECT_EQ(*gate.lastSaturatedNs(), in[339].t_ns);
 }
@@ -143,7 +150,8 @@ TEST(ImuGate, PlausibleJudgesThePendingSampleOnThePastAlone) {
 
 TEST(ImuGate, ConfigIsStrict) {
   const std::string ok =
-      "imu_gate: {enabled: true, past_samples: 8, threshold_mad: 8.0, min_gyro_jump_rad_s: 1.0, "
+      "imu_gate: {enabled: true, past_samples: 8, max_spike_samples: 2, threshold_mad: 8.0, "
+      "min_gyro_jump_rad_s: 1.0, "
       "min_accel_jump_m_s2: 10.0, gyro_range_rad_s: 5.23599, accel_range_m_s2: 49.0, "
       "saturation_margin: 0.01}";
   const ImuGateOptions o =
@@ -211,10 +219,9 @@ TEST(ImuGate, RealEurocFlightIsNotGatedAndItsSpikesAre) {
 // flight, landing): no sample dropped.
 TEST(ImuGate, RealEurocTakeOffFlightAndLandingAreNotGated) {
   const AslDataset ds = AslDataset::open(std::string(QUADVIO_DATA_DIR) + "/euroc_v1_01_micro");
-  const ImuGateOptions go =
-      loadSlidingWindowOptions(std::string(QUADVIO_SOURCE_DIR) +
-                               "/config/estimators/sliding_window.yaml")
-          .imu_gate;
+  const ImuGateOptions go = loadSlidingWindowOptions(std::string(QUADVIO_SOURCE_DIR) +
+                                                     "/config/estimators/sliding_window.yaml")
+                                .imu_gate;
   ImuGate gate(go);
   const Outcome o = runGate(gate, ds.imu());
   std::printf("[imu gate] EuRoC V1_01 whole flight (%zu samples): %zu dropped, %zu saturated\n",

@@ -86,13 +86,15 @@ std::optional<double> BookFilterBase::heightFromRange(const Quat& q_W_B, double 
   return us.floor_z_W_m + range_m * cos_tilt - (R * us.t_B_U_m).z();
 }
 
-void BookFilterBase::checkTime(Timestamp t_ns, const char* what) {
+bool BookFilterBase::checkTime(Timestamp t_ns, const char* /*what*/) {
+  // A late sample (IMU jitter, a swapped pair: issue 18) is dropped and counted: the filters
+  // run forward in time only.
   if (last_t_ns_ && t_ns < *last_t_ns_) {
-    throw Error(std::string(name()) + ": " + what + " at t_ns " + std::to_string(t_ns) +
-                " is earlier than the previous measurement at t_ns " + std::to_string(*last_t_ns_) +
-                " (measurements must come in time order)");
+    ++diag_.out_of_order_dropped;
+    return false;
   }
   last_t_ns_ = t_ns;
+  return true;
 }
 
 std::optional<Quat> BookFilterBase::attitudeAt(Timestamp t_ns) const {
@@ -104,7 +106,7 @@ std::optional<Quat> BookFilterBase::attitudeAt(Timestamp t_ns) const {
 }
 
 void BookFilterBase::addAttitude(const AttitudeSample& sample) {
-  checkTime(sample.t_ns, "attitude sample");
+  if (!checkTime(sample.t_ns, "attitude sample")) return;
   if (!sample.q_W_B.coeffs().allFinite() || !sample.omega_B_rad_s.allFinite() ||
       sample.q_W_B.norm() < 0.5) {
     ++diag_.non_finite_dropped;
@@ -115,7 +117,7 @@ void BookFilterBase::addAttitude(const AttitudeSample& sample) {
 }
 
 void BookFilterBase::addImu(const ImuSample& sample) {
-  checkTime(sample.t_ns, "IMU sample");
+  if (!checkTime(sample.t_ns, "IMU sample")) return;
   if (!sample.accel_m_s2.allFinite() || !sample.gyro_rad_s.allFinite()) {
     ++diag_.non_finite_dropped;
     return;
@@ -130,7 +132,7 @@ void BookFilterBase::addImu(const ImuSample& sample) {
 }
 
 void BookFilterBase::addRange(const RangeSample& sample) {
-  checkTime(sample.t_ns, "range sample");
+  if (!checkTime(sample.t_ns, "range sample")) return;
   const UltrasonicOptions& us = inputs_.ultrasonic;
   if (!us.enabled) return;
   if (!sample.valid) {
@@ -175,7 +177,7 @@ void BookFilterBase::addTracks(const FrameTracks& /*tracks*/) {
 }
 
 void BookFilterBase::addVo(const VoMeasurement& vo) {
-  checkTime(vo.t_ns, "VO measurement");
+  if (!checkTime(vo.t_ns, "VO measurement")) return;
   const bool usable = vo.status == VoMeasurement::Status::kOk ||
                       (vo.status == VoMeasurement::Status::kDegraded && inputs_.vo_use_degraded);
   if (!usable) {

@@ -2,17 +2,19 @@
 // IMU sample gate (issue 18): drops single-sample spikes and flags saturated samples before an
 // estimator integrates them. A pure class, no estimator inside; docs/backend.md, "IMU gate".
 //
-// The model: a spike is ONE sample off, the samples before and after it agree with each other;
-// real motion, however fast, is continuous at the IMU rate (a step in the rate or the specific
-// force stays up on the next sample). So sample k is tested once sample k+1 has arrived, per axis
-// of gyro and accelerometer, against the robust centre and spread of the last `past_samples`
-// accepted samples (median and 1.4826 x MAD):
+// The model: a spike is a glitch of one or a few samples (at most `max_spike_samples`) after which
+// the signal is back where it was; real motion, however fast, is continuous at the IMU rate (a
+// step in the rate or the specific force stays up). So sample k is tested once the next
+// max_spike_samples samples have arrived, per axis of gyro and accelerometer, against the robust
+// centre and spread of the last `past_samples` accepted samples (median and 1.4826 x MAD):
 //   tol = max(threshold_mad * 1.4826 * MAD, min_jump)       (per axis)
-//   spike  <=>  |x_k - median| > tol  and  |x_{k+1} - median| <= tol  and  |x_k - x_{k+1}| > tol
-// on any axis. A spike is dropped (the integration bridges the 2-period gap); a step (x_{k+1}
-// stays off) is accepted. A sample with an axis at or beyond the sensor's range (minus
-// saturation_margin) is flagged saturated and kept: the clipped value is the best one there is.
-// The gate holds one sample back (the decision needs the next); pending() shows it.
+//   spike  <=>  |x_k - median| > tol  and  some later x_j (j = k+1 .. k+max_spike_samples) has
+//               |x_j - median| <= tol  and  |x_k - x_j| > tol
+// on any axis. A reading beyond the sensor's range (more than saturation_margin above it) cannot
+// come from the sensor, which clips there: a spike too. A spike is dropped (the integration
+// bridges the gap); a step (the later samples stay off) is accepted. A sample with an axis at
+// the range (within saturation_margin) is flagged saturated and kept: the clipped value is the
+// best one there is. The gate holds max_spike_samples samples back; pending() shows them.
 #include <cstdint>
 #include <deque>
 #include <optional>
@@ -27,12 +29,14 @@ namespace quadvio::backend {
 struct ImuGateOptions {
   bool enabled = true;
   int past_samples = 8;               ///< accepted samples the centre and spread come from (>= 3)
+  int max_spike_samples = 2;          ///< longest glitch dropped; also the samples held back (>= 1)
   double threshold_mad = 8.0;         ///< deviation in robust standard deviations (1.4826 MAD)
   double min_gyro_jump_rad_s = 1.0;   ///< deviations below this are never a spike
   double min_accel_jump_m_s2 = 10.0;  ///< (vibration and real motion stay under them)
   double gyro_range_rad_s = 0.0;      ///< sensor range per axis; 0: no saturation flag
   double accel_range_m_s2 = 0.0;
   double saturation_margin = 0.01;  ///< fraction of the range: |x| >= (1 - margin) range
+                                    ///< saturated, |x| > (1 + margin) range impossible
 
   /// Reads an `imu_gate:` mapping; every key required (docs/config.md).
   static ImuGateOptions fromConfig(const ConfigNode& node);
@@ -52,20 +56,24 @@ class ImuGate {
     std::int64_t saturated = 0;  ///< flagged (and released)
   };
 
-  /// Throws quadvio::Error for past_samples < 3 or a non-positive threshold.
+  /// Throws quadvio::Error for past_samples < 3, max_spike_samples < 1 or a non-positive
+  /// threshold.
   explicit ImuGate(const ImuGateOptions& options = {});
 
   /// Feeds the next sample (times increasing: the caller drops the others) and returns the
-  /// decision on the sample before it, if any: kAccepted and kSaturated samples go on to the
-  /// estimator, kSpike ones do not. Disabled: the sample itself is returned at once.
+  /// decision on the oldest held-back sample, once max_spike_samples newer ones are in:
+  /// kAccepted and kSaturated samples go on to the estimator, kSpike ones do not. Disabled: the
+  /// sample itself is returned at once.
   std::optional<Decision> push(const ImuSample& sample);
-  /// The sample held back for the next push's decision (none when disabled or before the first).
-  const std::optional<ImuSample>& pending() const { return pending_; }
+  /// The samples held back for the coming decisions, oldest first (empty when disabled).
+  const std::deque<ImuSample>& pending() const { return pending_; }
   /// Whether `s` would pass the spike test against the accepted past alone (no look-ahead):
   /// for using the pending sample in an output before its decision.
   bool plausible(const ImuSample& s) const;
-  /// Per axis (gyro x y z, accel x y z), |x| at the range minus the margin.
+  /// Any axis (gyro x y z, accel x y z) at its range minus the margin or beyond.
   bool saturated(const ImuSample& s) const;
+  /// Any axis beyond its range plus the margin (no sensor of that range reads this).
+  bool outOfRange(const ImuSample& s) const;
   const Counts& counts() const { return counts_; }
   /// Time of the newest dropped spike / saturated sample (nullopt before the first).
   std::optional<Timestamp> lastSpikeNs() const { return last_spike_ns_; }
@@ -82,7 +90,7 @@ class ImuGate {
 
   ImuGateOptions o_;
   std::deque<ImuSample> past_;  // accepted, newest last
-  std::optional<ImuSample> pending_;
+  std::deque<ImuSample> pending_;
   Counts counts_;
   std::optional<Timestamp> last_spike_ns_, last_saturated_ns_;
 };

@@ -62,7 +62,8 @@ struct BookFilterDiagnostics {
   std::int64_t range_rejected = 0;  ///< invalid, out of limits, too tilted or gated
   std::int64_t range_relocked = 0;  ///< gated, but used: part of a consistent run (relock)
   std::int64_t non_finite_dropped = 0;
-  std::int64_t reinitialisations = 0;  ///< Luenberger/complementary: restarts after VO loss
+  std::int64_t reinitialisations = 0;     ///< Luenberger/complementary: restarts after VO loss
+  std::int64_t out_of_order_dropped = 0;  ///< earlier than the previous measurement (any stream)
 };
 
 /// Base of the three filters: implements the Estimator calls, converts the measurements and hands
@@ -71,8 +72,9 @@ class BookFilterBase : public Estimator {
  public:
   explicit BookFilterBase(const BookFilterInputOptions& inputs);
 
-  /// All add* calls (but addTracks, ignored) must come in non-decreasing time over every stream;
-  /// an earlier timestamp throws quadvio::Error. Non-finite samples are dropped and counted.
+  /// All add* calls (but addTracks, ignored) are taken in non-decreasing time over every stream;
+  /// a measurement earlier than the previous one is dropped and counted (out_of_order_dropped),
+  /// as are non-finite samples.
   void addImu(const ImuSample& sample) final;
   void addRange(const RangeSample& sample) final;
   void addAttitude(const AttitudeSample& sample) final;
@@ -114,7 +116,8 @@ class BookFilterBase : public Estimator {
   BookFilterDiagnostics diag_;
 
  private:
-  void checkTime(Timestamp t_ns, const char* what);
+  /// False (and counted) for a time earlier than the previous measurement's.
+  bool checkTime(Timestamp t_ns, const char* what);
   std::optional<Quat> attitudeAt(Timestamp t_ns) const;
 
   BookFilterInputOptions inputs_;
