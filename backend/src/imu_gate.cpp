@@ -167,4 +167,29 @@ std::optional<ImuGate::Decision> ImuGate::push(const ImuSample& sample) {
   return d;
 }
 
+ImuGate::Verdict ImuGate::check(const ImuSample& sample) {
+  const bool off = o_.enabled && !plausible(sample);
+  if (o_.enabled && (outOfRange(sample) || (off && dropped_in_a_row_ < o_.max_spike_samples))) {
+    ++dropped_in_a_row_;
+    ++counts_.spikes;
+    last_spike_ns_ = sample.t_ns;
+    return Verdict::kSpike;
+  }
+  // Off for longer than a glitch: a real step; the history restarts at the new level.
+  if (off) past_.clear();
+  dropped_in_a_row_ = 0;
+  ++counts_.accepted;
+  Verdict v = Verdict::kAccepted;
+  if (saturated(sample)) {
+    v = Verdict::kSaturated;
+    ++counts_.saturated;
+    last_saturated_ns_ = sample.t_ns;
+  }
+  if (o_.enabled) {
+    past_.push_back(sample);
+    while (static_cast<int>(past_.size()) > o_.past_samples) past_.pop_front();
+  }
+  return v;
+}
+
 }  // namespace quadvio::backend

@@ -20,6 +20,16 @@ inputs:                      # shared by the three book filters (docs/config.md)
     relock_after_samples: 10  # ... unless this many in a row agree with each other (0 = never)
     relock_consistency_m: 0.1 # "agree": each within this of the previous one
     max_age_s: 0.2            # Luenberger/complementary: latest height used if not older
+  imu_gate:                   # IMU spikes dropped before the accelerometer is used (docs/backend.md, "IMU gate")
+    enabled: true
+    past_samples: 8
+    max_spike_samples: 2
+    threshold_mad: 8.0
+    min_gyro_jump_rad_s: 1.0
+    min_accel_jump_m_s2: 10.0
+    gyro_range_rad_s: 5.23599  # config/sensors/book.yaml: +-300 deg/s
+    accel_range_m_s2: 49.0     # +-5 g
+    saturation_margin: 0.01
 complementary:
   cutoff_hz: 0.5              # f_c of (7.47), tau = 1 / (2 pi f_c); the book gives no value
   ultrasonic_weight: 0.0      # z output is the VO's (no ultrasonic in §7.2)

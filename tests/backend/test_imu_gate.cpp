@@ -148,6 +148,21 @@ TEST(ImuGate, PlausibleJudgesThePendingSampleOnThePastAlone) {
   EXPECT_FALSE(gate.plausible(next));
 }
 
+TEST(ImuGate, CausalCheckDropsShortGlitchesAndAcceptsSteps) {
+  std::vector<ImuSample> in = smoothStream(1000, 0.0, 9);
+  in[200].accel_m_s2.x() += 50.0;
+  in[300].gyro_rad_s.y() += 5.0;
+  in[301].gyro_rad_s.y() += 5.0;
+  for (size_t k = 600; k < in.size(); ++k) in[k].gyro_rad_s.z() += 3.0;  // a real step
+  ImuGate gate;
+  std::vector<size_t> dropped;
+  for (size_t k = 0; k < in.size(); ++k) {
+    if (gate.check(in[k]) == ImuGate::Verdict::kSpike) dropped.push_back(k);
+  }
+  // The glitches, and the first max_spike_samples samples of the step (causal: it cannot know).
+  EXPECT_EQ(dropped, (std::vector<size_t>{200, 300, 301, 600, 601}));
+}
+
 TEST(ImuGate, ConfigIsStrict) {
   const std::string ok =
       "imu_gate: {enabled: true, past_samples: 8, max_spike_samples: 2, threshold_mad: 8.0, "

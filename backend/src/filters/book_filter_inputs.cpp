@@ -20,7 +20,7 @@ Vec3 vec3(const ConfigNode& node, const std::string& key) {
 
 BookFilterInputOptions BookFilterInputOptions::fromConfig(const ConfigNode& node) {
   node.requireOnlyKeys({"gravity_m_s2", "attitude_max_age_s", "vo_use_degraded",
-                        "vo_degraded_after_s", "vo_lost_after_s", "ultrasonic"});
+                        "vo_degraded_after_s", "vo_lost_after_s", "imu_gate", "ultrasonic"});
   BookFilterInputOptions o;
   o.gravity_m_s2 = node.getDouble("gravity_m_s2", 9.0, 10.5);
   o.attitude_max_age_s = node.getDouble("attitude_max_age_s", 1e-3, 1.0);
@@ -30,6 +30,7 @@ BookFilterInputOptions BookFilterInputOptions::fromConfig(const ConfigNode& node
   if (o.vo_lost_after_s <= o.vo_degraded_after_s) {
     throw ConfigError(node.where("vo_lost_after_s") + ": must exceed vo_degraded_after_s");
   }
+  o.imu_gate = ImuGateOptions::fromConfig(node.child("imu_gate"));
   const ConfigNode us = node.child("ultrasonic");
   us.requireOnlyKeys({"enabled", "t_B_U_m", "floor_z_W_m", "min_range_m", "max_range_m",
                       "max_tilt_deg", "max_innovation_m", "relock_after_samples",
@@ -70,7 +71,8 @@ std::string BookFilterInputOptions::describe() const {
   return os.str();
 }
 
-BookFilterBase::BookFilterBase(const BookFilterInputOptions& inputs) : inputs_(inputs) {}
+BookFilterBase::BookFilterBase(const BookFilterInputOptions& inputs)
+    : inputs_(inputs), gate_(inputs.imu_gate) {}
 
 Vec3 BookFilterBase::worldAcceleration(const Quat& q_W_B, const Vec3& f_B_m_s2,
                                        double gravity_m_s2) {
@@ -120,6 +122,12 @@ void BookFilterBase::addImu(const ImuSample& sample) {
   if (!checkTime(sample.t_ns, "IMU sample")) return;
   if (!sample.accel_m_s2.allFinite() || !sample.gyro_rad_s.allFinite()) {
     ++diag_.non_finite_dropped;
+    return;
+  }
+  // The IMU gate (issue 18), causal: the hooks run in time order with the other sensors, so
+  // nothing is held back; spikes and impossible readings are dropped.
+  if (gate_.check(sample) == ImuGate::Verdict::kSpike) {
+    ++diag_.imu_spikes_dropped;
     return;
   }
   const std::optional<Quat> q = attitudeAt(sample.t_ns);

@@ -65,6 +65,12 @@ class ImuGate {
   /// kAccepted and kSaturated samples go on to the estimator, kSpike ones do not. Disabled: the
   /// sample itself is returned at once.
   std::optional<Decision> push(const ImuSample& sample);
+  /// The causal variant, for users that cannot wait for later samples (the book filters, whose
+  /// hooks run in time order with the other sensors): the sample is judged on the accepted past
+  /// alone; a spike if it fails plausible() and fewer than max_spike_samples samples in a row
+  /// were dropped before it (a longer run is a real step: accepted from then on, the first
+  /// samples of the step lost). Do not mix with push() on one gate.
+  Verdict check(const ImuSample& sample);
   /// The samples held back for the coming decisions, oldest first (empty when disabled).
   const std::deque<ImuSample>& pending() const { return pending_; }
   /// Whether `s` would pass the spike test against the accepted past alone (no look-ahead):
@@ -91,6 +97,7 @@ class ImuGate {
   ImuGateOptions o_;
   std::deque<ImuSample> past_;  // accepted, newest last
   std::deque<ImuSample> pending_;
+  int dropped_in_a_row_ = 0;  // check()
   Counts counts_;
   std::optional<Timestamp> last_spike_ns_, last_saturated_ns_;
 };

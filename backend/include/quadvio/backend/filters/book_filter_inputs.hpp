@@ -9,6 +9,7 @@
 #include <string>
 
 #include "quadvio/backend/estimator.hpp"
+#include "quadvio/backend/imu_gate.hpp"
 #include "quadvio/core/measurements.hpp"
 #include "quadvio/core/state.hpp"
 
@@ -45,6 +46,14 @@ struct BookFilterInputOptions {
   bool vo_use_degraded = true;       ///< use VO measurements with status degraded
   double vo_degraded_after_s = 0.5;  ///< no usable VO for this long: status degraded
   double vo_lost_after_s = 2.0;      ///< no usable VO for this long: status lost
+  /// The IMU gate before the accelerometer is used (imu_gate.hpp; config/sensors/book.yaml's
+  /// ranges).
+  ImuGateOptions imu_gate = [] {
+    ImuGateOptions g;
+    g.gyro_range_rad_s = 5.23599;
+    g.accel_range_m_s2 = 49.0;
+    return g;
+  }();
   UltrasonicOptions ultrasonic;
 
   /// Reads an `inputs:` mapping; every key is required (docs/config.md).
@@ -63,6 +72,7 @@ struct BookFilterDiagnostics {
   std::int64_t range_relocked = 0;  ///< gated, but used: part of a consistent run (relock)
   std::int64_t non_finite_dropped = 0;
   std::int64_t reinitialisations = 0;     ///< Luenberger/complementary: restarts after VO loss
+  std::int64_t imu_spikes_dropped = 0;    ///< by the IMU gate
   std::int64_t out_of_order_dropped = 0;  ///< earlier than the previous measurement (any stream)
 };
 
@@ -121,6 +131,7 @@ class BookFilterBase : public Estimator {
   std::optional<Quat> attitudeAt(Timestamp t_ns) const;
 
   BookFilterInputOptions inputs_;
+  ImuGate gate_;
   std::optional<Timestamp> last_t_ns_;
   std::optional<AttitudeSample> attitude_;
   std::optional<Timestamp> last_vo_ns_;  // last usable VO
