@@ -6,3 +6,5 @@ quadvio_test(test_sim_render SOURCES test_scene.cpp test_renderer.cpp
 quadvio_benchmark(bench_renderer SOURCES bench_renderer.cpp LIBS quadvio::sim)
 quadvio_benchmark(bench_feature_camera SOURCES bench_feature_camera.cpp LIBS quadvio::sim)
 quadvio_benchmark(bench_motors SOURCES bench_motors.cpp LIBS quadvio::sim)
+# Sensor faults (issue 18).
+quadvio_test(test_sim_faults SOURCES test_faults.cpp LIBS quadvio::sim)
