@@ -84,9 +84,13 @@ class Feeder final : public sim::SensorSink {
   std::function<void(ImuSample*)> imu_fault;
   void onRange(const RangeSample& s) override { est_->addRange(s); }
   void onCameraTrigger(const sim::TrueState& truth) override {
-    est_->addTracks(cam_->observe(truth));
+    FrameTracks f = cam_->observe(truth);
+    if (tracks_fault) tracks_fault(&f);
+    est_->addTracks(f);
     frames.push_back(truth);
   }
+  /// Optional: alters each frame before the estimator sees it (fault tests).
+  std::function<void(FrameTracks*)> tracks_fault;
   std::vector<ImuSample> imu;
   std::vector<sim::TrueState> frames;
 

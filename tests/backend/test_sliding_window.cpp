@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <map>
 #include <memory>
 #include <random>
 #include <vector>
@@ -299,6 +300,97 @@ TEST(SlidingWindow, ImuSpikesOnOnePercentOfSamplesAreGated) {
   EXPECT_LT(gated.max_rot_err_deg, 2.0 * clean.max_rot_err_deg);
   // The fault is real: without the gate the same spikes cost far more.
   EXPECT_GT(ungated.max_pos_err_m, 3.0 * clean.max_pos_err_m);
+}
+
+// Issue 18: through a camera outage the IMU carries the window (degraded) for
+// health.max_imu_only_s at most; a longer one loses it, and it restarts from its last state.
+struct OutageRun {
+  std::map<StateEstimate::Status, int> status_frames;
+  double max_err_before_m = 0, max_err_during_m = 0, max_err_after_m = 0, err_at_restart_m = -1;
+  double final_err_m = 0;
+  int reinitialisations = 0;
+  bool all_finite = true;
+  std::string reason_seen;
+};
+
+OutageRun runOutage(double from_s, double to_s, double total_s) {
+  const SimSetup setup = makeSimSetup();
+  const auto poses = makeTrajectory(1.0, total_s, 0.5);
+  const sim::TrajectorySpline spline(poses, 0.05);
+  sim::ReplaySimulator replay(spline, setup.sensors, 5);
+  sim::FeatureCameraOptions fo;
+  fo.pixel_noise_px = setup.sensors.camera.pixel_noise_px;
+  sim::FeatureCamera camera(setup.scene, setup.rig, fo, 105);
+  SlidingWindowEstimator est(shippedOptions(), setup.rig);
+  Feeder feeder(&est, &camera);
+  feeder.tracks_fault = [&](FrameTracks* f) {
+    if (f->t_ns >= fromSeconds(from_s) && f->t_ns < fromSeconds(to_s)) f->features.clear();
+  };
+  OutageRun r;
+  std::optional<SE3> T_est0, T_true0;
+  size_t frames_seen = 0;
+  while (!replay.done()) {
+    replay.step(&feeder);
+    if (feeder.frames.size() == frames_seen) continue;
+    frames_seen = feeder.frames.size();
+    const StateEstimate e = est.estimate();
+    if (e.status == StateEstimate::Status::kNotInitialised) continue;
+    const sim::TrueState& truth = feeder.frames.back();
+    ++r.status_frames[e.status];
+    if (e.status != StateEstimate::Status::kTracking && r.reason_seen.empty()) {
+      r.reason_seen = e.status_reason;
+    }
+    r.all_finite = r.all_finite && allFinite(e);
+    if (!T_est0) {
+      T_est0 = e.T_W_B;
+      T_true0 = truth.T_W_B;
+    }
+    // Relative to the first poses, as runSim; the estimate is propagated to the newest IMU
+    // sample, up to 5 ms after the frame: the truth at the frame is close enough at 0.5 m/s.
+    const Vec3 err = T_est0->quaternion() * ((T_est0->inverse() * e.T_W_B).translation() -
+                                             (T_true0->inverse() * truth.T_W_B).translation());
+    const double t = toSeconds(truth.t_ns);
+    double& slot = t < from_s ? r.max_err_before_m
+                   : t < to_s ? r.max_err_during_m
+                              : r.max_err_after_m;
+    slot = std::max(slot, err.norm());
+    if (r.err_at_restart_m < 0 && e.status == StateEstimate::Status::kReinitialising) {
+      r.err_at_restart_m = err.norm();
+    }
+    r.final_err_m = err.norm();
+  }
+  r.reinitialisations = est.stats().reinitialisations;
+  return r;
+}
+
+TEST(SlidingWindow, ACameraOutageIsBridgedByTheImuThenALongOneRestartsTheWindow) {
+  // 2 s (the issue's blackout): degraded, bounded, back to tracking.
+  OutageRun s = runOutage(4.0, 6.0, 12.0);
+  std::printf(
+      "[sliding window] 2 s outage: max error before %.4f m, during %.4f m, after %.4f m, "
+      "final %.4f m; %d frames degraded; \"%s\"\n",
+      s.max_err_before_m, s.max_err_during_m, s.max_err_after_m, s.final_err_m,
+      s.status_frames[StateEstimate::Status::kDegraded], s.reason_seen.c_str());
+  EXPECT_TRUE(s.all_finite);
+  EXPECT_EQ(s.reinitialisations, 0);
+  EXPECT_GE(s.status_frames[StateEstimate::Status::kDegraded], 24);  // 26 frames at 13 Hz
+  EXPECT_NE(s.reason_seen.find("camera outage"), std::string::npos) << s.reason_seen;
+  EXPECT_LT(s.max_err_during_m, 0.2);
+  EXPECT_LT(s.final_err_m, 0.05);
+  // 8 s: beyond health.max_imu_only_s (5 s): lost, restarted from the last state, tracking again.
+  OutageRun l = runOutage(4.0, 12.0, 18.0);
+  std::printf(
+      "[sliding window] 8 s outage: max error before %.4f m, during %.4f m (%.4f m at the "
+      "restart), after %.4f m, final %.4f m; %d frames reinitialising, %d restarts\n",
+      l.max_err_before_m, l.max_err_during_m, l.err_at_restart_m, l.max_err_after_m, l.final_err_m,
+      l.status_frames[StateEstimate::Status::kReinitialising], l.reinitialisations);
+  EXPECT_TRUE(l.all_finite);
+  EXPECT_EQ(l.reinitialisations, 1);
+  EXPECT_GT(l.status_frames[StateEstimate::Status::kReinitialising], 30);  // ~3 s of 13 Hz
+  // After the restart the window tracks again: the error does not keep growing as the IMU
+  // alone's does (it keeps what it had, the gauge moved with the drift).
+  EXPECT_GT(l.status_frames[StateEstimate::Status::kTracking], 100);
+  EXPECT_LT(l.final_err_m, l.max_err_during_m + 0.1);
 }
 
 TEST(SlidingWindow, DriftsLittleAtASimulatedStandstill) {
