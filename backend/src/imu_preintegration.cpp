@@ -1,5 +1,7 @@
 #include "quadvio/backend/imu_preintegration.hpp"
 
+#include <optional>
+
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -64,15 +66,30 @@ ImuPreintegration ImuPreintegration::between(const std::vector<ImuSample>& sampl
   // First sample at or after t_start (binary search: the buffer may be long).
   auto it = std::lower_bound(samples.begin(), samples.end(), t_start_ns,
                              [](const ImuSample& s, Timestamp t) { return s.t_ns < t; });
-  if (it->t_ns == t_start_ns) {
-    pre.integrate(*it);
-  } else {
-    pre.integrate(interpolateImu(*(it - 1), *it, t_start_ns));
-  }
+  // Across a gap in the samples (a lost stretch of IMU data: longer than kMaxImuStepNs) the
+  // step is cut into equal parts on the line between the two samples around it, as the
+  // integration interpolates anyway: one step alone over a span has a singular covariance
+  // (its dp and dv come from the same noise), and a span inside a gap would be one step.
+  const auto feed = [&pre](const ImuSample& s, const std::optional<ImuSample>& prev) {
+    if (prev && s.t_ns - prev->t_ns > kMaxImuStepNs) {
+      const Timestamp span = s.t_ns - prev->t_ns;
+      const Timestamp parts = (span + kMaxImuStepNs - 1) / kMaxImuStepNs;
+      for (Timestamp k = 1; k < parts; ++k) {
+        pre.integrate(interpolateImu(*prev, s, prev->t_ns + span * k / parts));
+      }
+    }
+    pre.integrate(s);
+  };
+  std::optional<ImuSample> prev;
+  prev = it->t_ns == t_start_ns ? *it : interpolateImu(*(it - 1), *it, t_start_ns);
+  pre.integrate(*prev);
   for (; it != samples.end() && it->t_ns < t_end_ns; ++it) {
-    if (it->t_ns > t_start_ns) pre.integrate(*it);
+    if (it->t_ns > t_start_ns) {
+      feed(*it, prev);
+      prev = *it;
+    }
   }
-  pre.integrate(it->t_ns == t_end_ns ? *it : interpolateImu(*(it - 1), *it, t_end_ns));
+  feed(it->t_ns == t_end_ns ? *it : interpolateImu(*(it - 1), *it, t_end_ns), prev);
   return pre;
 }
 

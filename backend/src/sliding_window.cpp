@@ -21,7 +21,7 @@ SlidingWindowEstimator::Impl::State* SlidingWindowEstimator::Impl::stateByUid(
 
 ImuPreintegration SlidingWindowEstimator::Impl::preintegrate(Timestamp t0, Timestamp t1,
                                                              const ImuBias& b) const {
-  return ImuPreintegration::between(imu, t0, t1, o.imu_noise, b, pre_options);
+  return ImuPreintegration::between(imu, t0, t1, noiseFor(t0, t1), b, pre_options);
 }
 
 void SlidingWindowEstimator::Impl::attachRange(State& s, const RangeSample& r) {

@@ -36,6 +36,10 @@ bool SlidingWindowEstimator::Impl::addGatedImu(const ImuSample& sample) {
   stats.imu_saturated = imu_gate.counts().saturated;
   if (!d || d->verdict == ImuGate::Verdict::kSpike) return false;
   imu.push_back(d->sample);
+  if (d->verdict == ImuGate::Verdict::kSaturated) saturated_ns.push_back(d->sample.t_ns);
+  while (!saturated_ns.empty() && saturated_ns.front() < imu.front().t_ns) {
+    saturated_ns.pop_front();
+  }
   return true;
 }
 
@@ -57,6 +61,37 @@ std::vector<ImuSample> SlidingWindowEstimator::Impl::imuWithPending() const {
   std::vector<ImuSample> out(it, imu.end());
   out.insert(out.end(), sound.begin(), sound.end());
   return out;
+}
+
+ImuNoiseParams SlidingWindowEstimator::Impl::noiseFor(Timestamp t0, Timestamp t1) const {
+  ImuNoiseParams n = o.imu_noise;
+  const auto sat = std::lower_bound(saturated_ns.begin(), saturated_ns.end(), t0);
+  if (sat == saturated_ns.end() || *sat > t1) return n;
+  Vec3 g_sq = Vec3::Zero(), a_sq = Vec3::Zero();
+  int k = 0;
+  auto it = std::lower_bound(imu.begin(), imu.end(), t0,
+                             [](const ImuSample& s, Timestamp t) { return s.t_ns < t; });
+  if (it != imu.begin()) --it;
+  const ImuSample* prev = nullptr;
+  Timestamp first = 0, last = 0;
+  for (; it != imu.end() && (prev == nullptr || prev->t_ns < t1); ++it) {
+    if (prev != nullptr) {
+      g_sq += (it->gyro_rad_s - prev->gyro_rad_s).cwiseAbs2();
+      a_sq += (it->accel_m_s2 - prev->accel_m_s2).cwiseAbs2();
+      ++k;
+    } else {
+      first = it->t_ns;
+    }
+    last = it->t_ns;
+    prev = &*it;
+  }
+  if (k < 1) return n;
+  const double period_s = toSeconds(last - first) / k;
+  n.gyro_noise_density =
+      std::max(n.gyro_noise_density, std::sqrt(g_sq.maxCoeff() / (2.0 * k) * period_s));
+  n.accel_noise_density =
+      std::max(n.accel_noise_density, std::sqrt(a_sq.maxCoeff() / (2.0 * k) * period_s));
+  return n;
 }
 
 bool SlidingWindowEstimator::Impl::visionOutageTooLong(const FrameTracks& f) {

@@ -261,6 +261,7 @@ struct SlidingWindowEstimator::Impl {
   ImuGate imu_gate;
   Timestamp last_visual_ns = 0;              // newest frame with >= health_min_tracks features
   std::optional<Timestamp> last_imu_gap_ns;  // newest IMU gap (> 5 periods) seen
+  std::deque<Timestamp> saturated_ns;        // flagged samples still in the buffer, in order
   std::optional<Timestamp> lost_at_ns;       // newest time the window was lost
   bool restarting = false;                   // lost, waiting for the restart (kReinitialising)
   std::string lost_reason;
@@ -276,6 +277,10 @@ struct SlidingWindowEstimator::Impl {
   bool waitForVision(const FrameTracks& f) const;
   /// While restarting: the last state propagated by the IMU to the newest sample.
   StateEstimate restartEstimate() const;
+  /// The IMU densities for a span: the configured ones, raised to what the span's samples show
+  /// (first differences, as raiseNoiseToVibration) when it holds saturated samples: a clipped,
+  /// vibrating IMU is not the quiet one of the datasheet, and vision must carry the span.
+  ImuNoiseParams noiseFor(Timestamp t0, Timestamp t1) const;
   /// Status and reason of an estimate at e->t_ns.
   void setHealth(StateEstimate* e) const;
 

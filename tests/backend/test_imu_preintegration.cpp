@@ -281,5 +281,33 @@ TEST(ImuPreintegration, WhitenedResidualsHaveUnitCovarianceEuler) {
   EXPECT_GT(checkWhitenedCovariance(ImuIntegrationMethod::kEuler, /*truth_from_motion=*/true), 2.0);
 }
 
+// Issue 18: a span inside an IMU gap (both ends interpolated from the two samples around it) was
+// one midpoint step, whose covariance is singular (dp and dv from the same noise): the window
+// threw "covariance is not positive definite" at the first frame in a 0.5 s gap.
+TEST(ImuPreintegration, ASpanInsideAnImuGapHasAUsableCovariance) {
+  ImuNoiseParams noise;
+  noise.gyro_noise_density = 1.7e-4;
+  noise.gyro_random_walk = 2e-5;
+  noise.accel_noise_density = 2e-3;
+  noise.accel_random_walk = 3e-3;
+  std::vector<ImuSample> s;
+  for (int ms : {0, 5, 10, 510, 515}) {
+    ImuSample x;
+    x.t_ns = fromMilliseconds(ms);
+    x.gyro_rad_s = Vec3(0.0, 0.0, 0.2);
+    x.accel_m_s2 = Vec3(0.5, 0.0, 9.81);
+    s.push_back(x);
+  }
+  const auto pre =
+      ImuPreintegration::between(s, fromMilliseconds(100), fromMilliseconds(177), noise, ImuBias{});
+  EXPECT_NEAR(pre.deltaTime_s(), 0.077, 1e-12);
+  Mat9 L;
+  ASSERT_NO_THROW(L = pre.sqrtInformation());
+  EXPECT_TRUE(L.allFinite());
+  // Constant readings: the rotation is the rate times the span whatever the steps.
+  EXPECT_NEAR(angularDistance(pre.deltaR(), Quat(Eigen::AngleAxisd(0.2 * 0.077, Vec3::UnitZ()))),
+              0.0, 1e-12);
+}
+
 }  // namespace
 }  // namespace quadvio::backend

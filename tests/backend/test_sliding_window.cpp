@@ -302,6 +302,37 @@ TEST(SlidingWindow, ImuSpikesOnOnePercentOfSamplesAreGated) {
   EXPECT_GT(ungated.max_pos_err_m, 3.0 * clean.max_pos_err_m);
 }
 
+// Issue 18: a 2 s vibration burst beyond the accelerometer's range (60 m/s^2 at 73 Hz clipped at
+// 49 m/s^2, config/faults/imu_saturation.yaml): the flagged span's IMU noise is raised to what
+// its samples show, so vision carries it.
+TEST(SlidingWindow, SaturatedImuSpansAreTrustedOnlyAsFarAsTheirSamplesShow) {
+  const SimSetup setup = makeSimSetup();
+  const auto poses = makeTrajectory(1.0, 9.0, 1.0);
+  const auto burst = [](ImuSample* s) {
+    const double t = toSeconds(s->t_ns);
+    if (t < 4.0 || t >= 6.0) return;
+    for (int a = 0; a < 3; ++a) {
+      s->accel_m_s2[a] = std::clamp(
+          s->accel_m_s2[a] + 60.0 * std::sin(2.0 * M_PI * 73.0 * t + 2.0 * M_PI * a / 3.0), -49.0,
+          49.0);
+    }
+  };
+  const SlidingWindowOptions o = shippedOptions();
+  const RunResult clean = runSim(setup, poses, o, 11);
+  const RunResult flagged = runSim(setup, poses, o, 11, 150, burst);
+  SlidingWindowOptions blind = o;  // no range known: nothing flagged
+  blind.imu_gate.accel_range_m_s2 = 0.0;
+  blind.imu_gate.gyro_range_rad_s = 0.0;
+  const RunResult unflagged = runSim(setup, poses, blind, 11, 150, burst);
+  print("clean", clean);
+  print("saturation burst, flagged", flagged);
+  print("saturation burst, not flagged", unflagged);
+  ASSERT_TRUE(flagged.initialised);
+  EXPECT_LT(flagged.max_pos_err_m, 0.1);
+  EXPECT_LT(flagged.final_pos_err_m, 0.05);
+  EXPECT_GT(unflagged.max_pos_err_m, 2.0 * flagged.max_pos_err_m);
+}
+
 // Issue 18: through a camera outage the IMU carries the window (degraded) for
 // health.max_imu_only_s at most; a longer one loses it, and it restarts from its last state.
 struct OutageRun {

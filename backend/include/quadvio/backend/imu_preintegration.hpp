@@ -46,6 +46,9 @@ struct NavState {
   Vec3 v_W = Vec3::Zero();
 };
 
+/// Longest step between(): samples farther apart (an IMU gap) are bridged by interpolated ones.
+constexpr Duration kMaxImuStepNs = 25'000'000;
+
 class ImuPreintegration {
  public:
   /// Throws quadvio::Error unless every noise density is positive and finite.
@@ -53,7 +56,8 @@ class ImuPreintegration {
                     const PreintegrationOptions& options = {});
 
   /// Preintegrates `samples` (time-ordered) over [t_start_ns, t_end_ns], interpolating linearly at
-  /// both ends. Throws quadvio::Error if the samples do not cover the interval or it is empty.
+  /// both ends, and across a gap between samples longer than kMaxImuStepNs in steps of at most
+  /// that. Throws quadvio::Error if the samples do not cover the interval or it is empty.
   static ImuPreintegration between(const std::vector<ImuSample>& samples, Timestamp t_start_ns,
                                    Timestamp t_end_ns, const ImuNoiseParams& noise,
                                    const ImuBias& linearisation_bias,
