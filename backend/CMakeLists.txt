@@ -21,6 +21,8 @@ quadvio_module(backend
     src/window/standstill_detector.cpp
     src/window/initialiser.cpp
     src/sliding_window_options.cpp
+    src/sliding_window_health.cpp
+    src/imu_gate.cpp
     src/visual_inertial_alignment.cpp
     # The book's three filters (§7.2, issue 8).
     src/filters/book_filter_inputs.cpp

@@ -21,7 +21,7 @@ SlidingWindowEstimator::Impl::State* SlidingWindowEstimator::Impl::stateByUid(
 
 ImuPreintegration SlidingWindowEstimator::Impl::preintegrate(Timestamp t0, Timestamp t1,
                                                              const ImuBias& b) const {
-  return imu.preintegrate(t0, t1, b);
+  return ImuPreintegration::between(imu.samples(), t0, t1, noiseFor(t0, t1), b, pre_options);
 }
 
 StateEstimate SlidingWindowEstimator::Impl::stateEstimate(const State& s) const {
@@ -33,7 +33,7 @@ StateEstimate SlidingWindowEstimator::Impl::stateEstimate(const State& s) const 
   e.bias_gyro_rad_s = b.gyro_rad_s;
   e.bias_accel_m_s2 = b.accel_m_s2;
   e.covariance = covariance;
-  e.status = StateEstimate::Status::kTracking;
+  setHealth(&e);
   e.omega_B_rad_s = imu.rateAt(s.t_ns, b);
   return e;
 }
@@ -74,6 +74,7 @@ SlidingWindowEstimator::Impl::Impl(const SlidingWindowOptions& options,
       imu(options.imu.noise, pre_options),
       standstill(options.standstill, options.imu.gravity_m_s2),
       initialiser(options, rig_) {
+  imu_gate = ImuGate(o.imu_gate);
   const SE3 T_B_C[2] = {rig.T_B_C0, rig.T_B_C1()};
   for (int c = 0; c < 2; ++c) {
     R_C_B[c] = T_B_C[c].rotationMatrix().transpose();
@@ -90,8 +91,9 @@ SlidingWindowEstimator::SlidingWindowEstimator(const SlidingWindowOptions& optio
 SlidingWindowEstimator::~SlidingWindowEstimator() = default;
 
 void SlidingWindowEstimator::addImu(const ImuSample& sample) {
-  if (!impl_->imu.add(sample)) return;  // not finite, or out of order: dropped
-  impl_->processPending();
+  auto& im = *impl_;
+  if (!sample.gyro_rad_s.allFinite() || !sample.accel_m_s2.allFinite()) return;
+  if (im.addGatedImu(sample)) im.processPending();  // spikes and out-of-order ones dropped
 }
 
 void SlidingWindowEstimator::addRange(const RangeSample& sample) {
@@ -137,9 +139,26 @@ StateEstimate SlidingWindowEstimator::propagatedEstimate(Timestamp t_ns) const {
 }
 
 StateEstimate SlidingWindowEstimator::estimate() const {
-  if (!impl_->initialised || impl_->states.empty()) return frameEstimate();
-  const Timestamp t = impl_->imu.newestNs();
-  if (t <= impl_->states.back()->t_ns) return frameEstimate();
+  const auto& im = *impl_;
+  if (!im.initialised && im.restarting) return im.restartEstimate();
+  if (!im.initialised || im.states.empty()) return frameEstimate();
+  // Through the gate's held-back sample too when it looks sound (no output latency).
+  const std::vector<ImuSample> with_pending = im.imuWithPending();
+  if (!with_pending.empty()) {
+    const State& s = *im.states.back();
+    StateEstimate e = im.stateEstimate(s);
+    const ImuBias b = im.biasOf(s);
+    const auto pre = ImuPreintegration::between(with_pending, s.t_ns, with_pending.back().t_ns,
+                                                im.imu.noise(), b, im.pre_options);
+    const NavState x = pre.predict(e.T_W_B, e.v_W_m_s, b);
+    e.t_ns = with_pending.back().t_ns;
+    e.T_W_B = x.T_W_B;
+    e.v_W_m_s = x.v_W;
+    e.omega_B_rad_s = with_pending.back().gyro_rad_s - b.gyro_rad_s;
+    return e;
+  }
+  const Timestamp t = im.imu.newestNs();
+  if (t <= im.states.back()->t_ns) return frameEstimate();
   return propagatedEstimate(t);
 }
 

@@ -35,8 +35,8 @@ const char* lossName(RobustLoss l) {
 }  // namespace
 
 SlidingWindowOptions SlidingWindowOptions::fromConfig(const ConfigNode& node) {
-  node.requireOnlyKeys(
-      {"window", "imu", "vision", "ultrasonic", "standstill", "initialisation", "solver"});
+  node.requireOnlyKeys({"window", "imu", "imu_gate", "health", "vision", "ultrasonic", "standstill",
+                        "initialisation", "solver"});
   SlidingWindowOptions o;
   {
     const auto n = node.child("window");
@@ -64,6 +64,14 @@ SlidingWindowOptions SlidingWindowOptions::fromConfig(const ConfigNode& node) {
     o.imu.integration = n.getChoice("integration", {"midpoint", "euler"}) == "euler"
                             ? ImuIntegrationMethod::kEuler
                             : ImuIntegrationMethod::kMidpoint;
+  }
+  o.imu_gate = ImuGateOptions::fromConfig(node.child("imu_gate"));
+  {
+    const auto n = node.child("health");
+    n.requireOnlyKeys({"min_tracks", "max_imu_only_s", "recent_fault_s"});
+    o.health.min_tracks = static_cast<int>(n.getInt("min_tracks", 0, 100000));
+    o.health.max_imu_only_s = n.getDouble("max_imu_only_s", 0.01, 1e4);
+    o.health.recent_fault_s = n.getDouble("recent_fault_s", 0.0, 1e4);
   }
   {
     const auto n = node.child("vision");
@@ -195,6 +203,10 @@ std::string SlidingWindowOptions::describe() const {
      << " m/s^2/sqrt(Hz), rw " << imu.noise.accel_random_walk << "; g " << imu.gravity_m_s2
      << " m/s^2; " << (imu.integration == ImuIntegrationMethod::kEuler ? "euler" : "midpoint")
      << "\n"
+     << "  " << imu_gate.describe() << "\n"
+     << "  health: camera outage below " << health.min_tracks
+     << " features, IMU only for <= " << health.max_imu_only_s
+     << " s then lost and restarted; faults within " << health.recent_fault_s << " s: degraded\n"
      << "  vision: sigma " << vision.pixel_sigma_px << " px, " << lossName(vision.loss) << " at "
      << vision.loss_scale_sigma << " sigma, depth [" << vision.min_depth_m << ", "
      << vision.max_depth_m << "] m, outliers above " << vision.max_reprojection_error_px << " px\n"

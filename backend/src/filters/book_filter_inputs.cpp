@@ -20,7 +20,7 @@ Vec3 vec3(const ConfigNode& node, const std::string& key) {
 
 BookFilterInputOptions BookFilterInputOptions::fromConfig(const ConfigNode& node) {
   node.requireOnlyKeys({"gravity_m_s2", "attitude_max_age_s", "vo_use_degraded",
-                        "vo_degraded_after_s", "vo_lost_after_s", "ultrasonic"});
+                        "vo_degraded_after_s", "vo_lost_after_s", "imu_gate", "ultrasonic"});
   BookFilterInputOptions o;
   o.gravity_m_s2 = node.getDouble("gravity_m_s2", 9.0, 10.5);
   o.attitude_max_age_s = node.getDouble("attitude_max_age_s", 1e-3, 1.0);
@@ -30,6 +30,7 @@ BookFilterInputOptions BookFilterInputOptions::fromConfig(const ConfigNode& node
   if (o.vo_lost_after_s <= o.vo_degraded_after_s) {
     throw ConfigError(node.where("vo_lost_after_s") + ": must exceed vo_degraded_after_s");
   }
+  o.imu_gate = ImuGateOptions::fromConfig(node.child("imu_gate"));
   const ConfigNode us = node.child("ultrasonic");
   us.requireOnlyKeys({"enabled", "t_B_U_m", "floor_z_W_m", "min_range_m", "max_range_m",
                       "max_tilt_deg", "max_innovation_m", "relock_after_samples",
@@ -70,7 +71,8 @@ std::string BookFilterInputOptions::describe() const {
   return os.str();
 }
 
-BookFilterBase::BookFilterBase(const BookFilterInputOptions& inputs) : inputs_(inputs) {}
+BookFilterBase::BookFilterBase(const BookFilterInputOptions& inputs)
+    : inputs_(inputs), gate_(inputs.imu_gate) {}
 
 Vec3 BookFilterBase::worldAcceleration(const Quat& q_W_B, const Vec3& f_B_m_s2,
                                        double gravity_m_s2) {
@@ -86,13 +88,15 @@ std::optional<double> BookFilterBase::heightFromRange(const Quat& q_W_B, double 
   return us.floor_z_W_m + range_m * cos_tilt - (R * us.t_B_U_m).z();
 }
 
-void BookFilterBase::checkTime(Timestamp t_ns, const char* what) {
+bool BookFilterBase::checkTime(Timestamp t_ns, const char* /*what*/) {
+  // A late sample (IMU jitter, a swapped pair: issue 18) is dropped and counted: the filters
+  // run forward in time only.
   if (last_t_ns_ && t_ns < *last_t_ns_) {
-    throw Error(std::string(name()) + ": " + what + " at t_ns " + std::to_string(t_ns) +
-                " is earlier than the previous measurement at t_ns " + std::to_string(*last_t_ns_) +
-                " (measurements must come in time order)");
+    ++diag_.out_of_order_dropped;
+    return false;
   }
   last_t_ns_ = t_ns;
+  return true;
 }
 
 std::optional<Quat> BookFilterBase::attitudeAt(Timestamp t_ns) const {
@@ -104,7 +108,7 @@ std::optional<Quat> BookFilterBase::attitudeAt(Timestamp t_ns) const {
 }
 
 void BookFilterBase::addAttitude(const AttitudeSample& sample) {
-  checkTime(sample.t_ns, "attitude sample");
+  if (!checkTime(sample.t_ns, "attitude sample")) return;
   if (!sample.q_W_B.coeffs().allFinite() || !sample.omega_B_rad_s.allFinite() ||
       sample.q_W_B.norm() < 0.5) {
     ++diag_.non_finite_dropped;
@@ -115,9 +119,15 @@ void BookFilterBase::addAttitude(const AttitudeSample& sample) {
 }
 
 void BookFilterBase::addImu(const ImuSample& sample) {
-  checkTime(sample.t_ns, "IMU sample");
+  if (!checkTime(sample.t_ns, "IMU sample")) return;
   if (!sample.accel_m_s2.allFinite() || !sample.gyro_rad_s.allFinite()) {
     ++diag_.non_finite_dropped;
+    return;
+  }
+  // The IMU gate (issue 18), causal: the hooks run in time order with the other sensors, so
+  // nothing is held back; spikes and impossible readings are dropped.
+  if (gate_.check(sample) == ImuGate::Verdict::kSpike) {
+    ++diag_.imu_spikes_dropped;
     return;
   }
   const std::optional<Quat> q = attitudeAt(sample.t_ns);
@@ -130,7 +140,7 @@ void BookFilterBase::addImu(const ImuSample& sample) {
 }
 
 void BookFilterBase::addRange(const RangeSample& sample) {
-  checkTime(sample.t_ns, "range sample");
+  if (!checkTime(sample.t_ns, "range sample")) return;
   const UltrasonicOptions& us = inputs_.ultrasonic;
   if (!us.enabled) return;
   if (!sample.valid) {
@@ -175,7 +185,7 @@ void BookFilterBase::addTracks(const FrameTracks& /*tracks*/) {
 }
 
 void BookFilterBase::addVo(const VoMeasurement& vo) {
-  checkTime(vo.t_ns, "VO measurement");
+  if (!checkTime(vo.t_ns, "VO measurement")) return;
   const bool usable = vo.status == VoMeasurement::Status::kOk ||
                       (vo.status == VoMeasurement::Status::kDegraded && inputs_.vo_use_degraded);
   if (!usable) {

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "quadvio/backend/estimator.hpp"
+#include "quadvio/backend/imu_gate.hpp"
 #include "quadvio/core/measurements.hpp"
 #include "quadvio/core/state.hpp"
 
@@ -45,6 +46,14 @@ struct BookFilterInputOptions {
   bool vo_use_degraded = true;       ///< use VO measurements with status degraded
   double vo_degraded_after_s = 0.5;  ///< no usable VO for this long: status degraded
   double vo_lost_after_s = 2.0;      ///< no usable VO for this long: status lost
+  /// The IMU gate before the accelerometer is used (imu_gate.hpp; config/sensors/book.yaml's
+  /// ranges).
+  ImuGateOptions imu_gate = [] {
+    ImuGateOptions g;
+    g.gyro_range_rad_s = 5.23599;
+    g.accel_range_m_s2 = 49.0;
+    return g;
+  }();
   UltrasonicOptions ultrasonic;
 
   /// Reads an `inputs:` mapping; every key is required (docs/config.md).
@@ -62,7 +71,9 @@ struct BookFilterDiagnostics {
   std::int64_t range_rejected = 0;  ///< invalid, out of limits, too tilted or gated
   std::int64_t range_relocked = 0;  ///< gated, but used: part of a consistent run (relock)
   std::int64_t non_finite_dropped = 0;
-  std::int64_t reinitialisations = 0;  ///< Luenberger/complementary: restarts after VO loss
+  std::int64_t reinitialisations = 0;     ///< Luenberger/complementary: restarts after VO loss
+  std::int64_t imu_spikes_dropped = 0;    ///< by the IMU gate
+  std::int64_t out_of_order_dropped = 0;  ///< earlier than the previous measurement (any stream)
 };
 
 /// Base of the three filters: implements the Estimator calls, converts the measurements and hands
@@ -71,8 +82,9 @@ class BookFilterBase : public Estimator {
  public:
   explicit BookFilterBase(const BookFilterInputOptions& inputs);
 
-  /// All add* calls (but addTracks, ignored) must come in non-decreasing time over every stream;
-  /// an earlier timestamp throws quadvio::Error. Non-finite samples are dropped and counted.
+  /// All add* calls (but addTracks, ignored) are taken in non-decreasing time over every stream;
+  /// a measurement earlier than the previous one is dropped and counted (out_of_order_dropped),
+  /// as are non-finite samples.
   void addImu(const ImuSample& sample) final;
   void addRange(const RangeSample& sample) final;
   void addAttitude(const AttitudeSample& sample) final;
@@ -114,10 +126,12 @@ class BookFilterBase : public Estimator {
   BookFilterDiagnostics diag_;
 
  private:
-  void checkTime(Timestamp t_ns, const char* what);
+  /// False (and counted) for a time earlier than the previous measurement's.
+  bool checkTime(Timestamp t_ns, const char* what);
   std::optional<Quat> attitudeAt(Timestamp t_ns) const;
 
   BookFilterInputOptions inputs_;
+  ImuGate gate_;
   std::optional<Timestamp> last_t_ns_;
   std::optional<AttitudeSample> attitude_;
   std::optional<Timestamp> last_vo_ns_;  // last usable VO
