@@ -42,6 +42,8 @@ class Initialiser {
                                      ImuBuffer& imu, const std::deque<RangeSample>& ranges);
   const std::string& failure() const { return failure_; }
   void clearFailure() { failure_.clear(); }
+  /// Why the window is not started (e.g. lost and restarting), until the next attempt says.
+  void setFailure(std::string why) { failure_ = std::move(why); }
 
   /// Prior sigmas of the first keyframe, W-axis rotations (position, roll/pitch, yaw, velocity,
   /// gyro bias, accelerometer bias).
