@@ -341,7 +341,7 @@ void SlidingWindowEstimator::addRange(const RangeSample& sample) {
 }
 
 void SlidingWindowEstimator::addTracks(const FrameTracks& tracks) {
-  impl_->pending_frames.push_back(tracks);
+  impl_->pending_frames.push_back(impl_->screenRepeatedFrame(tracks));
   impl_->processPending();
 }
 

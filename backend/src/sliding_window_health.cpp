@@ -2,6 +2,7 @@
 // (issue 18; docs/backend.md, "IMU gate" and "Health").
 #include <algorithm>
 #include <cmath>
+#include <map>
 
 #include "sliding_window_impl.hpp"
 
@@ -94,6 +95,28 @@ ImuNoiseParams SlidingWindowEstimator::Impl::noiseFor(Timestamp t0, Timestamp t1
   return n;
 }
 
+FrameTracks SlidingWindowEstimator::Impl::screenRepeatedFrame(const FrameTracks& f) {
+  bool repeated = false;
+  // Once initialised only: the start's rest tests see the same view frame after frame.
+  if (initialised && previous_input && f.t_ns > previous_input->t_ns && o.health_min_tracks > 0) {
+    std::map<std::uint64_t, Eigen::Vector2d> before;
+    for (const FeatureTrack& t : previous_input->features) before[t.id] = t.left_px;
+    int shared = 0;
+    bool identical = true;
+    for (const FeatureTrack& t : f.features) {
+      const auto it = before.find(t.id);
+      if (it == before.end()) continue;
+      ++shared;
+      identical = identical && it->second == t.left_px;
+    }
+    repeated = identical && shared >= o.health_min_tracks;
+  }
+  previous_input = f;
+  if (!repeated) return f;
+  last_frozen_ns = f.t_ns;
+  return FrameTracks{f.t_ns, {}};
+}
+
 bool SlidingWindowEstimator::Impl::visionOutageTooLong(const FrameTracks& f) {
   if (usableFeatures(f) >= o.health_min_tracks) {
     last_visual_ns = f.t_ns;
@@ -157,6 +180,10 @@ void SlidingWindowEstimator::Impl::setHealth(StateEstimate* e) const {
   if (!states.empty() && states.back()->t_ns > last_visual_ns) {
     why.push_back("camera outage: IMU only for " +
                   fmt(toSeconds(states.back()->t_ns - last_visual_ns)) + " s");
+  }
+  if (recent(last_frozen_ns)) {
+    why.push_back("camera frozen: frame at " + formatSeconds(*last_frozen_ns) +
+                  " s repeats the one before (not used)");
   }
   if (recent(imu_gate.lastSpikeNs())) {
     why.push_back("IMU spike dropped at " + formatSeconds(*imu_gate.lastSpikeNs()) + " s (" +

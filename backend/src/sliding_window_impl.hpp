@@ -259,16 +259,22 @@ struct SlidingWindowEstimator::Impl {
 
   // --- IMU gate, outages and health (sliding_window_health.cpp) ------------------------------
   ImuGate imu_gate;
-  Timestamp last_visual_ns = 0;              // newest frame with >= health_min_tracks features
-  std::optional<Timestamp> last_imu_gap_ns;  // newest IMU gap (> 5 periods) seen
-  std::deque<Timestamp> saturated_ns;        // flagged samples still in the buffer, in order
-  std::optional<Timestamp> lost_at_ns;       // newest time the window was lost
-  bool restarting = false;                   // lost, waiting for the restart (kReinitialising)
+  Timestamp last_visual_ns = 0;               // newest frame with >= health_min_tracks features
+  std::optional<Timestamp> last_imu_gap_ns;   // newest IMU gap (> 5 periods) seen
+  std::deque<Timestamp> saturated_ns;         // flagged samples still in the buffer, in order
+  std::optional<FrameTracks> previous_input;  // the frame addTracks() got before
+  std::optional<Timestamp> last_frozen_ns;    // newest frame that repeated the one before
+  std::optional<Timestamp> lost_at_ns;        // newest time the window was lost
+  bool restarting = false;                    // lost, waiting for the restart (kReinitialising)
   std::string lost_reason;
   /// A sample through the gate into the buffer (the gate holds one back); false if none went in.
   bool addGatedImu(const ImuSample& sample);
   /// The pending (held-back) sample, if it would pass the gate, after the buffer: for outputs.
   std::vector<ImuSample> imuWithPending() const;
+  /// A frame whose features all sit on exactly the pixels of the frame before (at least
+  /// health.min_tracks shared): a repeated frame (a frozen camera or driver), no measurement;
+  /// real pixels carry noise. Returns the frame to use (without features when frozen).
+  FrameTracks screenRepeatedFrame(const FrameTracks& f);
   /// Books a frame's vision; true when the IMU alone has carried the window too long (lost).
   bool visionOutageTooLong(const FrameTracks& f);
   /// Lost: the window is emptied and restarts from its newest state (initialiseWith's path).

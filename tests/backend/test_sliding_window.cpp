@@ -341,10 +341,12 @@ struct OutageRun {
   double final_err_m = 0;
   int reinitialisations = 0;
   bool all_finite = true;
-  std::string reason_seen;
+  std::string reason_seen;     // the first
+  bool frozen_reason = false;  // some reason named the frozen camera
 };
 
-OutageRun runOutage(double from_s, double to_s, double total_s) {
+// Frames in [from_s, to_s) lose their features, or (frozen) repeat the last frame before.
+OutageRun runOutage(double from_s, double to_s, double total_s, bool frozen = false) {
   const SimSetup setup = makeSimSetup();
   const auto poses = makeTrajectory(1.0, total_s, 0.5);
   const sim::TrajectorySpline spline(poses, 0.05);
@@ -354,8 +356,15 @@ OutageRun runOutage(double from_s, double to_s, double total_s) {
   sim::FeatureCamera camera(setup.scene, setup.rig, fo, 105);
   SlidingWindowEstimator est(shippedOptions(), setup.rig);
   Feeder feeder(&est, &camera);
+  std::optional<FrameTracks> last_good;
   feeder.tracks_fault = [&](FrameTracks* f) {
-    if (f->t_ns >= fromSeconds(from_s) && f->t_ns < fromSeconds(to_s)) f->features.clear();
+    if (f->t_ns < fromSeconds(from_s) || f->t_ns >= fromSeconds(to_s)) {
+      last_good = *f;
+    } else if (frozen && last_good) {
+      *f = FrameTracks{f->t_ns, last_good->features};
+    } else {
+      f->features.clear();
+    }
   };
   OutageRun r;
   std::optional<SE3> T_est0, T_true0;
@@ -371,6 +380,7 @@ OutageRun runOutage(double from_s, double to_s, double total_s) {
     if (e.status != StateEstimate::Status::kTracking && r.reason_seen.empty()) {
       r.reason_seen = e.status_reason;
     }
+    if (e.status_reason.find("camera frozen") != std::string::npos) r.frozen_reason = true;
     r.all_finite = r.all_finite && allFinite(e);
     if (!T_est0) {
       T_est0 = e.T_W_B;
@@ -422,6 +432,22 @@ TEST(SlidingWindow, ACameraOutageIsBridgedByTheImuThenALongOneRestartsTheWindow)
   // alone's does (it keeps what it had, the gauge moved with the drift).
   EXPECT_GT(l.status_frames[StateEstimate::Status::kTracking], 100);
   EXPECT_LT(l.final_err_m, l.max_err_during_m + 0.1);
+}
+
+// A frozen camera (the last frame repeated, new stamps) looked like a vehicle at rest to the
+// window (270 mm in the hover fault campaign): repeated frames are screened out as an outage.
+TEST(SlidingWindow, RepeatedFramesAreTakenForAnOutageNotForRest) {
+  OutageRun r = runOutage(4.0, 6.0, 12.0, true);
+  std::printf(
+      "[sliding window] 2 s frozen camera: max error before %.4f m, during %.4f m, after "
+      "%.4f m, final %.4f m; %d frames degraded; \"%s\"\n",
+      r.max_err_before_m, r.max_err_during_m, r.max_err_after_m, r.final_err_m,
+      r.status_frames[StateEstimate::Status::kDegraded], r.reason_seen.c_str());
+  EXPECT_TRUE(r.all_finite);
+  EXPECT_GE(r.status_frames[StateEstimate::Status::kDegraded], 24);
+  EXPECT_TRUE(r.frozen_reason);
+  EXPECT_LT(r.max_err_during_m, 0.2);
+  EXPECT_LT(r.final_err_m, 0.05);
 }
 
 TEST(SlidingWindow, DriftsLittleAtASimulatedStandstill) {
