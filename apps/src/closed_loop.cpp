@@ -42,15 +42,37 @@ class LoopSink : public sim::SensorSink {
     if (writer_) writer_->writeImu(s);
     stack_->addImu(s);
     collect();
+    // Frozen attitude sensor: the attitude loop flies on the last sound reading carried on by
+    // the gyro (issue 18).
+    if (attitude_frozen_ && s.t_ns > last_gyro_ns_ && s.gyro_rad_s.allFinite()) {
+      const double dt = toSeconds(s.t_ns - last_gyro_ns_);
+      attitude_.q_W_B = (attitude_.q_W_B * expSO3(s.gyro_rad_s * dt)).normalized();
+      attitude_.omega_B_rad_s = s.gyro_rad_s;
+      attitude_.t_ns = s.t_ns;
+    }
+    last_gyro_ns_ = std::max(last_gyro_ns_, s.t_ns);
   }
   void onAttitude(const AttitudeSample& s) override {
     stack_->addAttitude(s);
     collect();
+    // A reading identical to the one before, bit for bit, is a frozen sensor: its noise makes
+    // real readings differ.
+    const bool frozen = have_attitude_ && s.q_W_B.coeffs() == last_attitude_.q_W_B.coeffs() &&
+                        s.omega_B_rad_s == last_attitude_.omega_B_rad_s;
+    last_attitude_ = s;
+    if (frozen) {
+      if (!attitude_frozen_) ++attitude_freezes_;
+      attitude_frozen_ = true;
+      return;
+    }
+    attitude_frozen_ = false;
     attitude_.t_ns = s.t_ns;
     attitude_.q_W_B = s.q_W_B;
     attitude_.omega_B_rad_s = s.omega_B_rad_s;
     have_attitude_ = true;
   }
+  /// Times the attitude sensor froze (identical readings), the loop then on the gyro.
+  int attitudeFreezes() const { return attitude_freezes_; }
   void onRange(const RangeSample& r) override {
     if (writer_) writer_->writeRange(r);
     if (r.valid) ranges_.push_back(r);
@@ -165,6 +187,10 @@ class LoopSink : public sim::SensorSink {
   double feature_sum_ = 0.0;
   control::AttitudeState attitude_;
   bool have_attitude_ = false;
+  AttitudeSample last_attitude_;  // the previous reading (frozen-sensor test)
+  bool attitude_frozen_ = false;
+  int attitude_freezes_ = 0;
+  Timestamp last_gyro_ns_ = 0;
   std::deque<std::pair<Timestamp, StateEstimate>> pending_;
   std::vector<RangeSample> ranges_;  // valid ones, in time order
   StateEstimate current_;            // kNotInitialised until the first one arrives
@@ -377,6 +403,7 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   r.backend_stage_ms = stack.backendStageMs();
   r.mean_features = sink.meanFeatures();
   r.nonfinite_withheld = sink.nonfiniteWithheld();
+  r.attitude_freezes = sink.attitudeFreezes();
   if (faults) r.fault_intervals = faults->intervals();
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return r;
@@ -456,6 +483,7 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
   j["mean_features"] = r.mean_features;
   j["crashed"] = r.crashed;
   j["nonfinite_withheld"] = r.nonfinite_withheld;
+  j["attitude_freezes"] = r.attitude_freezes;
   // Health (issue 18): frames per status, and the first frame of each status change with its
   // reason (at most 50).
   {

@@ -89,6 +89,9 @@ struct ClosedLoopResult {
   double crashed_at_s = -1.0;
   /// Estimates with a NaN or Inf that the loop boundary kept from the controller (issue 18).
   int nonfinite_withheld = 0;
+  /// Times the attitude sensor repeated its reading (frozen); the attitude loop then ran on the
+  /// last sound reading carried on by the gyro.
+  int attitude_freezes = 0;
   /// [start, end) of each injected fault (the scenario's `faults:`), for the fault figures.
   std::vector<std::pair<Timestamp, Timestamp>> fault_intervals;
   double sim_s = 0.0;
