@@ -167,32 +167,6 @@ std::optional<ImuGate::Decision> ImuGate::push(const ImuSample& sample) {
   return d;
 }
 
-std::vector<ImuGate::Decision> ImuGate::flush() {
-  std::vector<Decision> out;
-  while (!pending_.empty()) {
-    const ImuSample s = pending_.front();
-    pending_.pop_front();
-    Decision d{s, Verdict::kAccepted};
-    if (o_.enabled && !plausible(s)) {
-      d.verdict = Verdict::kSpike;
-      ++counts_.spikes;
-      last_spike_ns_ = s.t_ns;
-      out.push_back(d);
-      continue;
-    }
-    if (saturated(s)) {
-      d.verdict = Verdict::kSaturated;
-      ++counts_.saturated;
-      last_saturated_ns_ = s.t_ns;
-    }
-    ++counts_.accepted;
-    past_.push_back(s);
-    while (static_cast<int>(past_.size()) > o_.past_samples) past_.pop_front();
-    out.push_back(d);
-  }
-  return out;
-}
-
 ImuGate::Verdict ImuGate::check(const ImuSample& sample) {
   const bool off = o_.enabled && !plausible(sample);
   if (o_.enabled && (outOfRange(sample) || (off && dropped_in_a_row_ < o_.max_spike_samples))) {

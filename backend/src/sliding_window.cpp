@@ -342,7 +342,6 @@ void SlidingWindowEstimator::addRange(const RangeSample& sample) {
 
 void SlidingWindowEstimator::addTracks(const FrameTracks& tracks) {
   impl_->pending_frames.push_back(impl_->screenRepeatedFrame(tracks));
-  impl_->flushGateFor(impl_->pending_frames.front().t_ns);  // no added frame latency
   impl_->processPending();
 }
 

@@ -32,35 +32,16 @@ bool SlidingWindowEstimator::Impl::addGatedImu(const ImuSample& sample) {
   if (!held.empty() || !imu.empty()) {
     if (sample.t_ns - last > kImuGapNs) last_imu_gap_ns = sample.t_ns;
   }
-  std::vector<ImuGate::Decision> decided;
-  if (auto d = imu_gate.push(sample)) decided.push_back(*d);
-  bool added = takeDecisions(decided);
-  if (!pending_frames.empty()) added = flushGateFor(pending_frames.front().t_ns) || added;
-  return added;
-}
-
-bool SlidingWindowEstimator::Impl::flushGateFor(Timestamp t_ns) {
-  // A frame waiting on samples the gate holds back: they are decided now, on the past alone, so
-  // that frames are not processed later than without the gate.
-  if (imu_gate.pending().empty() || imu_gate.pending().back().t_ns < t_ns) return false;
-  if (!imu.empty() && imu.back().t_ns >= t_ns) return false;
-  return takeDecisions(imu_gate.flush());
-}
-
-bool SlidingWindowEstimator::Impl::takeDecisions(const std::vector<ImuGate::Decision>& decided) {
+  const auto d = imu_gate.push(sample);
   stats.imu_spikes = imu_gate.counts().spikes;
   stats.imu_saturated = imu_gate.counts().saturated;
-  bool added = false;
-  for (const ImuGate::Decision& d : decided) {
-    if (d.verdict == ImuGate::Verdict::kSpike) continue;
-    imu.push_back(d.sample);
-    added = true;
-    if (d.verdict == ImuGate::Verdict::kSaturated) saturated_ns.push_back(d.sample.t_ns);
-  }
-  while (!saturated_ns.empty() && !imu.empty() && saturated_ns.front() < imu.front().t_ns) {
+  if (!d || d->verdict == ImuGate::Verdict::kSpike) return false;
+  imu.push_back(d->sample);
+  if (d->verdict == ImuGate::Verdict::kSaturated) saturated_ns.push_back(d->sample.t_ns);
+  while (!saturated_ns.empty() && saturated_ns.front() < imu.front().t_ns) {
     saturated_ns.pop_front();
   }
-  return added;
+  return true;
 }
 
 std::vector<ImuSample> SlidingWindowEstimator::Impl::imuWithPending() const {
@@ -86,23 +67,7 @@ std::vector<ImuSample> SlidingWindowEstimator::Impl::imuWithPending() const {
 ImuNoiseParams SlidingWindowEstimator::Impl::noiseFor(Timestamp t0, Timestamp t1) const {
   ImuNoiseParams n = o.imu_noise;
   const auto sat = std::lower_bound(saturated_ns.begin(), saturated_ns.end(), t0);
-  const bool saturated = sat != saturated_ns.end() && *sat <= t1;
-  // An IMU gap in the span: preintegration bridges it on the line between the samples around it
-  // (ImuPreintegration::between), which knows nothing of the vibration in between: trusted as
-  // measured it pulled a real standing recording 6.6 mm; the span's measured noise instead.
-  bool gap = false;
-  if (!saturated && last_imu_gap_ns && *last_imu_gap_ns >= t0) {
-    auto g = std::lower_bound(imu.begin(), imu.end(), t0,
-                              [](const ImuSample& s, Timestamp t) { return s.t_ns < t; });
-    if (g != imu.begin()) --g;
-    for (auto h = g; h != imu.end() && h->t_ns <= t1; ++h) {
-      if (h != g && h->t_ns - (h - 1)->t_ns > kMaxImuStepNs) {
-        gap = true;
-        break;
-      }
-    }
-  }
-  if (!saturated && !gap) return n;
+  if (sat == saturated_ns.end() || *sat > t1) return n;
   Vec3 g_sq = Vec3::Zero(), a_sq = Vec3::Zero();
   int k = 0;
   auto it = std::lower_bound(imu.begin(), imu.end(), t0,

@@ -269,10 +269,6 @@ struct SlidingWindowEstimator::Impl {
   std::string lost_reason;
   /// A sample through the gate into the buffer (the gate holds one back); false if none went in.
   bool addGatedImu(const ImuSample& sample);
-  /// A frame at t_ns waits on samples the gate holds back: they are decided at once (causally).
-  /// True when samples went into the buffer.
-  bool flushGateFor(Timestamp t_ns);
-  bool takeDecisions(const std::vector<ImuGate::Decision>& decided);
   /// The pending (held-back) sample, if it would pass the gate, after the buffer: for outputs.
   std::vector<ImuSample> imuWithPending() const;
   /// A frame whose features all sit on exactly the pixels of the frame before (at least

@@ -65,9 +65,6 @@ class ImuGate {
   /// kAccepted and kSaturated samples go on to the estimator, kSpike ones do not. Disabled: the
   /// sample itself is returned at once.
   std::optional<Decision> push(const ImuSample& sample);
-  /// Decides every held-back sample now, on the accepted past alone (as plausible()): for a
-  /// caller that needs them at once (a frame waiting on them). Oldest first.
-  std::vector<Decision> flush();
   /// The causal variant, for users that cannot wait for later samples (the book filters, whose
   /// hooks run in time order with the other sensors): the sample is judged on the accepted past
   /// alone; a spike if it fails plausible() and fewer than max_spike_samples samples in a row
