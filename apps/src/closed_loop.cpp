@@ -83,9 +83,11 @@ class LoopSink : public sim::SensorSink {
     }
     collect();
   }
-  // The downward camera (§5.4) is only recorded: no estimator uses it yet.
+  // The downward camera (§5.4) is a colour camera (§6.3.3.1 segments the road by colour): its
+  // colour image is recorded as it is.
   void onDownCameraTrigger(const sim::TrueState& s) override {
-    if (down_ && writer_) writer_->writeCamera("cam2", s.t_ns, down_->render(s.T_W_B * T_B_down_));
+    if (!down_ || !writer_) return;
+    writer_->writeCamera("cam2", s.t_ns, down_->renderRgb(s.T_W_B * T_B_down_));
   }
 
   // Estimates the stack has finished reach the controller `latency` after their frame.

@@ -16,4 +16,9 @@ random_boxes:
 boxes: []
 posters: []
 landing_pad: {enabled: false, centre_m: [0.0, 0.0], yaw_deg: 0.0}
-road: {enabled: false, origin_m: [2.5, -4.3], length_m: 5.0, width_m: 1.6}
+road:
+  enabled: false
+  origin_m: [2.5, -4.3]
+  length_m: 5.0
+  width_m: 1.6
+  dark_patch: {enabled: false, along_m: [0.0, 0.0]}

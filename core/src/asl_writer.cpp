@@ -144,6 +144,16 @@ void AslWriter::writeCamera(const std::string& cam, Timestamp t_ns, const GrayIm
   it->second << t_ns << "," << name << "\n";
 }
 
+void AslWriter::writeCamera(const std::string& cam, Timestamp t_ns, const RgbImage& image) {
+  const auto it = files_->extra.find(cam);
+  if (it == files_->extra.end() || !it->second.is_open()) {
+    throw Error("AslWriter: no extra camera '" + cam + "' configured");
+  }
+  const std::string name = std::to_string(t_ns) + ".png";
+  writePngRgb(mav0_ + "/" + cam + "/data/" + name, image);
+  it->second << t_ns << "," << name << "\n";
+}
+
 void AslWriter::writeGroundTruth(const GroundTruthSample& g) {
   if (!files_->gt.is_open()) throw Error("AslWriter: no ground-truth folder configured");
   if (!g.v_W_m_s || !g.bias_gyro_rad_s || !g.bias_accel_m_s2) {

@@ -251,4 +251,22 @@ void writePngGray(const std::string& path, const GrayImage& img) {
   png_image_free(&image);
 }
 
+void writePngRgb(const std::string& path, const RgbImage& img) {
+  if (img.empty() || img.pixels->size() != 3 * static_cast<size_t>(img.width) * img.height) {
+    throw Error(path + ": cannot write an empty or inconsistent colour image");
+  }
+  png_image image;
+  std::memset(&image, 0, sizeof(image));
+  image.version = PNG_IMAGE_VERSION;
+  image.width = static_cast<png_uint_32>(img.width);
+  image.height = static_cast<png_uint_32>(img.height);
+  image.format = PNG_FORMAT_RGB;
+  if (!png_image_write_to_file(&image, path.c_str(), 0, img.pixels->data(), 0, nullptr)) {
+    const std::string msg = image.message;
+    png_image_free(&image);
+    throw Error(path + ": cannot write PNG: " + msg);
+  }
+  png_image_free(&image);
+}
+
 }  // namespace quadvio

@@ -174,9 +174,56 @@ std::uint8_t toPixel(float v) {
   return static_cast<std::uint8_t>(std::clamp(v + 0.5f, 0.0f, 255.0f));
 }
 
+/// shade() for kChannels = 1 (gray) or 3 (R G B: the same footprint and mip level per channel).
+template <int kChannels, typename QuadT>
+inline __attribute__((always_inline)) void shadeN(const QuadT& q, float x, float y, float W,
+                                                  float lod_bias, float* out) {
+  if constexpr (kChannels == 1) {
+    out[0] = shade(q, x, y, W, lod_bias);
+  } else {
+    const float inv = 1.0f / W;
+    const float s = (q.B[0] * x + q.B[1] * y + q.B[2]) * inv;
+    const float t = (q.C[0] * x + q.C[1] * y + q.C[2]) * inv;
+    const float d2 = x * x + y * y + 1.0f;
+    const float z3 = inv * inv * inv;
+    const float lod = 0.25f * fastLog2(q.lod_k4 * d2 * (z3 * z3)) + lod_bias;
+    q.texture->sampleMipmappedRgb(s * q.texels_per_m, t * q.texels_per_m, lod, out);
+  }
+}
+
 }  // namespace
 
 GrayImage Renderer::render(const SE3& T_W_C, DepthImage* depth) const {
+  GrayImage image;
+  image.width = camera_.width;
+  image.height = camera_.height;
+  image.pixels = renderPixels<1>(T_W_C, depth);
+  return image;
+}
+
+RgbImage Renderer::renderRgb(const SE3& T_W_C, GrayImage* gray, DepthImage* depth) const {
+  RgbImage image;
+  image.width = camera_.width;
+  image.height = camera_.height;
+  auto rgb = renderPixels<3>(T_W_C, depth);
+  if (gray != nullptr) {
+    // Luminance (0.299, 0.587, 0.114) in 8-bit fixed point: (77 R + 150 G + 29 B + 128) / 256.
+    auto g = std::make_shared<std::vector<std::uint8_t>>(rgb->size() / 3);
+    const std::uint8_t* p = rgb->data();
+    for (size_t i = 0; i < g->size(); ++i, p += 3) {
+      (*g)[i] = static_cast<std::uint8_t>((77 * p[0] + 150 * p[1] + 29 * p[2] + 128) >> 8);
+    }
+    gray->width = image.width;
+    gray->height = image.height;
+    gray->pixels = std::move(g);
+  }
+  image.pixels = std::move(rgb);
+  return image;
+}
+
+template <int kChannels>
+std::shared_ptr<std::vector<std::uint8_t>> Renderer::renderPixels(const SE3& T_W_C,
+                                                                  DepthImage* depth) const {
   const int w = camera_.width;
   const int h = camera_.height;
   const SE3 T_C_W = T_W_C.inverse();
@@ -383,9 +430,14 @@ GrayImage Renderer::render(const SE3& T_W_C, DepthImage* depth) const {
   };
 
   // Pass 2: shading; silhouette pixels get four sub-pixel samples.
-  auto pixels = std::make_shared<std::vector<std::uint8_t>>(n_px, options_.background);
+  auto pixels = std::make_shared<std::vector<std::uint8_t>>(n_px * kChannels, options_.background);
   std::vector<std::uint8_t>& out = *pixels;
   const float bg = static_cast<float>(options_.background);
+  auto put = [&](size_t i, const QuadC& q, float x, float y, float W) {
+    float c[kChannels];
+    shadeN<kChannels>(q, x, y, W, 0.0f, c);
+    for (int ch = 0; ch < kChannels; ++ch) out[i * kChannels + ch] = toPixel(c[ch]);
+  };
   std::vector<const QuadC*> local_aa;
   auto shading = [&](int ty) {
     for (int v = ty * kTile; v < std::min(h, (ty + 1) * kTile); ++v) {
@@ -415,8 +467,7 @@ GrayImage Renderer::render(const SE3& T_W_C, DepthImage* depth) const {
         }
         if (!edge) {
           if (k >= 0) {
-            out[i] =
-                toPixel(shade(quads[static_cast<size_t>(k)], bx_[i], by_[i], inv_depth[i], 0.0f));
+            put(i, quads[static_cast<size_t>(k)], bx_[i], by_[i], inv_depth[i]);
           }
           continue;
         }
@@ -438,15 +489,14 @@ GrayImage Renderer::render(const SE3& T_W_C, DepthImage* depth) const {
             diff(iu, id, static_cast<float>(w) / static_cast<float>(id - iu), &dxv, &dyv);
         if (!ok_u || !ok_v) {
           if (k >= 0) {
-            out[i] =
-                toPixel(shade(quads[static_cast<size_t>(k)], bx_[i], by_[i], inv_depth[i], 0.0f));
+            put(i, quads[static_cast<size_t>(k)], bx_[i], by_[i], inv_depth[i]);
           }
           continue;
         }
         const size_t t = static_cast<size_t>(v / kTile) * tiles_x_ + static_cast<size_t>(u / kTile);
         local_aa.assign(candidates.begin() + static_cast<std::ptrdiff_t>(offsets[t]),
                         candidates.begin() + static_cast<std::ptrdiff_t>(offsets[t + 1]));
-        float sum = 0.0f;
+        float sum[kChannels] = {};
         for (int s = 0; s < 4; ++s) {
           const float du = (s & 1) ? 0.25f : -0.25f;
           const float dv = (s & 2) ? 0.25f : -0.25f;
@@ -455,9 +505,15 @@ GrayImage Renderer::render(const SE3& T_W_C, DepthImage* depth) const {
           float wb = 0.0f;
           const int kk = nearest(local_aa, x, y, w_max, &wb);
           // Each sample stands for a quarter pixel: one mip level finer.
-          sum += kk >= 0 ? shade(*local_aa[static_cast<size_t>(kk)], x, y, wb, -1.0f) : bg;
+          float c[kChannels];
+          if (kk >= 0) {
+            shadeN<kChannels>(*local_aa[static_cast<size_t>(kk)], x, y, wb, -1.0f, c);
+          } else {
+            for (int ch = 0; ch < kChannels; ++ch) c[ch] = bg;
+          }
+          for (int ch = 0; ch < kChannels; ++ch) sum[ch] += c[ch];
         }
-        out[i] = toPixel(0.25f * sum);
+        for (int ch = 0; ch < kChannels; ++ch) out[i * kChannels + ch] = toPixel(0.25f * sum[ch]);
       }
     }
   };
@@ -482,11 +538,7 @@ GrayImage Renderer::render(const SE3& T_W_C, DepthImage* depth) const {
       }
     }
   }
-  GrayImage image;
-  image.width = w;
-  image.height = h;
-  image.pixels = std::move(pixels);
-  return image;
+  return pixels;
 }
 
 StereoRenderer::StereoRenderer(const Scene& scene, const calib::StereoRig& rig,

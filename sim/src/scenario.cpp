@@ -155,11 +155,22 @@ SceneOptions readSceneOptions(const ConfigNode& c) {
   }
   if (c.has("road")) {
     const ConfigNode r = c.child("road");
-    r.requireOnlyKeys({"enabled", "origin_m", "length_m", "width_m"});
+    r.requireOnlyKeys({"enabled", "origin_m", "length_m", "width_m", "dark_patch"});
     o.road = r.getBool("enabled");
     xy(r, "origin_m", &o.road_origin_W);
     o.road_pattern.length_m = r.getDoubleOr("length_m", o.road_pattern.length_m, 0.1, 1000.0);
     o.road_pattern.width_m = r.getDoubleOr("width_m", o.road_pattern.width_m, 0.5, 100.0);
+    if (r.has("dark_patch")) {
+      // A dark band across the road (the road detector's bad-input case, issue 19).
+      const ConfigNode d = r.child("dark_patch");
+      d.requireOnlyKeys({"enabled", "along_m"});
+      o.road_pattern.dark_patch = d.getBool("enabled");
+      xy(d, "along_m", &o.road_pattern.dark_patch_v_m);
+      if (o.road_pattern.dark_patch &&
+          !(o.road_pattern.dark_patch_v_m[1] > o.road_pattern.dark_patch_v_m[0])) {
+        throw ConfigError(d.where("along_m") + ": expected [start, end] with start < end");
+      }
+    }
   }
   return o;
 }

@@ -33,7 +33,36 @@ double luminance(const Eigen::Vector3i& rgb) {
 
 }  // namespace
 
-Texture::Texture(int width, int height, std::vector<std::uint8_t> texels) {
+namespace {
+
+/// One mip level from the previous: 2x2 box filter per channel, odd sizes clamp.
+std::vector<std::uint8_t> downsample(const std::vector<std::uint8_t>& src, int sw, int sh, int dw,
+                                     int dh, int channels) {
+  std::vector<std::uint8_t> dst(static_cast<size_t>(dw) * dh * channels);
+  for (int y = 0; y < dh; ++y) {
+    const size_t y0 = static_cast<size_t>(std::min(2 * y, sh - 1)) * sw;
+    const size_t y1 = static_cast<size_t>(std::min(2 * y + 1, sh - 1)) * sw;
+    for (int x = 0; x < dw; ++x) {
+      const size_t x0 = static_cast<size_t>(std::min(2 * x, sw - 1));
+      const size_t x1 = static_cast<size_t>(std::min(2 * x + 1, sw - 1));
+      for (int c = 0; c < channels; ++c) {
+        const int sum = src[(y0 + x0) * channels + c] + src[(y0 + x1) * channels + c] +
+                        src[(y1 + x0) * channels + c] + src[(y1 + x1) * channels + c];
+        dst[(static_cast<size_t>(y) * dw + x) * channels + c] =
+            static_cast<std::uint8_t>((sum + 2) / 4);
+      }
+    }
+  }
+  return dst;
+}
+
+}  // namespace
+
+Texture::Texture(int width, int height, std::vector<std::uint8_t> texels)
+    : Texture(width, height, std::move(texels), {}) {}
+
+Texture::Texture(int width, int height, std::vector<std::uint8_t> texels,
+                 std::vector<std::uint8_t> rgb) {
   if (width <= 0 || height <= 0) {
     throw Error("Texture: size must be positive, got " + std::to_string(width) + " x " +
                 std::to_string(height));
@@ -42,26 +71,20 @@ Texture::Texture(int width, int height, std::vector<std::uint8_t> texels) {
     throw Error("Texture: " + std::to_string(texels.size()) + " texels for a " +
                 std::to_string(width) + " x " + std::to_string(height) + " texture");
   }
-  levels_.push_back(TextureLevel{width, height, std::move(texels)});
+  has_colour_ = !rgb.empty();
+  if (has_colour_ && rgb.size() != 3 * texels.size()) {
+    throw Error("Texture: " + std::to_string(rgb.size()) + " colour bytes for a " +
+                std::to_string(width) + " x " + std::to_string(height) + " texture (3 per texel)");
+  }
+  levels_.push_back(TextureLevel{width, height, std::move(texels), std::move(rgb)});
   while (levels_.back().width > 1 || levels_.back().height > 1) {
     const TextureLevel& src = levels_.back();
     TextureLevel dst;
     dst.width = (src.width + 1) / 2;
     dst.height = (src.height + 1) / 2;
-    dst.texels.resize(static_cast<size_t>(dst.width) * dst.height);
-    for (int y = 0; y < dst.height; ++y) {
-      const int y0 = std::min(2 * y, src.height - 1);
-      const int y1 = std::min(2 * y + 1, src.height - 1);
-      for (int x = 0; x < dst.width; ++x) {
-        const int x0 = std::min(2 * x, src.width - 1);
-        const int x1 = std::min(2 * x + 1, src.width - 1);
-        const int sum = src.texels[static_cast<size_t>(y0) * src.width + x0] +
-                        src.texels[static_cast<size_t>(y0) * src.width + x1] +
-                        src.texels[static_cast<size_t>(y1) * src.width + x0] +
-                        src.texels[static_cast<size_t>(y1) * src.width + x1];
-        dst.texels[static_cast<size_t>(y) * dst.width + x] =
-            static_cast<std::uint8_t>((sum + 2) / 4);
-      }
+    dst.texels = downsample(src.texels, src.width, src.height, dst.width, dst.height, 1);
+    if (has_colour_) {
+      dst.rgb = downsample(src.rgb, src.width, src.height, dst.width, dst.height, 3);
     }
     levels_.push_back(std::move(dst));
   }
@@ -230,30 +253,53 @@ TexturedSurface makeRoad(const RoadPattern& road, double texels_per_m) {
       road.barrier_m <= 0.0) {
     throw Error("makeRoad: width_m must exceed two borders plus the barrier, all positive");
   }
+  if (road.dark_patch && !(road.dark_patch_v_m[1] > road.dark_patch_v_m[0])) {
+    throw Error("makeRoad: the dark patch must end after it starts");
+  }
   const int w = texelCount(road.width_m, texels_per_m, "road width");
   const int h = texelCount(road.length_m, texels_per_m, "road length");
-  const std::uint8_t road_g = toByte(luminance(road.road_rgb));
-  const std::uint8_t border_g = toByte(luminance(road.border_rgb));
-  const std::uint8_t barrier_g = toByte(luminance(road.barrier_rgb));
-  std::vector<std::uint8_t> row(static_cast<size_t>(w));
+  std::vector<Eigen::Vector3i> row(static_cast<size_t>(w));
   const double half = 0.5 * road.width_m;
   for (int x = 0; x < w; ++x) {
     const double s = (x + 0.5) / texels_per_m;
-    std::uint8_t g = road_g;
+    Eigen::Vector3i c = road.road_rgb;
     if (s < road.border_m || s > road.width_m - road.border_m) {
-      g = border_g;
+      c = road.border_rgb;
     } else if (std::abs(s - half) < 0.5 * road.barrier_m) {
-      g = barrier_g;
+      c = road.barrier_rgb;
     }
-    row[static_cast<size_t>(x)] = g;
+    row[static_cast<size_t>(x)] = c;
   }
+  if (road.grain_amplitude < 0 || !(road.grain_cell_m > 0.0)) {
+    throw Error("makeRoad: grain_amplitude must be >= 0 and grain_cell_m positive");
+  }
+  const int gu = static_cast<int>(std::ceil(road.width_m / road.grain_cell_m)) + 1;
+  const int gv = static_cast<int>(std::ceil(road.length_m / road.grain_cell_m)) + 1;
+  std::vector<int> grain(static_cast<size_t>(gu) * gv, 0);
+  std::mt19937 rng(road.grain_seed);
+  std::uniform_int_distribution<int> offset(-road.grain_amplitude, road.grain_amplitude);
+  for (int& g : grain) g = offset(rng);
   std::vector<std::uint8_t> texels;
+  std::vector<std::uint8_t> rgb;
   texels.reserve(static_cast<size_t>(w) * h);
+  rgb.reserve(3 * static_cast<size_t>(w) * h);
   for (int y = 0; y < h; ++y) {
-    texels.insert(texels.end(), row.begin(), row.end());
+    const double t = (y + 0.5) / texels_per_m;
+    const bool dark = road.dark_patch && t >= road.dark_patch_v_m[0] && t < road.dark_patch_v_m[1];
+    const int iv = std::min(static_cast<int>(t / road.grain_cell_m), gv - 1);
+    for (int x = 0; x < w; ++x) {
+      Eigen::Vector3i c = dark ? road.dark_patch_rgb : row[static_cast<size_t>(x)];
+      if (!dark && c == road.road_rgb) {
+        const int iu =
+            std::min(static_cast<int>(((x + 0.5) / texels_per_m) / road.grain_cell_m), gu - 1);
+        c += Eigen::Vector3i::Constant(grain[static_cast<size_t>(iv) * gu + iu]);
+      }
+      texels.push_back(toByte(luminance(c)));
+      for (int k = 0; k < 3; ++k) rgb.push_back(toByte(c[k]));
+    }
   }
   TexturedSurface out;
-  out.texture = std::make_shared<Texture>(w, h, std::move(texels));
+  out.texture = std::make_shared<Texture>(w, h, std::move(texels), std::move(rgb));
   out.texels_per_m = texels_per_m;
   out.size_u_m = road.width_m;
   out.size_v_m = road.length_m;

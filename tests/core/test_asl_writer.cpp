@@ -138,6 +138,33 @@ TEST(AslWriter, ExtraCameraGetsItsOwnFolderAndTheDatasetStillReadsCleanly) {
   EXPECT_EQ(ds.stereoPairs().size(), 3u);
 }
 
+// The colour downward camera (§6.3.3.1): cam2 keeps its colour (an RGB PNG, colour type 2 in
+// the IHDR chunk), and the gray reader still reads it (libpng converts in linear light, so the
+// gray is not the 8-bit luminance: red stays brighter than blue).
+TEST(AslWriter, ColourCameraImagesStayColour) {
+  const auto dir = quadvio::test::scratchDir("asl_cam2_rgb") / "ds";
+  AslWriterOptions o = options();
+  AslCameraCalibration down = *o.cam0;
+  down.width = 2;
+  down.height = 1;
+  o.extra_cameras.push_back({"cam2", down});
+  writeSmall(dir.string(), o, [](AslWriter& w) {
+    auto px = std::make_shared<std::vector<std::uint8_t>>(
+        std::vector<std::uint8_t>{200, 20, 20, 20, 40, 200});  // red, blue
+    w.writeCamera("cam2", 123, RgbImage{2, 1, px});
+    EXPECT_THROW(w.writeCamera("cam2", 124, RgbImage{3, 1, px}), Error);  // inconsistent size
+  });
+  const std::string bytes = quadvio::test::readFile(dir / "mav0/cam2/data/123.png");
+  ASSERT_GT(bytes.size(), 26u);
+  EXPECT_EQ(bytes.substr(12, 4), "IHDR");
+  EXPECT_EQ(static_cast<int>(bytes[24]), 8);  // bit depth
+  EXPECT_EQ(static_cast<int>(bytes[25]), 2);  // colour type: RGB
+  const GrayImage g = readPngGray((dir / "mav0/cam2/data/123.png").string());
+  ASSERT_EQ(g.width, 2);
+  EXPECT_GT(g.at(0, 0), g.at(1, 0));
+  EXPECT_GT(g.at(1, 0), 20);
+}
+
 TEST(AslWriter, RejectsClashingExtraCameraNames) {
   for (const char* name : {"cam0", "", "a/b"}) {
     AslWriterOptions o = options();

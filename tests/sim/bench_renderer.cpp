@@ -111,7 +111,8 @@ void BM_RenderMonoEurocCamera(benchmark::State& state) {
 BENCHMARK(BM_RenderMonoEurocCamera)->Unit(benchmark::kMillisecond);
 
 // The `hover` scenario's view: the shipped rig file (T_B_C0 of (7.4)), body level at 1.5 m facing
-// the far wall, small rocking as in flight. Arg: 1 = also the 640 x 480 downward camera (5.19).
+// the far wall, small rocking as in flight. Arg: 1 = also the 640 x 480 downward camera (5.19) in
+// gray, 2 = the downward camera in colour with its gray beside it (what the closed loop renders).
 void BM_RenderHoverView(benchmark::State& state) {
   const Scene scene = makeIndoorRoom(SceneOptions{});
   const calib::StereoRig rig =
@@ -132,14 +133,52 @@ void BM_RenderHoverView(benchmark::State& state) {
     const SE3& T_W_B = poses[i++ % poses.size()];
     StereoFrame f = renderer.render(0, T_W_B);
     benchmark::DoNotOptimize(f.left.pixels->data());
-    if (with_down) {
+    if (state.range(0) == 1) {
       GrayImage d = down.render(T_W_B * sensors.down_camera.T_B_C);
       benchmark::DoNotOptimize(d.pixels->data());
+    } else if (with_down) {
+      GrayImage g;
+      RgbImage d = down.renderRgb(T_W_B * sensors.down_camera.T_B_C, &g);
+      benchmark::DoNotOptimize(d.pixels->data());
+      benchmark::DoNotOptimize(g.pixels->data());
     }
   }
   state.SetItemsProcessed(static_cast<int64_t>(state.iterations()));
 }
-BENCHMARK(BM_RenderHoverView)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RenderHoverView)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+
+// The downward camera alone over config/scenes/road.yaml's road at 2.4 m, rocking and drifting
+// across it as in road_follow. Arg: 0 = gray (render), 1 = colour and its gray (renderRgb).
+void BM_RenderDownwardRoad(benchmark::State& state) {
+  const Scene scene = makeIndoorRoom(
+      loadSceneOptions(std::string(QUADVIO_SOURCE_DIR) + "/config/scenes/road.yaml"));
+  const SensorSuiteParams sensors =
+      loadSensorSuite(std::string(QUADVIO_SOURCE_DIR) + "/config/sensors/book.yaml");
+  const Renderer down(scene, sensors.down_camera.camera);
+  const Vec3 o = scene.road()->T_W_road.translation();
+  const double half = 0.5 * scene.road()->pattern.width_m;
+  std::vector<SE3> poses;
+  for (int i = 0; i < 64; ++i) {
+    const double a = 2.0 * M_PI * i / 64.0;
+    poses.emplace_back(expSO3(Vec3(0.03 * std::sin(a), 0.03 * std::cos(a), M_PI / 2)),
+                       Vec3(o.x() + half + 0.1 * std::sin(a), o.y() + 1.0 + 0.2 * i, 2.4));
+  }
+  size_t i = 0;
+  for (auto _ : state) {
+    const SE3 T_W_C = poses[i++ % poses.size()] * sensors.down_camera.T_B_C;
+    if (state.range(0) == 0) {
+      GrayImage d = down.render(T_W_C);
+      benchmark::DoNotOptimize(d.pixels->data());
+    } else {
+      GrayImage g;
+      RgbImage d = down.renderRgb(T_W_C, &g);
+      benchmark::DoNotOptimize(d.pixels->data());
+      benchmark::DoNotOptimize(g.pixels->data());
+    }
+  }
+  state.SetItemsProcessed(static_cast<int64_t>(state.iterations()));
+}
+BENCHMARK(BM_RenderDownwardRoad)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // The hall of config/scenes/hall.yaml seen by the shipped rig along `hall_loop`'s rectangle
 // (18 x 7 m at 1.5 m, facing along each leg, small rocking as in flight): 128 poses. The

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -412,6 +413,69 @@ TEST(DownCamera, IntrinsicsAndMountingFromTheSensorSuite) {
   const AslCameraCalibration a = aslCalibration(d);
   EXPECT_EQ(a.width, 640);
   EXPECT_EQ(a.intrinsics, (std::vector<double>{615.33303, 614.07367, 377.68498, 289.88436}));
+}
+
+// Colour (§6.3.3.1 needs it): a gray scene renders to R = G = B equal to the gray render, byte
+// for byte; over the road, the projected borders are red, the barrier blue, the lanes gray, and
+// the gray beside the colour image is its luminance.
+TEST(DownCamera, ColourImageOfTheRoad) {
+  const SensorSuiteParams s =
+      loadSensorSuite(std::string(QUADVIO_SOURCE_DIR) + "/config/sensors/book.yaml");
+  const DownCameraSimParams& d = s.down_camera;
+  {
+    const Scene scene = makeIndoorRoom(SceneOptions{});
+    const Renderer renderer(scene, d.camera);
+    const SE3 T_W_C = SE3(expSO3(Vec3(0.05, -0.03, 0.4)), Vec3(0.3, -0.5, 1.4)) * d.T_B_C;
+    GrayImage gray_of_rgb;
+    const RgbImage rgb = renderer.renderRgb(T_W_C, &gray_of_rgb);
+    const GrayImage gray = renderer.render(T_W_C);
+    ASSERT_EQ(rgb.width, 640);
+    ASSERT_EQ(rgb.pixels->size(), 3u * 640u * 480u);
+    EXPECT_EQ(*gray_of_rgb.pixels, *gray.pixels);
+    for (size_t i = 0; i < gray.pixels->size(); ++i) {
+      ASSERT_EQ((*rgb.pixels)[3 * i], (*gray.pixels)[i]);
+      ASSERT_EQ((*rgb.pixels)[3 * i + 1], (*gray.pixels)[i]);
+      ASSERT_EQ((*rgb.pixels)[3 * i + 2], (*gray.pixels)[i]);
+    }
+  }
+  SceneOptions o;
+  o.road = true;
+  o.road_origin_W = Eigen::Vector2d(-0.8, -2.0);
+  const Scene scene = makeIndoorRoom(o);
+  const Renderer renderer(scene, d.camera);
+  const RoadInfo& road = *scene.road();
+  // Body over the barrier, heading along the road (+y_W), 2.3 m up.
+  const SE3 T_W_B(expSO3(Vec3(0, 0, M_PI / 2)), Vec3(0.0, 0.5, 2.3));
+  const SE3 T_W_C = T_W_B * d.T_B_C;
+  const SE3 T_C_W = T_W_C.inverse();
+  GrayImage gray;
+  const RgbImage rgb = renderer.renderRgb(T_W_C, &gray);
+  const auto px = [&](double x_road_m, double y_road_m) {
+    const Eigen::Vector2d p =
+        d.camera.project(T_C_W * (road.T_W_road * Vec3(x_road_m, y_road_m, 0.0)));
+    EXPECT_TRUE(d.camera.inImage(p, 2)) << p.transpose();
+    const size_t i = static_cast<size_t>(std::lround(p.y())) * 640 + std::lround(p.x());
+    return std::array<int, 4>{(*rgb.pixels)[3 * i], (*rgb.pixels)[3 * i + 1],
+                              (*rgb.pixels)[3 * i + 2], (*gray.pixels)[i]};
+  };
+  const RoadPattern& rp = road.pattern;
+  for (double y : {2.0, 2.5, 3.0}) {
+    for (double x : {0.5 * rp.border_m, rp.width_m - 0.5 * rp.border_m}) {
+      const auto c = px(x, y);
+      EXPECT_GT(c[0], 170) << "border red at " << x << ", " << y;
+      EXPECT_LT(c[1], 50);
+      EXPECT_LT(c[2], 50);
+    }
+    const auto b = px(0.5 * rp.width_m, y);
+    EXPECT_LT(b[0], 50) << "barrier blue at " << y;
+    EXPECT_GT(b[2], 170);
+    const auto l = px(0.25 * rp.width_m, y);
+    EXPECT_EQ(l[0], l[1]) << "lane gray at " << y;
+    EXPECT_EQ(l[1], l[2]);
+    for (const auto& c : {px(0.5 * rp.border_m, y), b, l}) {
+      EXPECT_NEAR(c[3], 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2], 1.0);
+    }
+  }
 }
 
 TEST(DownCamera, ProjectsKnownFloorPointsAndSeesThePad) {

@@ -224,29 +224,56 @@ TEST(Scene, LandingPadHasFourCirclesOfDifferentRadii) {
 TEST(Scene, RoadHasRedBordersAndBlueBarrier) {
   SceneOptions o;
   o.road = true;
+  o.road_pattern.dark_patch = true;
+  o.road_pattern.dark_patch_v_m = Eigen::Vector2d(3.0, 3.5);
   const Scene scene = makeIndoorRoom(o);
   ASSERT_TRUE(scene.road().has_value());
   const RoadInfo& road = *scene.road();
-  const auto gray = [&](double x_road_m) {
-    const Vec3 p = road.T_W_road * Vec3(x_road_m, 2.0, 0.0);
+  // Gray and colour texels under the point (x, y) of the road frame.
+  const auto sample = [&](double x_road_m, double y_road_m, Eigen::Vector3f* rgb) {
+    const Vec3 p = road.T_W_road * Vec3(x_road_m, y_road_m, 0.0);
     const auto hit = scene.intersect(p + Vec3(0, 0, 1.0), -Vec3::UnitZ());
     EXPECT_TRUE(hit.has_value());
     const Quad& q = scene.quads()[static_cast<size_t>(hit->quad)];
     EXPECT_TRUE(q.decal);
     const Vec3 rel = hit->p_W - q.origin_W;
-    return scene.textures()[static_cast<size_t>(q.texture)]->sampleBilinear(
-        0, static_cast<float>(q.axis_u_W.dot(rel) * q.texels_per_m),
-        static_cast<float>(q.axis_v_W.dot(rel) * q.texels_per_m));
+    const Texture& t = *scene.textures()[static_cast<size_t>(q.texture)];
+    EXPECT_TRUE(t.hasColour());
+    const float u = static_cast<float>(q.axis_u_W.dot(rel) * q.texels_per_m);
+    const float v = static_cast<float>(q.axis_v_W.dot(rel) * q.texels_per_m);
+    t.sampleBilinearRgb(0, u, v, rgb->data());
+    return t.sampleBilinear(0, u, v);
   };
   const RoadPattern& rp = road.pattern;
-  const float border = gray(0.5 * rp.border_m);
-  const float lane = gray(0.25 * rp.width_m);
-  const float barrier = gray(0.5 * rp.width_m);
-  const float border_r = gray(rp.width_m - 0.5 * rp.border_m);
+  Eigen::Vector3f c_border, c_lane, c_barrier, c_border_r, c_dark;
+  const float border = sample(0.5 * rp.border_m, 2.0, &c_border);
+  const float lane = sample(0.25 * rp.width_m, 2.0, &c_lane);
+  const float barrier = sample(0.5 * rp.width_m, 2.0, &c_barrier);
+  const float border_r = sample(rp.width_m - 0.5 * rp.border_m, 2.0, &c_border_r);
+  const float dark = sample(0.5 * rp.border_m, 3.25, &c_dark);
+  // Gray: the luminance of the colours (what the gray cameras see).
   EXPECT_NEAR(border, 0.299 * 200 + 0.587 * 20 + 0.114 * 20, 1.0);
   EXPECT_NEAR(barrier, 0.299 * 20 + 0.587 * 40 + 0.114 * 200, 1.0);
-  EXPECT_NEAR(lane, 200.0, 1.0);
+  EXPECT_NEAR(lane, 200.0, rp.grain_amplitude + 1.0);
   EXPECT_EQ(border, border_r);
+  EXPECT_NEAR(dark, 25.0, 1.0);
+  // Colour: red borders, blue barrier, a gray (R = G = B) grained lane, the dark band.
+  EXPECT_LT((c_border - Eigen::Vector3f(200, 20, 20)).cwiseAbs().maxCoeff(), 1.0f);
+  EXPECT_LT((c_border_r - Eigen::Vector3f(200, 20, 20)).cwiseAbs().maxCoeff(), 1.0f);
+  EXPECT_LT((c_barrier - Eigen::Vector3f(20, 40, 200)).cwiseAbs().maxCoeff(), 1.0f);
+  EXPECT_NEAR(c_lane.x(), lane, 1.0f);
+  EXPECT_NEAR(c_lane.y(), lane, 1.0f);
+  EXPECT_NEAR(c_lane.z(), lane, 1.0f);
+  EXPECT_LT((c_dark - Eigen::Vector3f(25, 25, 25)).cwiseAbs().maxCoeff(), 1.0f);
+  // The grain varies along the lane (the optical flow's texture).
+  float lo = 255, hi = 0;
+  for (int i = 0; i < 40; ++i) {
+    Eigen::Vector3f c;
+    const float g = sample(0.25 * rp.width_m, 0.5 + 0.05 * i, &c);
+    lo = std::min(lo, g);
+    hi = std::max(hi, g);
+  }
+  EXPECT_GT(hi - lo, 20.0f);
 }
 
 TEST(Scene, PostersFromOpencvSamples) {

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "quadvio/core/asl_dataset.hpp"
+#include "quadvio/core/downward.hpp"
 
 namespace quadvio {
 
@@ -36,6 +37,8 @@ class AslWriter {
   void writeStereo(const StereoFrame& f);
   /// One image of an extra camera (AslWriterOptions::extra_cameras): data/<t_ns>.png + a row.
   void writeCamera(const std::string& cam, Timestamp t_ns, const GrayImage& image);
+  /// The same for a colour camera: an RGB PNG.
+  void writeCamera(const std::string& cam, Timestamp t_ns, const RgbImage& image);
   void writeGroundTruth(const GroundTruthSample& g);  ///< velocity and biases required
   void writeRange(const RangeSample& r);
   /// Flushes and closes every file; throws Error if a write failed.

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "quadvio/core/downward.hpp"
 #include "quadvio/core/measurements.hpp"
 
 namespace quadvio {
@@ -52,5 +53,8 @@ bool unfilterPngGray8(const unsigned char* raw, size_t w, size_t h, unsigned cha
 
 /// Writes an 8-bit gray PNG. Throws Error naming the file on failure.
 void writePngGray(const std::string& path, const GrayImage& image);
+/// Writes an 8-bit RGB PNG (the colour downward camera's cam2 images; readPngGray reads them
+/// back as their luminance). Throws Error naming the file on failure.
+void writePngRgb(const std::string& path, const RgbImage& image);
 
 }  // namespace quadvio

@@ -8,10 +8,12 @@
 // re-sampled 2 x 2 and averaged.
 // Pixel (u, v) integer coordinates are pixel centres, as in OpenCV and PinholeRadtan.
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "quadvio/calib/camera.hpp"
 #include "quadvio/calib/rig.hpp"
+#include "quadvio/core/downward.hpp"
 #include "quadvio/core/geometry.hpp"
 #include "quadvio/core/measurements.hpp"
 #include "quadvio/sim/scene.hpp"
@@ -41,11 +43,19 @@ class Renderer {
   /// Image seen by a camera at pose T_W_C (C: z optical axis, x right, y down). Optionally the
   /// depth of every pixel's centre ray. Deterministic: same inputs, same bytes.
   GrayImage render(const SE3& T_W_C, DepthImage* depth = nullptr) const;
+  /// The same view in colour (R G B; gray textures give gray pixels), for a colour camera such
+  /// as the downward one (§6.3.3.1 segments the road by colour). Optionally the gray image a
+  /// camera would deliver beside it: the luminance 0.299 R + 0.587 G + 0.114 B of these pixels.
+  RgbImage renderRgb(const SE3& T_W_C, GrayImage* gray = nullptr,
+                     DepthImage* depth = nullptr) const;
 
   const calib::PinholeRadtan& camera() const { return camera_; }
 
  private:
   struct QuadC;
+  template <int kChannels>
+  std::shared_ptr<std::vector<std::uint8_t>> renderPixels(const SE3& T_W_C,
+                                                          DepthImage* depth) const;
   const Scene& scene_;
   calib::PinholeRadtan camera_;
   RenderOptions options_;

@@ -1,8 +1,8 @@
 #pragma once
-// 8-bit grayscale textures with a mip pyramid, and the procedural patterns the simulated scene is
-// painted with. Texel (i, j) covers surface coordinates [i, i+1) x [j, j+1) / texels_per_m, so its
-// centre is at texel coordinate (i + 0.5, j + 0.5); columns run along the surface's u axis, rows
-// along its v axis.
+// 8-bit grayscale textures with a mip pyramid, optionally with a colour (RGB) pyramid beside it,
+// and the procedural patterns the simulated scene is painted with. Texel (i, j) covers surface
+// coordinates [i, i+1) x [j, j+1) / texels_per_m, so its centre is at texel coordinate (i + 0.5, j
+// + 0.5); columns run along the surface's u axis, rows along its v axis.
 #include <Eigen/Core>
 #include <algorithm>
 #include <cstdint>
@@ -17,6 +17,8 @@ struct TextureLevel {
   int width = 0;
   int height = 0;
   std::vector<std::uint8_t> texels;  ///< row-major, width * height
+  /// Colour textures only: row-major R G B interleaved, 3 * width * height (empty otherwise).
+  std::vector<std::uint8_t> rgb;
 };
 
 class Texture {
@@ -24,6 +26,10 @@ class Texture {
   /// Builds the mip pyramid (2x2 box filter, odd sizes clamp) down to 1 x 1.
   /// Throws quadvio::Error if the size is not positive or does not match texels.size().
   Texture(int width, int height, std::vector<std::uint8_t> texels);
+  /// A colour texture: `texels` the gray the gray cameras see, `rgb` (3 * width * height, R G B
+  /// interleaved) what a colour camera sees; both get a mip pyramid (the same 2x2 box filter per
+  /// channel). Throws quadvio::Error on a size mismatch.
+  Texture(int width, int height, std::vector<std::uint8_t> texels, std::vector<std::uint8_t> rgb);
 
   int width() const { return levels_.front().width; }
   int height() const { return levels_.front().height; }
@@ -37,6 +43,12 @@ class Texture {
   /// pyramid). Blends the two nearest levels in the middle quarter of each octave and uses one
   /// level elsewhere ("brilinear"): continuous, at about half the cost of trilinear filtering.
   float sampleMipmapped(float x, float y, float lod) const;
+  /// Whether the texture has colour texels (else the colour samples are the gray ones).
+  bool hasColour() const { return has_colour_; }
+  /// sampleBilinear / sampleMipmapped per channel into rgb[0..2] (a gray texture gives its gray
+  /// three times); the same weights as the gray samples.
+  void sampleBilinearRgb(int level, float x, float y, float* rgb) const;
+  void sampleMipmappedRgb(float x, float y, float lod, float* rgb) const;
 
  private:
   struct LevelSampling {
@@ -46,6 +58,7 @@ class Texture {
   std::vector<TextureLevel> levels_;
   std::vector<LevelSampling> sampling_;  ///< per level, computed once (not per sample)
   float max_lod_ = 0.0f;
+  bool has_colour_ = false;
 };
 
 // Inline: the renderer calls these once per pixel.
@@ -85,6 +98,51 @@ inline float Texture::sampleMipmapped(float x, float y, float lod) const {
   const float v0 = sampleBilinear(l0, x, y);
   const float v1 = sampleBilinear(l0 + 1, x, y);
   return v0 + a * (v1 - v0);
+}
+
+inline void Texture::sampleBilinearRgb(int level, float x, float y, float* rgb) const {
+  const TextureLevel& l = levels_[static_cast<size_t>(level)];
+  if (!has_colour_) {
+    rgb[0] = rgb[1] = rgb[2] = sampleBilinear(level, x, y);
+    return;
+  }
+  const LevelSampling& m = sampling_[static_cast<size_t>(level)];
+  const float fx = std::clamp(x * m.scale - 128.0f, 0.0f, m.max_fx);
+  const float fy = std::clamp(y * m.scale - 128.0f, 0.0f, m.max_fy);
+  const int X = static_cast<int>(fx);
+  const int Y = static_cast<int>(fy);
+  const int x0 = X >> 8;
+  const int y0 = Y >> 8;
+  const int ax = X & 255;
+  const int ay = Y & 255;
+  const int x1 = x0 + 1 < l.width ? x0 + 1 : x0;
+  const size_t dy = y0 + 1 < l.height ? 3 * static_cast<size_t>(l.width) : 0;
+  const std::uint8_t* r0 = l.rgb.data() + 3 * static_cast<size_t>(y0) * l.width;
+  const std::uint8_t* r1 = r0 + dy;
+  for (int c = 0; c < 3; ++c) {
+    const int a0 = 3 * x0 + c, a1 = 3 * x1 + c;
+    const int top = (r0[a0] << 8) + (r0[a1] - r0[a0]) * ax;
+    const int bottom = (r1[a0] << 8) + (r1[a1] - r1[a0]) * ax;
+    rgb[c] = static_cast<float>((top << 8) + (bottom - top) * ay) * (1.0f / 65536.0f);
+  }
+}
+
+inline void Texture::sampleMipmappedRgb(float x, float y, float lod, float* rgb) const {
+  lod = std::clamp(lod, 0.0f, max_lod_);
+  const int l0 = static_cast<int>(lod);
+  const float a = std::clamp(4.0f * (lod - static_cast<float>(l0)) - 1.5f, 0.0f, 1.0f);
+  if (a <= 0.0f || l0 + 1 >= numLevels()) {
+    sampleBilinearRgb(l0, x, y, rgb);
+    return;
+  }
+  if (a >= 1.0f) {
+    sampleBilinearRgb(l0 + 1, x, y, rgb);
+    return;
+  }
+  float v1[3];
+  sampleBilinearRgb(l0, x, y, rgb);
+  sampleBilinearRgb(l0 + 1, x, y, v1);
+  for (int c = 0; c < 3; ++c) rgb[c] += a * (v1[c] - rgb[c]);
 }
 
 /// A texture and how it lies on a rectangular surface of size_u_m x size_v_m, with the pattern's
@@ -132,8 +190,14 @@ LandingPadPattern defaultLandingPad();
 TexturedSurface makeLandingPad(const LandingPadPattern& pad, double texels_per_m);
 
 /// The book's road model (§6.3.2, Fig. 6.14) along the surface's v axis: road of width_m with red
-/// borders of border_m and a blue central barrier of barrier_m, rendered to gray by luminance
-/// (0.299 R + 0.587 G + 0.114 B). Corners: none.
+/// borders of border_m and a blue central barrier of barrier_m: a colour texture whose gray is the
+/// luminance (0.299 R + 0.587 G + 0.114 B) of its colours. Optionally a dark patch across the
+/// road (shadow, oil: the bad-input case of the road detector) from dark_patch_v_m[0] to [1]
+/// along v, of dark_patch_rgb, over the whole width, borders included. The road's surface carries
+/// a gray grain (square cells of grain_cell_m, each road_rgb plus a uniform offset in
+/// [-grain_amplitude, grain_amplitude] on all three channels, deterministic in grain_seed): the
+/// texture the optical flow tracks on the road zone (§6.3.3.3); it stays gray, so the colour
+/// segmentation ignores it. Corners: none.
 struct RoadPattern {
   double width_m = 1.6;    ///< W, between the outer edges of the red borders
   double length_m = 5.0;   ///< along v
@@ -142,6 +206,12 @@ struct RoadPattern {
   Eigen::Vector3i road_rgb = Eigen::Vector3i(200, 200, 200);
   Eigen::Vector3i border_rgb = Eigen::Vector3i(200, 20, 20);
   Eigen::Vector3i barrier_rgb = Eigen::Vector3i(20, 40, 200);
+  double grain_cell_m = 0.04;
+  int grain_amplitude = 40;  ///< gray levels (0: a uniform road)
+  std::uint32_t grain_seed = 6301;
+  bool dark_patch = false;
+  Eigen::Vector2d dark_patch_v_m = Eigen::Vector2d(0.0, 0.0);  ///< [start, end) along v
+  Eigen::Vector3i dark_patch_rgb = Eigen::Vector3i(25, 25, 25);
 };
 TexturedSurface makeRoad(const RoadPattern& road, double texels_per_m);
 
