@@ -2,6 +2,7 @@ quadvio_module(frontend
   SOURCES
     src/detector.cpp
     src/rigid_alignment.cpp
+    src/road_detector.cpp
     src/stereo_frontend.cpp
     src/stereo_refinement.cpp
     src/stereo_tracker.cpp

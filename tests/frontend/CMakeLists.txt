@@ -3,7 +3,7 @@ quadvio_test(test_frontend
           test_robustness.cpp
   LIBS quadvio::frontend opencv_imgcodecs opencv_calib3d)
 # The frontend on rendered simulator flights (links sim and control: tests may use everything).
-quadvio_test(test_frontend_sim SOURCES test_rendered_sim.cpp
+quadvio_test(test_frontend_sim SOURCES test_rendered_sim.cpp test_road_detector.cpp
              LIBS quadvio::frontend quadvio::sim quadvio::control
              LABEL integration)
 quadvio_benchmark(bench_frontend SOURCES bench_frontend.cpp LIBS quadvio::frontend)

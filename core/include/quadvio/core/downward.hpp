@@ -71,4 +71,42 @@ struct PadObservation {
   double since_detection_s = 0.0;  ///< 0 when detected in this frame
 };
 
+/// Why a road observation is not (fully) usable: one reason, the first the detector met.
+enum class RoadProblem {
+  kNone,
+  kNoImage,       ///< empty or non-colour image
+  kNoRoad,        ///< no red or blue line found (road out of view, dark patch over the view)
+  kOneBorder,     ///< one red border only: omega from the barrier and that border (degraded)
+  kNoBarrier,     ///< both borders, no blue barrier: the centre from the borders (degraded)
+  kInconsistent,  ///< lines found, but not the road's layout (widths, order, parallelism)
+};
+
+/// The road seen from the downward camera (§6.3.3.1-6.3.3.2). Image quantities are in pixels of
+/// a virtual *level* camera: the same centre and focal length f (= f_x) as the real one, its
+/// optical axis vertical and its heading the real camera's (the attitude removes roll and pitch;
+/// without one the real camera is taken as level). Lateral offsets are signed distances from the
+/// principal point along the road's normal n (pointing from the left border to the right one);
+/// every field is finite whatever the status (zeros when unseen).
+struct RoadObservation {
+  Timestamp t_ns = 0;
+  VisionStatus status = VisionStatus::kLost;
+  RoadProblem problem = RoadProblem::kNoImage;
+  int borders_seen = 0;  ///< red borders found (0..2)
+  bool barrier_seen = false;
+  /// The points of Fig. 6.14 as offsets along n: left border's edges x_l1 < x_l2, the barrier's
+  /// x_min < x_max, the right border's x_r1 < x_r2 (px).
+  double x_l1_px = 0.0, x_l2_px = 0.0, x_min_px = 0.0, x_max_px = 0.0, x_r1_px = 0.0, x_r2_px = 0.0;
+  double omega_px = 0.0;        ///< (6.109)-(6.111): x_rm - x_lm = f W / z (6.114)
+  double inv_omega_1_px = 0.0;  ///< 1 / omega = K_im z (6.115); 0 when not measured
+  double varsigma_px = 0.0;     ///< (6.116): f (x - x_b) / z, the camera right of the barrier > 0
+  double road_angle_rad = 0.0;  ///< the camera's heading relative to the road's, CCW (+: left)
+  bool levelled = false;        ///< an attitude was used to level the lines
+};
+
+/// K_im of (6.115) for a focal length f and a road whose border centre lines are W apart (the
+/// road's outer width less one border width): 1 / (f W), so that z = (1 / omega) / K_im.
+inline double roadKim(double f_px, double centre_width_m) {
+  return 1.0 / (f_px * centre_width_m);
+}
+
 }  // namespace quadvio
