@@ -7,4 +7,5 @@ quadvio_module(control
     src/pd_loops.cpp
     src/position_controller.cpp
     src/position_laws.cpp
+    src/road_controller.cpp
   PUBLIC_DEPS quadvio::core Eigen3::Eigen)

@@ -96,11 +96,32 @@ struct RoadObservation {
   /// The points of Fig. 6.14 as offsets along n: left border's edges x_l1 < x_l2, the barrier's
   /// x_min < x_max, the right border's x_r1 < x_r2 (px).
   double x_l1_px = 0.0, x_l2_px = 0.0, x_min_px = 0.0, x_max_px = 0.0, x_r1_px = 0.0, x_r2_px = 0.0;
-  double omega_px = 0.0;        ///< (6.109)-(6.111): x_rm - x_lm = f W / z (6.114)
-  double inv_omega_1_px = 0.0;  ///< 1 / omega = K_im z (6.115); 0 when not measured
-  double varsigma_px = 0.0;     ///< (6.116): f (x - x_b) / z, the camera right of the barrier > 0
-  double road_angle_rad = 0.0;  ///< the camera's heading relative to the road's, CCW (+: left)
-  bool levelled = false;        ///< an attitude was used to level the lines
+  double omega_px = 0.0;          ///< (6.109)-(6.111): x_rm - x_lm = f W / z (6.114)
+  double inv_omega_1_px = 0.0;    ///< 1 / omega = K_im z (6.115); 0 when not measured
+  double varsigma_px = 0.0;       ///< (6.116): f (x - x_b) / z, the camera right of the barrier > 0
+  double road_angle_rad = 0.0;    ///< the camera's heading relative to the road's, CCW (+: left)
+  bool levelled = false;          ///< an attitude was used to level the lines
+  double f_px = 0.0;              ///< the level camera's focal length (the real f_x)
+  Mat3 R_L_C = Mat3::Identity();  ///< the rotation used to level (camera C to level camera L)
+};
+
+/// The image-based state the road laws of §6.3.4 use, from the `road` estimator: the road
+/// detector's 1/omega and varsigma with their rates, the flow's forward pseudo-speed, all in the
+/// level camera's pixels. Axes of the road: lateral along its normal (left border to right
+/// border), forward along the road (the body's heading when road_angle_rad = 0).
+struct RoadState {
+  Timestamp t_ns = 0;
+  VisionStatus status = VisionStatus::kLost;
+  double K_im_1_px_m = 0.0;            ///< (6.115): 1 / (f W), 1/(px m)
+  double inv_omega_1_px = 0.0;         ///< 1 / omega = K_im z
+  double inv_omega_rate_1_px_s = 0.0;  ///< d/dt (1 / omega) by numerical differentiation (6.128)
+  double varsigma_px = 0.0;            ///< (6.116)
+  double varsigma_rate_px_s = 0.0;     ///< (6.119), = -V_OFx (6.125): from the flow
+  /// The forward optical-flow speed f y' / z (px/s), positive forward; the book's V_OFy (6.126) is
+  /// its negative. The longitudinal law (6.136) regulates it.
+  double forward_flow_px_s = 0.0;
+  double road_angle_rad = 0.0;  ///< the body's heading relative to the road, CCW
+  bool flow_valid = false;      ///< the rates come from this frame's flow
 };
 
 /// K_im of (6.115) for a focal length f and a road whose border centre lines are W apart (the
