@@ -10,7 +10,9 @@
 
 #include "dataset_runner.hpp"
 #include "estimator_stack.hpp"
+#include "plot.hpp"
 #include "quadvio/calib/rig_io.hpp"
+#include "quadvio/control/road_controller.hpp"
 #include "quadvio/core/asl_writer.hpp"
 #include "quadvio/core/error.hpp"
 #include "quadvio/sim/feature_camera.hpp"
@@ -111,6 +113,8 @@ class LoopSink : public sim::SensorSink {
   // Estimates the stack has finished reach the controller `latency` after their frame.
   void collect() {
     for (FrameEstimate& f : stack_->takeReady()) {
+      if (f.road) pending_road_.push_back({f.truth.t_ns + o_.estimate_latency_ns, *f.road});
+      if (f.road && f.road_observation && road_) logRoad(f);
       pending_.push_back({f.truth.t_ns + o_.estimate_latency_ns, f.estimate});
       const std::optional<double> z_us = ultrasonicHeight(f.truth.t_ns, f.estimate.T_W_B);
       pairs_->push_back(
@@ -146,6 +150,36 @@ class LoopSink : public sim::SensorSink {
     }
     return current_;
   }
+  /// The newest road state whose delivery time has come (road estimator).
+  const std::optional<RoadState>& roadAt(Timestamp t_ns) {
+    while (!pending_road_.empty() && pending_road_.front().first <= t_ns) {
+      road_now_ = pending_road_.front().second;
+      pending_road_.pop_front();
+    }
+    return road_now_;
+  }
+  void setRoadLog(const sim::RoadInfo* road, std::vector<RoadLogRow>* log) {
+    road_ = road;
+    road_log_ = log;
+  }
+  void logRoad(const FrameEstimate& f) {
+    RoadLogRow row;
+    row.t_s = toSeconds(f.truth.t_ns);
+    row.observation = *f.road_observation;
+    row.state = *f.road;
+    const SE3 T_road_W = road_->T_W_road.inverse();
+    const Vec3 p_C = T_road_W * (f.truth.T_W_B * T_B_down_).translation();
+    row.true_lateral_m = p_C.x() - 0.5 * road_->pattern.width_m;
+    row.true_camera_z_m = p_C.z();
+    row.true_forward_m_s = (T_road_W.quaternion() * f.truth.v_W_m_s).y();
+    const Mat3 R = T_road_W.rotationMatrix() * f.truth.T_W_B.rotationMatrix();
+    row.true_yaw_rel_rad = wrapToPi(std::atan2(R(1, 0), R(0, 0)) - M_PI / 2);
+    row.forward_flow_ref_px_s = o_.scenario.road_following.forwardFlowAt(row.t_s);
+    row.engaged =
+        o_.scenario.road_following.enabled && row.t_s >= o_.scenario.road_following.engage_s;
+    road_log_->push_back(row);
+  }
+  static double wrapToPi(double a) { return std::remainder(a, 2.0 * M_PI); }
   bool haveAttitude() const { return have_attitude_; }
   int frames() const { return frames_; }
   double meanFeatures() const { return frames_ ? feature_sum_ / frames_ : 0.0; }
@@ -165,6 +199,10 @@ class LoopSink : public sim::SensorSink {
   control::AttitudeState attitude_;
   bool have_attitude_ = false;
   std::deque<std::pair<Timestamp, StateEstimate>> pending_;
+  std::deque<std::pair<Timestamp, RoadState>> pending_road_;
+  std::optional<RoadState> road_now_;
+  const sim::RoadInfo* road_ = nullptr;
+  std::vector<RoadLogRow>* road_log_ = nullptr;
   std::vector<RangeSample> ranges_;  // valid ones, in time order
   StateEstimate current_;            // kNotInitialised until the first one arrives
 };
@@ -182,10 +220,37 @@ struct ClosedLoopPlant {
   double thrust() const { return sim.lastWrench().thrust_N; }
   Vec3 torque() const { return sim.lastWrench().torque_B_Nm; }
   bool crashed() const { return sim.crashed(); }
+  // Road following (§6.3.5): the truth flies the take-off (the book's manual take-off), the road
+  // laws take over at engage_s once the road estimator's state is ok, then fly on it alone.
+  std::unique_ptr<control::RoadFlightController> road;
+  const sim::RoadFollowingPlan* plan = nullptr;
+  control::RoadSetpoint road_sp;
+  double engaged_at_s = -1.0;
   void step(LoopSink& sink, const control::PositionSetpoint& sp, std::vector<StampedPose>* log) {
     if (sink.haveAttitude()) {
       const StateEstimate& est = sink.estimateAt(sim.now(), log);
-      cmd = controller.update(sim.now(), est, sink.attitude(), sp).rotor_speed_rad_s;
+      if (road) {
+        const double t_s = toSeconds(sim.now());
+        const std::optional<RoadState>& rs = sink.roadAt(sim.now());
+        if (engaged_at_s < 0 && t_s >= plan->engage_s && rs && rs->status == VisionStatus::kOk) {
+          engaged_at_s = t_s;
+          road_sp.inv_omega_1_px = rs->inv_omega_1_px;  // hold the altitude found (§6.3.5)
+        }
+        if (engaged_at_s >= 0) {
+          road_sp.forward_flow_px_s = plan->forwardFlowAt(t_s);
+          cmd = road->update(sim.now(), *rs, sink.attitude(), road_sp).rotor_speed_rad_s;
+        } else {
+          const sim::GroundTruthRecord gt = sim.groundTruth();
+          StateEstimate pilot;
+          pilot.t_ns = sim.now();
+          pilot.T_W_B = gt.state.T_W_B;
+          pilot.v_W_m_s = gt.state.v_W_m_s;
+          pilot.status = StateEstimate::Status::kTracking;
+          cmd = controller.update(sim.now(), pilot, sink.attitude(), sp).rotor_speed_rad_s;
+        }
+      } else {
+        cmd = controller.update(sim.now(), est, sink.attitude(), sp).rotor_speed_rad_s;
+      }
     }
     sim.step(cmd, &sink);
   }
@@ -282,6 +347,75 @@ frontend::FrontendOptions frontendOptionsFor(const ClosedLoopOptions& o,
       frontendConfigPath(o.config_dir, o.frontend_config, camera_mode));
 }
 
+namespace {
+
+double meanOf(const std::vector<double>& v) {
+  double s = 0.0;
+  for (double x : v) s += x;
+  return v.empty() ? 0.0 : s / static_cast<double>(v.size());
+}
+double stdOf(const std::vector<double>& v) {
+  const double m = meanOf(v);
+  double s = 0.0;
+  for (double x : v) s += (x - m) * (x - m);
+  return v.size() > 1 ? std::sqrt(s / static_cast<double>(v.size() - 1)) : 0.0;
+}
+
+/// The figures of the "Done when" from the truth, after engagement + settle_s.
+RoadStats roadStats(const sim::RoadFollowingPlan& plan, double engaged_at_s,
+                    const sim::RoadInfo& road, const sim::DownCameraSimParams& cam,
+                    const ClosedLoopResult& r) {
+  RoadStats st;
+  st.engaged_at_s = engaged_at_s;
+  if (engaged_at_s < 0) return st;
+  const double from = engaged_at_s + plan.settle_s;
+  const SE3 T_road_W = road.T_W_road.inverse();
+  std::vector<double> lateral, z, forward, flow, cam_z;
+  double along0 = 0.0, along1 = 0.0, t0 = -1.0, t1 = 0.0;
+  for (const GroundTruthRow& g : r.ground_truth) {
+    const double t = toSeconds(g.t_ns);
+    if (t < from) continue;
+    const Vec3 p = T_road_W * g.T_W_B.translation();
+    const Vec3 pc = T_road_W * (g.T_W_B * cam.T_B_C).translation();
+    const double v = (T_road_W.quaternion() * g.v_W_m_s).y();
+    lateral.push_back(p.x() - 0.5 * road.pattern.width_m);
+    z.push_back(g.T_W_B.translation().z());
+    forward.push_back(v);
+    cam_z.push_back(pc.z());
+    flow.push_back(cam.camera.fx * v / pc.z());
+    if (t0 < 0) {
+      t0 = t;
+      along0 = p.y();
+    }
+    t1 = t;
+    along1 = p.y();
+  }
+  st.window_s = t0 < 0 ? 0.0 : t1 - t0;
+  st.lateral_mean_m = meanOf(lateral);
+  st.lateral_std_m = stdOf(lateral);
+  st.altitude_mean_m = meanOf(z);
+  st.altitude_std_m = stdOf(z);
+  st.forward_speed_m_s = meanOf(forward);
+  st.forward_flow_px_s = meanOf(flow);
+  st.forward_flow_ref_px_s = plan.forwardFlowAt(t1);
+  st.forward_speed_ref_m_s = st.forward_flow_ref_px_s * meanOf(cam_z) / cam.camera.fx;
+  st.forward_speed_error_pct =
+      st.forward_flow_ref_px_s != 0.0
+          ? 100.0 * (st.forward_flow_px_s - st.forward_flow_ref_px_s) / st.forward_flow_ref_px_s
+          : 0.0;
+  st.along_drift_m = along1 - along0;
+  for (const RoadLogRow& row : r.road_log) {
+    if (row.t_s < from) continue;
+    ++st.frames;
+    if (row.state.status == VisionStatus::kOk) ++st.frames_ok;
+    if (row.state.status == VisionStatus::kDegraded) ++st.frames_degraded;
+    if (row.state.status == VisionStatus::kLost) ++st.frames_lost;
+  }
+  return st;
+}
+
+}  // namespace
+
 ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   const bool downward = estimatorUsesDownward(o.estimator);
   if (o.camera_mode == "none" && o.estimator != "truth" && !downward) {
@@ -353,20 +487,39 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   const SE3 T_W_B0 =
       replay_spline ? replay_spline->pose(replay_spline->startNs()) : sc.initial_T_W_B;
   std::optional<DownwardSetup> down_setup;
-  if (downward) {
+  if (downward && o.estimator == "road") {
+    if (!scene.road()) {
+      throw Error("estimator 'road' needs a road: scenario '" + o.scenario.name +
+                  "' has scene.road.enabled false");
+    }
+    down_setup = DownwardSetup{sc.sensors.down_camera.camera,
+                               sc.sensors.down_camera.T_B_C,
+                               SE3(),
+                               o.config_dir + "/frontend/down_camera.yaml",
+                               scene.road()->T_W_road,
+                               scene.road()->pattern.width_m,
+                               o.config_dir + "/frontend/road.yaml"};
+  } else if (downward) {
     if (!scene.landingPad()) {
       throw Error("estimator '" + o.estimator + "' needs a landing pad: scenario '" +
                   o.scenario.name + "' has scene.landing_pad.enabled false");
     }
-    down_setup =
-        DownwardSetup{sc.sensors.down_camera.camera, sc.sensors.down_camera.T_B_C,
-                      scene.landingPad()->T_W_pad, o.config_dir + "/frontend/down_camera.yaml"};
+    DownwardSetup d;
+    d.camera = sc.sensors.down_camera.camera;
+    d.T_B_C = sc.sensors.down_camera.T_B_C;
+    d.T_W_pad = scene.landingPad()->T_W_pad;
+    d.tracker_config = o.config_dir + "/frontend/down_camera.yaml";
+    down_setup = d;
+  }
+  if (o.scenario.road_following.enabled && o.estimator != "road") {
+    throw Error("scenario '" + o.scenario.name + "' flies the road laws: use --estimator road");
   }
   EstimatorStack stack(o.estimator, rig, T_W_B0, o.config_dir, frontendOptionsFor(o, o.camera_mode),
                        down_setup);
   ClosedLoopResult r;
   LoopSink sink(o, writer.get(), features.get(), renderer.get(), &stack, &r.estimate_vs_truth,
                 down.get(), sc.sensors.down_camera.T_B_C);
+  if (o.estimator == "road") sink.setRoadLog(&*scene.road(), &r.road_log);
 
   double duration = o.duration_s > 0 ? o.duration_s : o.scenario.duration_s;
   if (o.scenario.kind == "replay") {
@@ -385,7 +538,16 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
     // The position loop runs at the rate of its feedback: the downward camera's 15 Hz (§6.1.5).
     if (downward) controller.position_rate_hz = sc.sensors.down_camera.rate_hz;
     ClosedLoopPlant plant(sc, controller);
+    if (o.scenario.road_following.enabled) {
+      plant.plan = &o.scenario.road_following;
+      plant.road = std::make_unique<control::RoadFlightController>(
+          control::RoadLawParams::loadFile(o.scenario.road_following.controller_file), sc.vehicle);
+    }
     runLoop(o, plant, sink, writer.get(), duration, &r);
+    if (o.scenario.road_following.enabled) {
+      r.road_stats = roadStats(o.scenario.road_following, plant.engaged_at_s, *scene.road(),
+                               sc.sensors.down_camera, r);
+    }
   }
   if (writer) writer->close();
   r.camera_frames = sink.frames();
@@ -499,6 +661,50 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
     }
     j["backend_stage_ms"] = stages;
   }
+  if (r.road_stats) {
+    const RoadStats& st = *r.road_stats;
+    j["road_engaged_at_s"] = st.engaged_at_s;
+    j["road_window_s"] = st.window_s;
+    j["lateral_mean_m"] = st.lateral_mean_m;
+    j["lateral_std_m"] = st.lateral_std_m;
+    j["altitude_mean_m"] = st.altitude_mean_m;
+    j["altitude_std_m"] = st.altitude_std_m;
+    j["forward_speed_m_s"] = st.forward_speed_m_s;
+    j["forward_speed_setpoint_m_s"] = st.forward_speed_ref_m_s;
+    j["forward_flow_px_s"] = st.forward_flow_px_s;
+    j["forward_flow_setpoint_px_s"] = st.forward_flow_ref_px_s;
+    j["forward_speed_error_pct"] = st.forward_speed_error_pct;
+    j["along_drift_m"] = st.along_drift_m;
+    j["road_frames"] = {{"total", st.frames},
+                        {"ok", st.frames_ok},
+                        {"degraded", st.frames_degraded},
+                        {"lost", st.frames_lost}};
+  }
+  if (!r.road_log.empty()) {
+    std::ofstream rc(dir + "/road.csv");
+    rc << "t_s,engaged,obs_status,obs_problem,omega_px,varsigma_px,road_angle_deg,state_status,"
+          "inv_omega_1_px,inv_omega_rate_1_px_s,varsigma_rate_px_s,forward_flow_px_s,"
+          "flow_valid,est_camera_z_m,est_lateral_m,true_camera_z_m,true_lateral_m,"
+          "true_forward_m_s,true_forward_flow_px_s,true_yaw_rel_deg,forward_flow_ref_px_s\n";
+    rc.precision(9);
+    for (const RoadLogRow& row : r.road_log) {
+      const RoadObservation& ob = row.observation;
+      const RoadState& s = row.state;
+      const double z = s.K_im_1_px_m > 0 ? s.inv_omega_1_px / s.K_im_1_px_m : 0.0;
+      const double f = ob.f_px;
+      rc << row.t_s << "," << (row.engaged ? 1 : 0) << "," << visionStatusName(ob.status) << ","
+         << static_cast<int>(ob.problem) << "," << ob.omega_px << "," << ob.varsigma_px << ","
+         << ob.road_angle_rad * 180 / M_PI << "," << visionStatusName(s.status) << ","
+         << s.inv_omega_1_px << "," << s.inv_omega_rate_1_px_s << "," << s.varsigma_rate_px_s << ","
+         << s.forward_flow_px_s << "," << (s.flow_valid ? 1 : 0) << "," << z << ","
+         << (f > 0 ? s.varsigma_px * z / f : 0.0) << "," << row.true_camera_z_m << ","
+         << row.true_lateral_m << "," << row.true_forward_m_s << ","
+         << (row.true_camera_z_m > 0 && f > 0 ? f * row.true_forward_m_s / row.true_camera_z_m
+                                              : 0.0)
+         << "," << row.true_yaw_rel_rad * 180 / M_PI << "," << row.forward_flow_ref_px_s << "\n";
+    }
+    if (!rc) throw Error(dir + "/road.csv: write failed");
+  }
   std::ofstream f(dir + "/stats.json");
   f << j.dump(2) << "\n";
   if (!f) throw Error(dir + "/stats.json: write failed");
@@ -507,6 +713,43 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
 double defaultLatencyS(const sim::Scenario& scenario, const std::string& estimator) {
   return 1.0 / (estimatorUsesDownward(estimator) ? scenario.sensors.down_camera.rate_hz
                                                  : scenario.sensors.camera.rate_hz);
+}
+
+void writeRoadFigure(const std::string& dir, const ClosedLoopResult& r) {
+  // As Figs. 6.15-6.16 / 6.18-6.19: lateral position, altitude and forward speed against time;
+  // the truth (every downward frame) and what the road estimator measured.
+  Series lat_true{"true (camera right of the barrier)", {}, {}}, lat_est{"road estimator", {}, {}};
+  Series z_true{"true camera height", {}, {}}, z_est{"(1/omega) / K_im", {}, {}};
+  Series v_true{"true f v / z", {}, {}}, v_est{"estimator (flow)", {}, {}},
+      v_ref{"set-point", {}, {}};
+  for (const RoadLogRow& row : r.road_log) {
+    const RoadState& s = row.state;
+    const double f = row.observation.f_px;
+    lat_true.x.push_back(row.t_s);
+    lat_true.y.push_back(row.true_lateral_m);
+    z_true.x.push_back(row.t_s);
+    z_true.y.push_back(row.true_camera_z_m);
+    v_true.x.push_back(row.t_s);
+    v_true.y.push_back(
+        row.true_camera_z_m > 0 && f > 0 ? f * row.true_forward_m_s / row.true_camera_z_m : 0.0);
+    v_ref.x.push_back(row.t_s);
+    v_ref.y.push_back(row.engaged ? row.forward_flow_ref_px_s : 0.0);
+    if (s.status != VisionStatus::kLost && s.K_im_1_px_m > 0 && f > 0) {
+      const double z = s.inv_omega_1_px / s.K_im_1_px_m;
+      lat_est.x.push_back(row.t_s);
+      lat_est.y.push_back(s.varsigma_px * z / f);
+      z_est.x.push_back(row.t_s);
+      z_est.y.push_back(z);
+      if (s.flow_valid) {
+        v_est.x.push_back(row.t_s);
+        v_est.y.push_back(s.forward_flow_px_s);
+      }
+    }
+  }
+  plotPanels(dir + "/road.png", "road following (§6.3.5)",
+             {Panel{"lateral position", "t [s]", "m", {lat_true, lat_est}},
+              Panel{"altitude", "t [s]", "m", {z_true, z_est}},
+              Panel{"forward optical-flow speed", "t [s]", "px/s", {v_true, v_est, v_ref}}});
 }
 
 std::vector<control::FlightSample> estimateFlightSamples(const std::vector<EstimatePair>& pairs,

@@ -75,6 +75,36 @@ std::string frontendConfigPath(const std::string& config_dir, const std::string&
 frontend::FrontendOptions frontendOptionsFor(const ClosedLoopOptions& o,
                                              const std::string& camera_mode);
 
+/// Road following (§6.3.5): per downward frame, the detector's observation, the estimator's state
+/// and the truth in the road's frame.
+struct RoadLogRow {
+  double t_s = 0.0;
+  bool engaged = false;
+  RoadObservation observation;
+  RoadState state;
+  double true_lateral_m = 0.0;    ///< camera right of the barrier, road frame
+  double true_camera_z_m = 0.0;   ///< camera over the road
+  double true_forward_m_s = 0.0;  ///< body velocity along the road
+  double true_yaw_rel_rad = 0.0;  ///< body heading relative to the road
+  double forward_flow_ref_px_s = 0.0;
+};
+
+/// The `road_following` figures after engagement + settle_s (stats.json, docs/results/road.md):
+/// from the truth every log period.
+struct RoadStats {
+  double engaged_at_s = -1.0;  ///< -1: never engaged (no road state at engage_s or after)
+  double window_s = 0.0;
+  double lateral_mean_m = 0.0, lateral_std_m = 0.0;    ///< body right of the barrier
+  double altitude_mean_m = 0.0, altitude_std_m = 0.0;  ///< body z
+  double forward_speed_m_s = 0.0;                      ///< mean along the road
+  double forward_flow_px_s = 0.0;                      ///< mean true f v / z_camera
+  double forward_flow_ref_px_s = 0.0;                  ///< the set-point at the window's end
+  double forward_speed_ref_m_s = 0.0;    ///< the set-point in m/s at the mean camera height
+  double forward_speed_error_pct = 0.0;  ///< 100 (flow - ref) / ref; 0 when ref is 0
+  double along_drift_m = 0.0;            ///< along-road displacement over the window
+  int frames = 0, frames_ok = 0, frames_degraded = 0, frames_lost = 0;  ///< road state, window
+};
+
 struct ClosedLoopResult {
   std::vector<GroundTruthRow> ground_truth;  ///< every log period
   std::vector<StampedPose> estimate;  ///< each initialised estimate the controller received, once
@@ -92,6 +122,8 @@ struct ClosedLoopResult {
   double crashed_at_s = -1.0;
   double sim_s = 0.0;
   double wall_s = 0.0;
+  std::vector<RoadLogRow> road_log;     ///< road estimator only
+  std::optional<RoadStats> road_stats;  ///< scenarios with road_following
 };
 
 /// Runs one closed-loop flight. Deterministic: same options, same result. An estimator on the
@@ -110,5 +142,9 @@ std::string visionStatusName(VisionStatus status);
 /// groundtruth.tum, groundtruth.csv, estimate.tum, frames.csv (per camera frame: truth, estimate,
 /// VO) and stats.json in `dir`.
 void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r);
+
+/// road.png: lateral position, altitude and forward speed against time, as Figs. 6.15-6.19
+/// (truth and the road estimator's view). Throws quadvio::Error when gnuplot fails.
+void writeRoadFigure(const std::string& dir, const ClosedLoopResult& r);
 
 }  // namespace quadvio::apps

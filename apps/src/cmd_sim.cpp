@@ -87,8 +87,33 @@ int run(const SimOptions& o) {
     }
     std::printf("\n");
   }
+  if (r.road_stats) {
+    const RoadStats& st = *r.road_stats;
+    if (st.engaged_at_s < 0) {
+      std::printf("road laws: never engaged (no road state ok at or after engage_s)\n");
+    } else {
+      std::printf(
+          "road laws engaged at %.2f s; over %.1f s from %.1f s: lateral %.4f +- %.4f m, "
+          "altitude %.4f +- %.4f m, forward %.4f m/s (set-point %.1f px/s = %.4f m/s, "
+          "error %.2f %%), along-road drift %.3f m, road frames ok/degraded/lost "
+          "%d/%d/%d\n",
+          st.engaged_at_s, st.window_s, st.engaged_at_s + lo.scenario.road_following.settle_s,
+          st.lateral_mean_m, st.lateral_std_m, st.altitude_mean_m, st.altitude_std_m,
+          st.forward_speed_m_s, st.forward_flow_ref_px_s, st.forward_speed_ref_m_s,
+          st.forward_speed_error_pct, st.along_drift_m, st.frames_ok, st.frames_degraded,
+          st.frames_lost);
+    }
+  }
   if (!o.out_dir.empty()) {
     writeRunOutputs(o.out_dir, r);
+    if (!r.road_log.empty()) {
+      try {
+        writeRoadFigure(o.out_dir, r);
+        std::printf("wrote %s/{road.csv,road.png}\n", o.out_dir.c_str());
+      } catch (const Error& e) {
+        std::printf("road.png not written: %s\n", e.what());
+      }
+    }
     std::printf("wrote %s/{groundtruth.tum,groundtruth.csv,estimate.tum,frames.csv,stats.json}\n",
                 o.out_dir.c_str());
   }
@@ -118,7 +143,8 @@ Command addSim(CLI::App& app) {
                   "State source for the controller: truth, vo, kalman, luenberger, complementary, "
                   "their book variants kalman_book, luenberger_book, complementary_book, "
                   "sliding_window, full_batch, pad, pad_kf (the landing pad on the downward "
-                  "camera, chapter 6: pad scenarios)")
+                  "camera, chapter 6: pad scenarios), road (the road on the downward camera, §6.3: "
+                  "road_hover, road_follow)")
       ->capture_default_str();
   sub->add_option("--mode", o->mode, "Camera simulation: features or images")
       ->check(CLI::IsMember({"features", "images"}))

@@ -6,6 +6,7 @@
 
 #include "quadvio/backend/filters/book_filters.hpp"
 #include "quadvio/backend/pad/pad_estimator.hpp"
+#include "quadvio/backend/road/road_estimator.hpp"
 #include "quadvio/backend/sliding_window.hpp"
 #include "quadvio/core/error.hpp"
 
@@ -24,11 +25,12 @@ std::vector<std::string> estimatorNames() {
   n.push_back("full_batch");  // the window with nothing marginalised: its accuracy limit
   n.push_back("pad");         // chapter 6: the landing pad's direct feedback (§6.1.6)
   n.push_back("pad_kf");      // ... and its per-axis Kalman filter on the IMU
+  n.push_back("road");        // chapter 6: the road's image-based state (§6.3)
   return n;
 }
 
 bool estimatorUsesDownward(const std::string& name) {
-  return name == "pad" || name == "pad_kf";
+  return name == "pad" || name == "pad_kf" || name == "road";
 }
 
 EstimatorStack::EstimatorStack(const std::string& name, const calib::StereoRig& rig,
@@ -52,6 +54,21 @@ EstimatorStack::EstimatorStack(const std::string& name, const calib::StereoRig& 
     auto sw = std::make_unique<backend::SlidingWindowEstimator>(options, rig);
     sw->setStartGauge(T_W_B0);  // the same take-off pose the book's VO and filters start from
     estimator_ = std::move(sw);
+  } else if (name == "road") {
+    if (!downward) {
+      throw Error("estimator 'road' needs the downward camera and a road (scene: road)");
+    }
+    auto road = std::make_unique<backend::RoadEstimator>(
+        backend::loadRoadEstimatorOptions(config_dir + "/estimators/road.yaml"),
+        backend::RoadGeometry{downward->T_W_road, downward->road_width_m, downward->T_B_C});
+    road->setStartPose(T_W_B0);
+    estimator_ = std::move(road);
+    downward_ = downward;
+    road_detector_ = std::make_unique<frontend::RoadDetector>(
+        downward->camera, frontend::RoadDetectorOptions::loadFile(downward->road_config));
+    road_flow_ = std::make_unique<frontend::OpticalFlowVelocity>(
+        downward->camera, downward->T_B_C,
+        frontend::LandingPadTrackerOptions::loadFile(downward->tracker_config).flow);
   } else if (estimatorUsesDownward(name)) {
     if (!downward) {
       throw Error("estimator '" + name +
@@ -92,12 +109,21 @@ void EstimatorStack::release() {
     const auto t0 = std::chrono::steady_clock::now();
     switch (it.kind) {
       case 0:
-        if (downward_tracker_) down_imu_.push_back(it.imu);
+        if (downward_tracker_ || road_detector_) down_imu_.push_back(it.imu);
         if (estimator_) estimator_->addImu(it.imu);
         pending_ms_ += msSince(t0);
         recordBackendStages();
         break;
       case 1:
+        last_attitude_ = it.attitude;
+        if (road_detector_) {
+          // The road's flow removes the rotation with the attitude sensor's rates: the
+          // autopilot's bias-corrected ones (the raw gyro's bias shows as a flow bias, f b).
+          ImuSample rate;
+          rate.t_ns = it.attitude.t_ns;
+          rate.gyro_rad_s = it.attitude.omega_B_rad_s;
+          down_att_.push_back(rate);
+        }
         if (estimator_) estimator_->addAttitude(it.attitude);
         pending_ms_ += msSince(t0);
         break;
@@ -209,7 +235,7 @@ FrameEstimate EstimatorStack::afterVo(const FrameTracks& tracks, const VoMeasure
   const double vo_cost_ms = estimator_ && !estimator_->usesVo() ? 0.0 : vo_ms;
   update_ms_.push_back(vo_cost_ms + msSince(t0) + pending_ms_);
   pending_ms_ = 0.0;
-  FrameEstimate f{e, truth, std::nullopt, std::nullopt};
+  FrameEstimate f{e, truth, std::nullopt, std::nullopt, std::nullopt, std::nullopt};
   if (name_ != "truth") f.vo = vo;
   return f;
 }
@@ -235,7 +261,49 @@ FrameEstimate EstimatorStack::onImages(const StereoFrame& frame, const StateEsti
   return afterVo(out.tracks, out.vo.measurement, truth, vo_ms);
 }
 
+FrameEstimate EstimatorStack::onRoad(const DownwardFrame& frame, const StateEstimate& truth) {
+  // §6.3.3: the road detector levels its lines with the attitude sensor's latest sample; the
+  // flow runs on the gray image with the attitude sensor's mean rate since the previous frame,
+  // its tracking zone centred on the barrier (the book: the zone's centroid is x^i, the
+  // barrier's image).
+  std::optional<Vec3> omega;
+  if (last_down_ns_) omega = frontend::meanBodyRate(down_att_, *last_down_ns_, frame.t_ns);
+  down_imu_.clear();
+  down_att_.clear();
+  last_down_ns_ = frame.t_ns;
+  const auto t0 = std::chrono::steady_clock::now();
+  std::optional<Mat3> R_L_C;
+  if (last_attitude_) {
+    R_L_C = frontend::RoadDetector::levelRotation(last_attitude_->q_W_B.toRotationMatrix(),
+                                                  downward_->T_B_C.rotationMatrix());
+  }
+  RoadObservation road = road_detector_->detect(frame.t_ns, frame.rgb, R_L_C);
+  frontend::FlowInput in;
+  in.omega_B_rad_s = omega;
+  if (road.status != VisionStatus::kLost) {
+    // The barrier's centre in the real image, from the level one (rotation back).
+    const double f = road.f_px;
+    const Eigen::Vector2d n(std::cos(road.road_angle_rad), std::sin(road.road_angle_rad));
+    const Eigen::Vector2d q = -road.varsigma_px * n / f;  // level normalised coordinates
+    const Vec3 b = road.R_L_C.transpose() * Vec3(q.x(), q.y(), 1.0);
+    if (b.z() > 0.1) {
+      in.zone_centre_px = downward_->camera.project(b);
+    }
+  }
+  const FlowMeasurement flow = road_flow_->process(frame.gray, frame.t_ns, in);
+  frontend_ms_.push_back(msSince(t0));
+  const auto t1 = std::chrono::steady_clock::now();
+  estimator_->addRoad(road);
+  estimator_->addFlow(flow);
+  const StateEstimate e = estimator_->estimate();
+  update_ms_.push_back(msSince(t1) + pending_ms_);
+  pending_ms_ = 0.0;
+  FrameEstimate f{e, truth, std::nullopt, std::nullopt, estimator_->roadState(), road};
+  return f;
+}
+
 FrameEstimate EstimatorStack::onDownward(const DownwardFrame& frame, const StateEstimate& truth) {
+  if (road_detector_) return onRoad(frame, truth);
   if (!downward_tracker_) throw Error("estimator '" + name_ + "' does not use the downward camera");
   // The gyro's mean rate since the previous frame removes the rotational flow (5.43); the camera's
   // height from the estimate (ultrasonic) gives the flow its depth when the pad gives none.
@@ -261,7 +329,7 @@ FrameEstimate EstimatorStack::onDownward(const DownwardFrame& frame, const State
   const StateEstimate e = estimator_->estimate();
   update_ms_.push_back(msSince(t1) + pending_ms_);
   pending_ms_ = 0.0;
-  FrameEstimate f{e, truth, std::nullopt, out.pad.status};
+  FrameEstimate f{e, truth, std::nullopt, out.pad.status, std::nullopt, std::nullopt};
   return f;
 }
 

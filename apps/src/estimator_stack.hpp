@@ -6,6 +6,9 @@
 //   sliding_window the optimiser on every feature track, the IMU and the ultrasonic ranges
 //   pad, pad_kf    the landing-pad estimator of chapter 6 (§6.1) on the downward camera: the
 //                  frontend's pad tracker and optical flow run on its frames
+//   road           the road estimator of chapter 6 (§6.3) on the downward camera: the road
+//                  detector and the optical flow run on its frames; it gives the image-based
+//                  state of the road laws (FrameEstimate::road)
 // The same interface serves the closed loop (sim) and, later, recorded datasets.
 #include <limits>
 #include <map>
@@ -18,6 +21,8 @@
 #include "quadvio/calib/camera.hpp"
 #include "quadvio/calib/rig.hpp"
 #include "quadvio/frontend/landing_pad.hpp"
+#include "quadvio/frontend/optical_flow.hpp"
+#include "quadvio/frontend/road_detector.hpp"
 #include "quadvio/frontend/stereo_frontend.hpp"
 #include "quadvio/frontend/stereo_vo.hpp"
 
@@ -35,6 +40,11 @@ struct DownwardSetup {
   SE3 T_B_C;
   SE3 T_W_pad;                 ///< the landing pad in W (the scene's)
   std::string tracker_config;  ///< a `down_camera:` file, e.g. config/frontend/down_camera.yaml
+  // The road estimator's: the road (the scene's), the road detector's file
+  // (config/frontend/road.yaml); the flow's options come from tracker_config's `flow:`.
+  SE3 T_W_road;
+  double road_width_m = 1.6;
+  std::string road_config;
 };
 
 /// What the stack produced for one camera frame.
@@ -45,6 +55,9 @@ struct FrameEstimate {
   std::optional<VoMeasurement> vo;
   /// The downward frontend's pad status at this frame (downward estimators only).
   std::optional<VisionStatus> pad_status;
+  /// The road estimator's image-based state and the detector's observation at this frame.
+  std::optional<RoadState> road;
+  std::optional<RoadObservation> road_observation;
 };
 
 class EstimatorStack {
@@ -60,7 +73,7 @@ class EstimatorStack {
 
   const std::string& name() const { return name_; }
   /// The estimator runs on the downward camera: give it addDownward() frames, not stereo ones.
-  bool usesDownward() const { return downward_tracker_ != nullptr; }
+  bool usesDownward() const { return downward_tracker_ != nullptr || road_detector_ != nullptr; }
   // Measurements arrive as the sensors deliver them; an IMU sample (a point sample at its stamp,
   // delivered a little later) comes after the camera frames stamped before it. The stack holds
   // everything until an IMU sample at or after it has arrived and feeds the estimator in time
@@ -94,6 +107,7 @@ class EstimatorStack {
   FrameEstimate onTracks(const FrameTracks& tracks, const StateEstimate& truth);
   FrameEstimate onImages(const StereoFrame& frame, const StateEstimate& truth);
   FrameEstimate onDownward(const DownwardFrame& frame, const StateEstimate& truth);
+  FrameEstimate onRoad(const DownwardFrame& frame, const StateEstimate& truth);
   struct Item {
     int kind = 0;  // 0 imu, 1 attitude, 2 range, 3 tracks, 4 images, 5 downward
     ImuSample imu;
@@ -117,8 +131,12 @@ class EstimatorStack {
   std::unique_ptr<frontend::StereoVo> vo_;                         // feature mode
   std::unique_ptr<frontend::StereoFrontend> frontend_;             // image mode
   std::unique_ptr<frontend::LandingPadTracker> downward_tracker_;  // downward estimators
+  std::unique_ptr<frontend::RoadDetector> road_detector_;          // road
+  std::unique_ptr<frontend::OpticalFlowVelocity> road_flow_;       // road
+  std::optional<AttitudeSample> last_attitude_;                    // road: levels the lines
   std::optional<DownwardSetup> downward_;
   std::vector<ImuSample> down_imu_;  // gyro since the previous downward frame
+  std::vector<ImuSample> down_att_;  // road: attitude-sensor rates since then (as gyro samples)
   std::optional<Timestamp> last_down_ns_;
   calib::StereoRig rig_;
   SE3 T_W_B0_;

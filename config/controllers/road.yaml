@@ -12,8 +12,9 @@ road_controller:
     k1_1_s2: 16.0
     k2_1_s: 8.0
   longitudinal:               # (6.136)-(6.138): theta_ref = -k1 (V - V_ref), V in px/s
-    k1_rad_s_px: 3.85e-4      # g k1 f/z = 1.0 1/s: the velocity loop's pole
-    ki_rad_px: 1.15e-4        # ours (not in (6.136)): g ki f/z = 0.3 1/s^2, removes drag's error
+    k1_rad_s_px: 7.4e-4       # k1 f/z = 0.196 rad s/m (pd.yaml's k_vx)
+    ki_rad_px: 5.5e-4         # ours (not in (6.136)): ki f/z = 0.146 rad/m on the flow-integrated
+                              # distance (pd.yaml's k_px): no steady speed error, no hover drift
     pitch: {kp_1_s2: 144.0, kv_1_s: 16.8}
   lateral:                    # (6.143)-(6.145): phi_ref = -k2 varsigma' - k1 varsigma
     k1_rad_px: 5.5e-4         # k1 f/z = 0.146 rad/m (pd.yaml's k_py 0.147)

@@ -100,6 +100,8 @@ RoadObservation RoadDetector::detect(Timestamp t_ns, const RgbImage& image,
   RoadObservation obs;
   obs.t_ns = t_ns;
   obs.levelled = R_L_C.has_value();
+  obs.f_px = camera_.fx;
+  if (R_L_C) obs.R_L_C = *R_L_C;
   lines_.clear();
   const int w = camera_.width, h = camera_.height;
   if (image.empty() || image.width != w || image.height != h ||

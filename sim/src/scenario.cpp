@@ -260,6 +260,14 @@ std::vector<StampedPose> replayPoses(const Scenario& s) {
   return std::move(poses);
 }
 
+double RoadFollowingPlan::forwardFlowAt(double t_s) const {
+  double v = 0.0;
+  for (const auto& [t, px_s] : forward_flow_px_s) {
+    if (t <= t_s) v = px_s;
+  }
+  return v;
+}
+
 Scenario loadScenario(const std::string& path) {
   const ConfigNode c = ConfigNode::loadFile(path);
   Scenario s;
@@ -335,7 +343,7 @@ Scenario loadScenario(const std::string& path) {
   }
   c.requireOnlyKeys({"name", "kind", "duration_s", "seed", "vehicle", "sensors",
                      "initial_position_m", "initial_yaw_deg", "setpoints", "wind", "turbulence",
-                     "scene"});
+                     "scene", "road_following"});
   s.duration_s = c.getDouble("duration_s", 0.01, 36000.0);
   s.seed = static_cast<std::uint64_t>(c.getInt("seed", 0));
   s.vehicle_file = resolve(path, c.getString("vehicle"));
@@ -368,6 +376,29 @@ Scenario loadScenario(const std::string& path) {
   }
   if (s.setpoints.empty() || s.setpoints.front().t_s != 0.0) {
     throw ConfigError(c.where("setpoints") + ": the first set-point must be at t_s: 0");
+  }
+  if (c.has("road_following")) {
+    const ConfigNode r = c.child("road_following");
+    r.requireOnlyKeys({"engage_s", "settle_s", "controller", "forward_flow"});
+    RoadFollowingPlan& plan = s.road_following;
+    plan.enabled = true;
+    plan.engage_s = r.getDouble("engage_s", 0.0, s.duration_s);
+    plan.settle_s = r.getDouble("settle_s", 0.0, s.duration_s);
+    plan.controller_file = resolve(path, r.getString("controller"));
+    if (!fs::is_regular_file(plan.controller_file)) {
+      throw ConfigError(r.where("controller") + ": file not found: " + plan.controller_file);
+    }
+    for (const ConfigNode& e : r.childList("forward_flow")) {
+      e.requireOnlyKeys({"t_s", "px_s"});
+      const double t = e.getDouble("t_s", 0.0, s.duration_s);
+      if (!plan.forward_flow_px_s.empty() && t <= plan.forward_flow_px_s.back().first) {
+        throw ConfigError(e.where("t_s") + ": forward-flow set-point times must increase");
+      }
+      plan.forward_flow_px_s.emplace_back(t, e.getDouble("px_s", -2000.0, 2000.0));
+    }
+    if (!s.scene.road) {
+      throw ConfigError(r.where("engage_s") + ": road_following needs a scene with a road");
+    }
   }
   for (const ConfigNode& e : c.childList("wind")) {
     e.requireOnlyKeys({"start_s", "duration_s", "force_N"});

@@ -2,6 +2,7 @@
 // The one interface every estimator implements: the sliding-window optimiser and the book's
 // Kalman filter, Luenberger observer and complementary filter (§7.2). Measurements arrive in time
 // order through the add* calls; estimate() returns the latest state.
+#include <optional>
 #include <string>
 
 #include "quadvio/core/downward.hpp"
@@ -28,6 +29,10 @@ class Estimator {
   /// default.
   virtual void addFlow(const FlowMeasurement& /*flow*/) {}
   virtual void addPad(const PadObservation& /*pad*/) {}
+  /// The road seen by the downward camera (§6.3.3), for the `road` estimator.
+  virtual void addRoad(const RoadObservation& /*road*/) {}
+  /// The image-based state of §6.3.4's road laws, from estimators that produce one (`road`).
+  virtual std::optional<RoadState> roadState() const { return std::nullopt; }
   /// Whether addFlow()/addPad() are used: callers skip the downward camera's processing otherwise.
   virtual bool usesDownward() const { return false; }
   virtual StateEstimate estimate() const = 0;

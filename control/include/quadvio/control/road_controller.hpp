@@ -31,12 +31,13 @@ struct RoadLawParams {
   double yaw_k1_1_s2 = 16.0;  ///< (6.132): tau_psi = -k2 psi' - k1 psi
   double yaw_k2_1_s = 8.0;
   /// (6.136): theta_ref = -k1 (V - V_ref), V the forward flow speed [px/s]: rad per px/s.
-  double longitudinal_k1_rad_s_px = 3.85e-4;
+  double longitudinal_k1_rad_s_px = 7.4e-4;
   /// Ours, not the book's: an integral of the speed error, theta_ref -= ki int (V - V_ref) dt
-  /// [rad/px], because the P law (6.136) leaves a steady error when drag needs a steady tilt
-  /// (15 % at 0.45 m/s in RoadLaws.CascadeConvergesOnAnExactImageState with ki = 0). Its integral
-  /// is clipped to max_tilt_rad and reset when the state is lost. 0 gives the book's law.
-  double longitudinal_ki_rad_px = 1.15e-4;
+  /// [rad/px], because the P law (6.136) leaves a steady error when drag (or an attitude bias)
+  /// needs a steady tilt, and lets the hover drift along the road as a random walk. int V dt is
+  /// the distance flown in flow pixels, so this is a PD on the flow-integrated position. Its
+  /// contribution is clipped to max_tilt_rad and reset when the state is lost. 0: the book's law.
+  double longitudinal_ki_rad_px = 5.5e-4;
   AnglePdGains pitch{144.0, 16.8};  ///< (6.138)
   /// (6.143): phi_ref = -k2 varsigma' - k1 varsigma [rad/px, rad s/px].
   double lateral_k1_rad_px = 5.5e-4;

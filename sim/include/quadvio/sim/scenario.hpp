@@ -2,6 +2,7 @@
 // Scenario files (config/scenarios/*.yaml): what to fly, for how long, with which vehicle and
 // sensors, set-points over time, disturbances and the seed. Keys in docs/config.md.
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "quadvio/core/config.hpp"
@@ -18,6 +19,21 @@ struct ScenarioSetpoint {
   double t_s = 0.0;  ///< active from this time until the next set-point
   Vec3 p_W_m = Vec3::Zero();
   double yaw_rad = 0.0;
+};
+
+/// The optional `road_following:` section (§6.3.5): the take-off is flown on the truth (the book's
+/// manual take-off), the road laws of §6.3.4 take over at engage_s on the `road` estimator's
+/// image-based state, holding the altitude they find then, the barrier under the camera and the
+/// road's direction, at a forward optical-flow speed that follows the schedule.
+struct RoadFollowingPlan {
+  bool enabled = false;
+  double engage_s = 0.0;
+  double settle_s = 3.0;        ///< the statistics start this long after engagement
+  std::string controller_file;  ///< a config/controllers/road.yaml, resolved to an absolute path
+  /// (t_s, forward flow set-point px/s), t_s increasing, the first at engage_s or earlier.
+  std::vector<std::pair<double, double>> forward_flow_px_s;
+  /// The set-point in force at time t (0 before the first entry).
+  double forwardFlowAt(double t_s) const;
 };
 
 struct Scenario {
@@ -51,6 +67,7 @@ struct Scenario {
   YawRule yaw;               ///< attitude flatness only
   double smoothing_s = 0.0;  ///< Gaussian smoothing of the track's positions (sigma, s; 0: off)
   double time_scale = 1.0;   ///< the track plays this many times as fast (0.5..2)
+  RoadFollowingPlan road_following;  ///< kind closed_loop only
 
   /// The set-point in force at time t (the last one with t_s <= t).
   const ScenarioSetpoint& setpointAt(double t_s) const;
