@@ -6,6 +6,7 @@ quadvio_test(test_backend
 quadvio_benchmark(bench_imu SOURCES bench_imu.cpp LIBS quadvio::backend)
 quadvio_test(test_book_filters SOURCES test_book_filters.cpp test_book_filter_models.cpp LIBS quadvio::backend)
 quadvio_test(test_pad_estimator SOURCES test_pad_estimator.cpp LIBS quadvio::backend)
+quadvio_test(test_road_estimator SOURCES test_road_estimator.cpp LIBS quadvio::backend)
 quadvio_test(test_reprojection_factor SOURCES test_reprojection_factor.cpp LIBS quadvio::backend)
 quadvio_test(test_marginalisation_prior SOURCES test_marginalisation_prior.cpp LIBS quadvio::backend)
 quadvio_test(test_sliding_window SOURCES test_sliding_window.cpp

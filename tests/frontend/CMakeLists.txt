@@ -16,3 +16,5 @@ quadvio_target_defaults(pad_flow_tables)
 set_target_properties(pad_flow_tables PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 quadvio_benchmark(bench_down_camera SOURCES bench_down_camera.cpp
                   LIBS quadvio::frontend quadvio::sim)
+# The road's frontend on rendered downward frames (issue 19: <= 3 ms per 640 x 480 frame).
+quadvio_benchmark(bench_road SOURCES bench_road.cpp LIBS quadvio::frontend quadvio::sim)

@@ -215,6 +215,45 @@ TEST(Scenario, HallLoopFliesFortyMetresThroughTheHall) {
   EXPECT_EQ(pillars, 9);
 }
 
+// Issue 19's scenarios: the road scene, the road_following plan, its strict keys.
+TEST(Scenario, RoadScenariosCarryTheirPlan) {
+  const Scenario f = loadScenario(configDir() + "scenarios/road_follow.yaml");
+  ASSERT_TRUE(f.road_following.enabled);
+  EXPECT_EQ(f.road_following.engage_s, 8.0);
+  EXPECT_EQ(f.road_following.forwardFlowAt(5.0), 0.0);
+  EXPECT_EQ(f.road_following.forwardFlowAt(10.0), 0.0);
+  EXPECT_EQ(f.road_following.forwardFlowAt(20.0), 120.0);
+  EXPECT_NE(f.road_following.controller_file.find("config/controllers/road.yaml"),
+            std::string::npos);
+  EXPECT_TRUE(f.scene.road);
+  EXPECT_GE(f.scene.road_pattern.length_m, 15.0);
+  const Scenario h = loadScenario(configDir() + "scenarios/road_hover.yaml");
+  EXPECT_EQ(h.road_following.forwardFlowAt(30.0), 0.0);
+  const Scenario plain = loadScenario(configDir() + "scenarios/hover.yaml");
+  EXPECT_FALSE(plain.road_following.enabled);
+  // Strict keys, and the dark patch's scene option.
+  const auto dir = quadvio::test::scratchDir("scn_road");
+  std::string text = quadvio::test::readFile(configDir() + "scenarios/road_hover.yaml");
+  for (const char* key : {"../vehicles/", "../sensors/", "../scenes/", "../controllers/"}) {
+    const size_t p = text.find(key);
+    text.replace(p, 3, configDir());
+  }
+  quadvio::test::writeFile(dir / "ok.yaml", text);
+  EXPECT_NO_THROW(loadScenario((dir / "ok.yaml").string()));
+  std::string bad = text;
+  bad.replace(bad.find("settle_s"), 8, "settle_x");
+  quadvio::test::writeFile(dir / "bad.yaml", bad);
+  const std::string m = errorOf([&] { loadScenario((dir / "bad.yaml").string()); });
+  EXPECT_NE(m.find("settle_x"), std::string::npos) << m;
+  const SceneOptions dark = readSceneOptions(ConfigNode::fromString(
+      "road: {enabled: true, dark_patch: {enabled: true, along_m: [3.0, 4.5]}}", "t.yaml"));
+  EXPECT_TRUE(dark.road_pattern.dark_patch);
+  EXPECT_EQ(dark.road_pattern.dark_patch_v_m, Eigen::Vector2d(3.0, 4.5));
+  EXPECT_THROW(readSceneOptions(ConfigNode::fromString(
+                   "road: {enabled: true, dark_patch: {enabled: true, along_m: [3.0, 2.0]}}", "t")),
+               ConfigError);
+}
+
 TEST(Scenario, SceneSectionKeysAreStrict) {
   const auto dir = quadvio::test::scratchDir("scn_scene");
   const std::string text = quadvio::test::readFile(configDir() + "scenarios/square.yaml");
