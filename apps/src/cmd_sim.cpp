@@ -133,7 +133,7 @@ Command addSim(CLI::App& app) {
          "--scenario", o->scenario,
          "Scenario file, or the name of a shipped one (hover, square, altitude_sweep, "
          "takeoff_land, hall_loop, motor_mismatch, motor_mismatch_esc, tilt_vo, replay_v1_02, "
-         "replay_v1_02_flatness, pad_hover, pad_offset)")
+         "replay_v1_02_flatness, pad_hover, pad_offset, road_hover, road_follow)")
       ->required();
   sub->add_option("--controller", o->controller,
                   "Position controller: pd, nested_saturation, backstepping, sliding_mode, or a "

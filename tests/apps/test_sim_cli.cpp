@@ -317,3 +317,33 @@ TEST(SimCli, FramesCsvLogsTheVoEulerAnglesBesideTheImuAndTheTruth) {
   EXPECT_GT(us_rows, 100);
   EXPECT_LT(worst_us, 0.045);
 }
+
+// Issue 19: `--estimator road` on road_hover: the take-off on the truth, the road laws engaged at
+// 8 s on the road estimator's image-based state; stats.json carries the road figures, road.csv
+// every downward frame, nothing NaN. 18 s: 5 s of vision hover after the 5 s settle.
+TEST(SimCli, RoadHoverEngagesTheRoadLaws) {
+  const fs::path out = scratchDir("road_hover");
+  std::string log;
+  ASSERT_EQ(runQuadvio(
+                "sim --scenario road_hover --estimator road --duration 18 -q --out " + out.string(),
+                &log),
+            0)
+      << log;
+  std::ifstream f(out / "stats.json");
+  const nlohmann::json j = nlohmann::json::parse(f);
+  EXPECT_FALSE(j["crashed"].get<bool>());
+  EXPECT_DOUBLE_EQ(j["road_engaged_at_s"].get<double>(), 8.0);
+  EXPECT_LT(j["lateral_std_m"].get<double>(), 0.10);
+  EXPECT_LT(j["altitude_std_m"].get<double>(), 0.05);
+  EXPECT_LT(std::abs(j["along_drift_m"].get<double>()), 0.2);
+  EXPECT_EQ(j["forward_speed_error_pct"].get<double>(), 0.0);  // set-point 0: not defined
+  EXPECT_EQ(j["road_frames"]["lost"].get<int>(), 0);
+  const std::string csv = readFile(out / "road.csv");
+  EXPECT_GT(std::count(csv.begin(), csv.end(), '\n'), 250);  // 15 Hz for 18 s
+  EXPECT_EQ(csv.find("nan"), std::string::npos);
+  // Without a road, or with another estimator, it says why.
+  EXPECT_NE(runQuadvio("sim --scenario road_hover --duration 1 -q", &log), 0);
+  EXPECT_NE(log.find("--estimator road"), std::string::npos) << log;
+  EXPECT_NE(runQuadvio("sim --scenario hover --estimator road --duration 1 -q", &log), 0);
+  EXPECT_NE(log.find("road"), std::string::npos) << log;
+}
