@@ -8,7 +8,7 @@ road_detector:
   gaussian_sigma_px: 1.0    # Gaussian filter of the masks (full-resolution px)
   downsample: 2             # segmentation and Hough at half resolution
   hough_votes: 60           # Hough accumulator threshold (edge pixels of the reduced image)
-  hough_theta_deg: 0.5
+  hough_theta_deg: 1.0
   max_angle_deg: 60.0       # the road at most this far from the image's vertical
   parallel_deg: 4.0
   merge_px: 3.0

@@ -25,7 +25,7 @@ struct RoadDetectorOptions {
   double gaussian_sigma_px = 1.0;  ///< Gaussian filter of the two masks (kernel 6 sigma + 1)
   int downsample = 2;              ///< masks and Hough at 1/downsample of the resolution (1 or 2)
   int hough_votes = 60;            ///< cv::HoughLines threshold, in pixels of the reduced image
-  double hough_theta_deg = 0.5;    ///< angle resolution of the accumulator
+  double hough_theta_deg = 1.0;    ///< angle resolution of the accumulator
   double max_angle_deg = 60.0;     ///< |road angle| beyond this: not the road (or turned away)
   double parallel_deg = 4.0;       ///< lines within this of the strongest one belong to the road
   double merge_px = 3.0;           ///< lines closer than this (full-resolution px) are one edge
