@@ -4,6 +4,7 @@ quadvio_module(frontend
     src/landing_pad.cpp
     src/optical_flow.cpp
     src/rigid_alignment.cpp
+    src/road_detector.cpp
     src/stereo_frontend.cpp
     src/stereo_refinement.cpp
     src/stereo_tracker.cpp

@@ -3,7 +3,7 @@ quadvio_test(test_frontend
           test_robustness.cpp test_landing_pad.cpp test_optical_flow.cpp
   LIBS quadvio::frontend opencv_imgcodecs opencv_calib3d opencv_features2d)
 # The frontend on rendered simulator flights (links sim and control: tests may use everything).
-quadvio_test(test_frontend_sim SOURCES test_rendered_sim.cpp
+quadvio_test(test_frontend_sim SOURCES test_rendered_sim.cpp test_road_detector.cpp
              LIBS quadvio::frontend quadvio::sim quadvio::control
              LABEL integration)
 quadvio_benchmark(bench_frontend SOURCES bench_frontend.cpp LIBS quadvio::frontend)
@@ -21,3 +21,5 @@ quadvio_target_defaults(pad_flow_tables)
 set_target_properties(pad_flow_tables PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 quadvio_benchmark(bench_down_camera SOURCES bench_down_camera.cpp
                   LIBS quadvio::frontend quadvio::sim)
+# The road's frontend on rendered downward frames (issue 19: <= 3 ms per 640 x 480 frame).
+quadvio_benchmark(bench_road SOURCES bench_road.cpp LIBS quadvio::frontend quadvio::sim)
