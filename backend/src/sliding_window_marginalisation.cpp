@@ -152,6 +152,22 @@ InformationSystem SlidingWindowEstimator::Impl::reducedStateInformation(const Bu
   // Reprojections: the pure residual with each state's rotation computed once (the factors
   // evaluated through Ceres cost ~2x as much per block).
   const std::vector<WindowPose> poses = windowPoses();
+  // First-estimate Jacobians (as the problem's factors, FirstEstimateCostFunction): the
+  // reprojections of a state in the prior are differentiated at the prior's x_lin of its pose.
+  std::vector<WindowPose> lin_poses;
+  std::set<std::uint64_t> lin_uids;
+  if (prior && o.window.first_estimate_jacobians) {
+    lin_poses = poses;
+    for (size_t i = 0; i < prior_uids.size(); ++i) {
+      for (auto& wp : lin_poses) {
+        if (wp.uid != prior_uids[i]) continue;
+        const SE3 T = poseFromBlock(prior->x_lin[i].data());
+        wp.R_W_B = T.rotationMatrix();
+        wp.p_W_B = T.translation();
+        lin_uids.insert(wp.uid);
+      }
+    }
+  }
   const Eigen::Matrix2d S = reprojectionSqrtInformation(o.vision.pixel_sigma_px);
   PointBlockAccumulator point;
   std::optional<std::uint64_t> current_landmark;
@@ -176,7 +192,15 @@ InformationSystem SlidingWindowEstimator::Impl::reducedStateInformation(const Bu
       Eigen::Vector2d e;
       ReprojectionJacobians J;
       int col = 0;
-      if (!reprojection(r, poses, &e, &J, &col)) continue;  // as Ceres: a failed one adds nothing
+      if (lin_uids.count(r.state_uids.front())) {
+        // The residual (for the loss) at the estimate, the Jacobian at the first estimate.
+        Eigen::Vector2d e_lin;
+        if (!reprojection(r, poses, &e, nullptr, &col) || !reprojection(r, lin_poses, &e_lin, &J)) {
+          continue;
+        }
+      } else if (!reprojection(r, poses, &e, &J, &col)) {
+        continue;  // as Ceres: a failed one adds nothing
+      }
       e = S * e;
       Eigen::Matrix<double, 2, 9, Eigen::RowMajor> Jw;
       Jw << S * J.d_pose, S * J.d_point;

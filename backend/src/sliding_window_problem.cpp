@@ -6,6 +6,7 @@
 #include <algorithm>
 
 #include "quadvio/backend/factors/bias_random_walk_factor.hpp"
+#include "quadvio/backend/factors/first_estimate_cost_function.hpp"
 #include "quadvio/backend/factors/imu_factor.hpp"
 #include "quadvio/backend/factors/propagated_range_factor.hpp"
 #include "quadvio/backend/factors/reprojection_factor.hpp"
@@ -39,6 +40,32 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
   po.enable_fast_removal = false;
   b.problem = std::make_unique<ceres::Problem>(po);
   static_assert(kPoseAmbientSize == 7);
+  // First-estimate Jacobians (window.first_estimate_jacobians): every factor touching a state of
+  // the prior gets its Jacobians at the prior's x_lin for that state (FirstEstimateCostFunction;
+  // docs/backend.md, "Marginalisation"). The prior's x_lin are stable for this Built's life: the
+  // prior is replaced only after the problem is reset (marginaliseOldest).
+  std::map<const double*, FirstEstimateCostFunction::Block> first_estimate;
+  if (prior && o.window.first_estimate_jacobians) {
+    for (size_t i = 0; i < prior_uids.size(); ++i) {
+      State* s = stateByUid(prior_uids[i]);
+      if (s == nullptr) continue;  // reported below
+      const double* lin = prior->x_lin[i].data();
+      first_estimate[s->pose] = {lin, true};
+      first_estimate[s->vel] = {lin + kPoseAmbientSize, false};
+      first_estimate[s->bias] = {lin + kPoseAmbientSize + kVelocitySize, false};
+    }
+  }
+  const auto fej = [&](ceres::CostFunction* f, std::initializer_list<double*> blocks) {
+    if (first_estimate.empty()) return f;
+    std::vector<FirstEstimateCostFunction::Block> d;
+    bool any = false;
+    for (double* block : blocks) {
+      auto it = first_estimate.find(block);
+      d.push_back(it != first_estimate.end() ? it->second : FirstEstimateCostFunction::Block{});
+      any = any || it != first_estimate.end();
+    }
+    return any ? own(new FirstEstimateCostFunction(f, std::move(d))) : f;
+  };
   for (auto& s : states) {
     b.problem->AddParameterBlock(s->pose, kPoseAmbientSize, &manifold);
     b.problem->AddParameterBlock(s->vel, kVelocitySize);
@@ -48,12 +75,14 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
   for (size_t k = 0; k + 1 < states.size(); ++k) {
     State& a = *states[k];
     State& c = *states[k + 1];
-    auto id = b.problem->AddResidualBlock(own(ImuFactor::Create(*a.to_next)), nullptr, a.pose,
-                                          a.vel, a.bias, c.pose, c.vel);
+    auto id = b.problem->AddResidualBlock(
+        fej(own(ImuFactor::Create(*a.to_next)), {a.pose, a.vel, a.bias, c.pose, c.vel}), nullptr,
+        a.pose, a.vel, a.bias, c.pose, c.vel);
     b.records.push_back({id, {a.uid, c.uid}, std::nullopt, -1, false, false});
     auto id2 = b.problem->AddResidualBlock(
-        own(BiasRandomWalkFactor::Create(o.imu.noise, toSeconds(c.t_ns - a.t_ns))), nullptr, a.bias,
-        c.bias);
+        fej(own(BiasRandomWalkFactor::Create(o.imu.noise, toSeconds(c.t_ns - a.t_ns))),
+            {a.bias, c.bias}),
+        nullptr, a.bias, c.bias);
     b.records.push_back({id2, {a.uid, c.uid}, std::nullopt, -1, false, false});
   }
   // Ranges and zero velocity.
@@ -69,21 +98,25 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
                   : RangeFactor::Create(ra.sample, 1.0 / o.ultrasonic.sigma_m, o.ultrasonic.T_B_U));
         }
         const ceres::ResidualBlockId id =
-            ra.to_range ? b.problem->AddResidualBlock(ra.factor.get(), range_loss.get(), s->pose,
-                                                      s->vel, s->bias)
-                        : b.problem->AddResidualBlock(ra.factor.get(), range_loss.get(), s->pose);
+            ra.to_range
+                ? b.problem->AddResidualBlock(fej(ra.factor.get(), {s->pose, s->vel, s->bias}),
+                                              range_loss.get(), s->pose, s->vel, s->bias)
+                : b.problem->AddResidualBlock(fej(ra.factor.get(), {s->pose}), range_loss.get(),
+                                              s->pose);
         b.records.push_back({id, {s->uid}, std::nullopt, -1, false, false});
         ++stats.num_range_factors;
       }
     }
     if (sel.zero_velocity && o.standstill.zero_velocity && s->zero_velocity) {
-      auto id = b.problem->AddResidualBlock(own(ZeroVelocityFactor::Create(o.standstill.sigma_m_s)),
-                                            nullptr, s->vel);
+      auto id = b.problem->AddResidualBlock(
+          fej(own(ZeroVelocityFactor::Create(o.standstill.sigma_m_s)), {s->vel}), nullptr, s->vel);
       b.records.push_back({id, {s->uid}, std::nullopt, -1, false, false});
       State* ref = s->still_since_uid ? stateByUid(*s->still_since_uid) : nullptr;
       if (ref != nullptr && o.standstill.pose_sigma_m > 0.0) {
         auto id2 = b.problem->AddResidualBlock(
-            own(createNoMotionFactor(o.standstill.pose_sigma_m, o.standstill.rotation_sigma_rad)),
+            fej(own(createNoMotionFactor(o.standstill.pose_sigma_m,
+                                         o.standstill.rotation_sigma_rad)),
+                {ref->pose, s->pose}),
             nullptr, ref->pose, s->pose);
         b.records.push_back({id2, {ref->uid, s->uid}, std::nullopt, -1, false, false});
       }
@@ -92,8 +125,9 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
   // The static start's gravity measurement (part of the start prior).
   if (sel.prior && static_gravity) {
     if (State* s0 = stateByUid(static_gravity->first)) {
-      auto id = b.problem->AddResidualBlock(own(createStaticGravityFactor(static_gravity->second)),
-                                            nullptr, s0->pose, s0->bias);
+      auto id = b.problem->AddResidualBlock(
+          fej(own(createStaticGravityFactor(static_gravity->second)), {s0->pose, s0->bias}),
+          nullptr, s0->pose, s0->bias);
       b.records.push_back({id, {s0->uid}, std::nullopt, -1, false, false});
     }
   }
@@ -111,7 +145,14 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
       blocks.push_back(s->bias);
     }
     if (!prior_factor) prior_factor.reset(MarginalisationPriorFactor::Create(*prior));
-    auto id = b.problem->AddResidualBlock(prior_factor.get(), nullptr, blocks);
+    // With first estimates the prior's Jacobian is J* itself (its value at x_lin).
+    ceres::CostFunction* f = prior_factor.get();
+    if (!first_estimate.empty()) {
+      std::vector<FirstEstimateCostFunction::Block> d;
+      for (double* block : blocks) d.push_back(first_estimate.at(block));
+      f = own(new FirstEstimateCostFunction(f, std::move(d)));
+    }
+    auto id = b.problem->AddResidualBlock(f, nullptr, blocks);
     b.records.push_back({id, prior_uids, std::nullopt, -1, true, false});
   }
   // Reprojections: landmarks seen by two states or more, at most max_landmarks of them (the
@@ -154,8 +195,8 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
           ob.factor[cam].reset(
               ReprojectionFactor::Create(cam == 0 ? rig.cam0 : rig.cam1, T_B_C[cam], *px, S));
         }
-        auto id = b.problem->AddResidualBlock(ob.factor[cam].get(), visual_loss.get(),
-                                              wp.state->pose, block);
+        auto id = b.problem->AddResidualBlock(fej(ob.factor[cam].get(), {wp.state->pose, block}),
+                                              visual_loss.get(), wp.state->pose, block);
         b.records.push_back({id, {uid}, lid, cam, false, false});
         ++stats.num_reprojection_residuals;
       }

@@ -7,8 +7,9 @@ quadvio_test(test_backend
 quadvio_benchmark(bench_imu SOURCES bench_imu.cpp LIBS quadvio::backend)
 quadvio_test(test_book_filters SOURCES test_book_filters.cpp test_book_filter_models.cpp LIBS quadvio::backend)
 quadvio_test(test_reprojection_factor SOURCES test_reprojection_factor.cpp LIBS quadvio::backend)
-quadvio_test(test_marginalisation_prior SOURCES test_marginalisation_prior.cpp LIBS quadvio::backend)
-quadvio_test(test_sliding_window SOURCES test_sliding_window.cpp
+quadvio_test(test_marginalisation_prior SOURCES test_marginalisation_prior.cpp
+  test_first_estimate_cost_function.cpp LIBS quadvio::backend)
+quadvio_test(test_sliding_window SOURCES test_sliding_window.cpp test_sliding_window_gauge.cpp
   LIBS quadvio::backend quadvio::sim quadvio::frontend)
 quadvio_test(test_visual_inertial_alignment SOURCES test_visual_inertial_alignment.cpp
   LIBS quadvio::backend quadvio::sim)
