@@ -12,7 +12,7 @@ sliding_window:
     keyframe_max_interval_s: 1.0    # a keyframe at least this often
     max_landmarks: 0                # batch: every landmark of the run
     full_batch: true                # batch: nothing marginalised, every keyframe stays
-    first_estimate_jacobians: true  # a state in the prior keeps its first linearisation point
+    first_estimate_jacobians: true  # every factor on a state of the prior differentiated at its x_lin
   imu:                              # continuous-time densities (config/sensors/book.yaml values)
     gyroscope_noise_density: 1.6968e-04      # rad/s/sqrt(Hz)
     gyroscope_random_walk: 1.9393e-05        # rad/s^2/sqrt(Hz)

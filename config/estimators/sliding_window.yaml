@@ -11,7 +11,7 @@ sliding_window:
     keyframe_max_interval_s: 1.0    # a keyframe at least this often
     max_landmarks: 150              # landmarks (seen by >= 2 states) in the problem, longest tracks first; 0: all
     full_batch: false               # true: nothing marginalised (the accuracy reference)
-    first_estimate_jacobians: true  # a state in the prior keeps its first linearisation point
+    first_estimate_jacobians: true  # every factor on a state of the prior differentiated at its x_lin
   imu:                              # continuous-time densities (config/sensors/book.yaml values)
     gyroscope_noise_density: 1.6968e-04      # rad/s/sqrt(Hz)
     gyroscope_random_walk: 1.9393e-05        # rad/s^2/sqrt(Hz)
