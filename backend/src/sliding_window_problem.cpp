@@ -171,6 +171,11 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
   const Eigen::Matrix2d S = reprojectionSqrtInformation(o.vision.pixel_sigma_px);
   const SE3 T_B_C[2] = {rig.T_B_C0, rig.T_B_C1()};
   const std::vector<WindowPose> poses = windowPoses();
+  // The first-estimate poses of the states in the prior (reprojections: FirstEstimateReprojection).
+  std::map<const double*, SE3> lin_poses;
+  for (const auto& [block, d] : first_estimate) {
+    if (d.is_pose) lin_poses.emplace(block, poseFromBlock(d.lin));
+  }
   stats.num_reprojection_residuals = 0;
   b.points.reserve(candidates.size());  // no reallocation: the problem points into it
   for (const auto& cand : candidates) {
@@ -195,8 +200,14 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
           ob.factor[cam].reset(
               ReprojectionFactor::Create(cam == 0 ? rig.cam0 : rig.cam1, T_B_C[cam], *px, S));
         }
-        auto id = b.problem->AddResidualBlock(fej(ob.factor[cam].get(), {wp.state->pose, block}),
-                                              visual_loss.get(), wp.state->pose, block);
+        ceres::CostFunction* f = ob.factor[cam].get();
+        auto lin = lin_poses.find(wp.state->pose);
+        if (lin != lin_poses.end()) {
+          f = own(new FirstEstimateReprojection(static_cast<const ReprojectionFactor*>(f),
+                                                lin->second.rotationMatrix(),
+                                                lin->second.translation()));
+        }
+        auto id = b.problem->AddResidualBlock(f, visual_loss.get(), wp.state->pose, block);
         b.records.push_back({id, {uid}, lid, cam, false, false});
         ++stats.num_reprojection_residuals;
       }

@@ -4,6 +4,7 @@
 #include <random>
 
 #include "backend_test_util.hpp"
+#include "quadvio/backend/factors/first_estimate_cost_function.hpp"
 #include "quadvio/backend/factors/reprojection_factor.hpp"
 #include "quadvio/backend/pose_manifold.hpp"
 #include "quadvio/backend/state_layout.hpp"
@@ -172,6 +173,45 @@ TEST(ReprojectionFactor, RejectsBadInputs) {
   EXPECT_THROW(ReprojectionFactor::Create(cam, SE3(), Eigen::Vector2d(NAN, 1.0),
                                           Eigen::Matrix2d::Identity()),
                Error);
+}
+
+}  // namespace
+}  // namespace quadvio::backend
+
+namespace quadvio::backend {
+namespace {
+
+// The reprojection's own first-estimate path equals the generic wrapper around the factor: the
+// residual at the estimate, the Jacobians at the pose's first estimate (the same ambient arrays).
+TEST(ReprojectionFactor, FirstEstimatePathEqualsTheGenericWrapper) {
+  std::mt19937_64 rng(64);
+  const auto cam = distortedCamera();
+  const SE3 T_B_C = mounting();
+  const Eigen::Matrix2d S = reprojectionSqrtInformation(0.5);
+  for (int trial = 0; trial < 10; ++trial) {
+    const SE3 T_lin = quadvio::test::randomPose(rng);
+    const SE3 T_cur = T_lin * SE3(expSO3(randomVec3(rng, 0.02)), randomVec3(rng, 0.02));
+    const Vec3 p_W = landmarkInFront(T_lin, T_B_C, rng);
+    const Eigen::Vector2d px = cam.project((T_cur * T_B_C).inverse() * p_W);
+    std::unique_ptr<ReprojectionFactor> f(ReprojectionFactor::Create(cam, T_B_C, px, S));
+    double lin[7], cur[7];
+    poseToBlock(T_lin, lin);
+    poseToBlock(T_cur, cur);
+    const FirstEstimateCostFunction generic(f.get(), {{lin, true}, {nullptr, false}});
+    const FirstEstimateReprojection own(f.get(), T_lin.rotationMatrix(), T_lin.translation());
+    double point[3] = {p_W.x(), p_W.y(), p_W.z()};
+    const double* params[2] = {cur, point};
+    Eigen::Vector2d r_g, r_o;
+    Eigen::Matrix<double, 2, 7, Eigen::RowMajor> A_g, A_o;
+    Eigen::Matrix<double, 2, 3, Eigen::RowMajor> B_g, B_o;
+    double* jg[2] = {A_g.data(), B_g.data()};
+    double* jo[2] = {A_o.data(), B_o.data()};
+    ASSERT_TRUE(generic.Evaluate(params, r_g.data(), jg));
+    ASSERT_TRUE(own.Evaluate(params, r_o.data(), jo));
+    EXPECT_LT((r_g - r_o).norm(), 1e-12 * (1.0 + r_g.norm())) << "trial " << trial;
+    EXPECT_LT((A_g - A_o).norm(), 1e-10 * A_g.norm()) << "trial " << trial;
+    EXPECT_LT((B_g - B_o).norm(), 1e-10 * B_g.norm()) << "trial " << trial;
+  }
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include <array>
 
 #include "quadvio/backend/pose_manifold.hpp"
+#include "quadvio/backend/state_layout.hpp"
 #include "quadvio/core/error.hpp"
 
 namespace quadvio::backend {
@@ -83,6 +84,24 @@ bool FirstEstimateCostFunction::Evaluate(double const* const* parameters, double
     manifold.PlusJacobian(blocks_[i].lin, P.data());
     const RowMajorX6 T = Eigen::Map<const RowMajorX7>(j[i], rows, 7) * P;
     Eigen::Map<RowMajorX7>(jacobians[i], rows, 7) = T * poseMinusJacobian(parameters[i]);
+  }
+  return true;
+}
+
+bool FirstEstimateReprojection::Evaluate(double const* const* parameters, double* residuals,
+                                         double** jacobians) const {
+  const Mat3 R_W_B = poseQuaternion(parameters[0]).normalized().toRotationMatrix();
+  const Eigen::Map<const Vec3> p_W(parameters[1]);
+  Eigen::Vector2d r;
+  if (!inner_->whitened(R_W_B, posePosition(parameters[0]), p_W, &r, nullptr)) return false;
+  Eigen::Map<Eigen::Vector2d>{residuals} = r;
+  if (jacobians == nullptr || (jacobians[0] == nullptr && jacobians[1] == nullptr)) return true;
+  ReprojectionJacobians J;
+  Eigen::Vector2d r_lin;
+  if (!inner_->whitened(R_W_B_lin_, p_W_B_lin_, p_W, &r_lin, &J)) return false;
+  if (jacobians[0] != nullptr) poseTangentToAmbient(J.d_pose, parameters[0], jacobians[0]);
+  if (jacobians[1] != nullptr) {
+    Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>>{jacobians[1]} = J.d_point;
   }
   return true;
 }

@@ -80,4 +80,19 @@ bool ReprojectionFactor::Evaluate(double const* const* parameters, double* resid
   return true;
 }
 
+bool ReprojectionFactor::whitened(const Mat3& R_W_B, const Vec3& p_W_B, const Vec3& p_W,
+                                  Eigen::Vector2d* residual,
+                                  ReprojectionJacobians* jacobians) const {
+  Eigen::Vector2d r;
+  if (!reprojectionResidual(camera_, R_C_B_, t_B_C_, R_W_B, p_W_B, p_W, px_, &r, jacobians)) {
+    return false;
+  }
+  *residual = sqrt_information_ * r;
+  if (jacobians != nullptr) {
+    jacobians->d_pose = sqrt_information_ * jacobians->d_pose;
+    jacobians->d_point = sqrt_information_ * jacobians->d_point;
+  }
+  return true;
+}
+
 }  // namespace quadvio::backend

@@ -23,8 +23,11 @@
 // Jacobian Ceres sees is T, the derivative with respect to the right perturbation at x_lin used
 // for the perturbation at x_cur, as in the error-state filters above.
 #include <ceres/cost_function.h>
+#include <ceres/sized_cost_function.h>
 
 #include <vector>
+
+#include "quadvio/backend/factors/reprojection_factor.hpp"
 
 namespace quadvio::backend {
 
@@ -45,6 +48,24 @@ class FirstEstimateCostFunction final : public ceres::CostFunction {
  private:
   const ceres::CostFunction* inner_;
   std::vector<Block> blocks_;
+};
+
+/// The same for a reprojection whose pose is at its first estimate (the landmark at its estimate),
+/// without the generic wrapper's second full evaluation and matrix products: the reprojections
+/// are most of the window's residuals (bench_sliding_window: the generic wrapper cost +60 % of
+/// the update's CPU time at 10 keyframes / 150 landmarks).
+class FirstEstimateReprojection final : public ceres::SizedCostFunction<2, 7, 3> {
+ public:
+  /// `inner` is not owned and must outlive this; (R_W_B, p_W_B) the pose's first estimate.
+  FirstEstimateReprojection(const ReprojectionFactor* inner, const Mat3& R_W_B, const Vec3& p_W_B)
+      : inner_(inner), R_W_B_lin_(R_W_B), p_W_B_lin_(p_W_B) {}
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  const ReprojectionFactor* inner_;
+  Mat3 R_W_B_lin_;
+  Vec3 p_W_B_lin_;
 };
 
 }  // namespace quadvio::backend

@@ -50,6 +50,10 @@ class ReprojectionFactor final : public ceres::SizedCostFunction<2, 7, 3> {
   /// Fails the evaluation (Ceres rejects the step) when the point is behind the camera.
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
+  /// The whitened residual at the body pose (R_W_B, p_W_B) and p_W, and, when `jacobians` is
+  /// given, its whitened tangent-space Jacobians there (for first-estimate Jacobians).
+  bool whitened(const Mat3& R_W_B, const Vec3& p_W_B, const Vec3& p_W, Eigen::Vector2d* residual,
+                ReprojectionJacobians* jacobians) const;
 
  private:
   ReprojectionFactor(const calib::PinholeRadtan& camera, const SE3& T_B_C,
