@@ -45,8 +45,8 @@ struct SlidingWindowOptions {
     int max_landmarks = 150;
     /// Full batch: nothing is marginalised, every keyframe stays (the accuracy reference).
     bool full_batch = false;
-    /// First-estimate Jacobians for the marginalisation: a state already in the prior keeps its
-    /// first linearisation point when the next prior is built (docs/backend.md).
+    /// First-estimate Jacobians: a state in the prior keeps the prior's linearisation point and
+    /// every factor touching it is differentiated there (FirstEstimateCostFunction; backend.md).
     bool first_estimate_jacobians = true;
   };
   struct Imu {
