@@ -22,6 +22,8 @@ quadvio_module(backend
     src/window/standstill_detector.cpp
     src/window/initialiser.cpp
     src/sliding_window_options.cpp
+    src/sliding_window_health.cpp
+    src/imu_gate.cpp
     src/visual_inertial_alignment.cpp
     # The book's three filters (§7.2, issue 8).
     src/filters/book_filter_inputs.cpp
@@ -29,4 +31,6 @@ quadvio_module(backend
     src/filters/luenberger_observer.cpp
     src/filters/complementary_filter.cpp
     src/filters/book_filters.cpp
+    # The landing-pad estimator of chapter 6 (§6.1, issue 17).
+    src/pad/pad_estimator.cpp
   PUBLIC_DEPS quadvio::core quadvio::calib Ceres::ceres)

@@ -13,6 +13,7 @@
 #include "quadvio/calib/rig_io.hpp"
 #include "quadvio/core/asl_writer.hpp"
 #include "quadvio/core/error.hpp"
+#include "quadvio/sim/faults.hpp"
 #include "quadvio/sim/feature_camera.hpp"
 #include "quadvio/sim/renderer.hpp"
 #include "quadvio/sim/replay.hpp"
@@ -58,6 +59,11 @@ class LoopSink : public sim::SensorSink {
   }
   void onCameraTrigger(const sim::TrueState& s) override {
     ++frames_;
+    if (stack_->usesDownward()) {
+      // The estimator flies on the downward camera: the stereo pair is only recorded.
+      if (writer_ && renderer_) writer_->writeStereo(renderer_->render(s.t_ns, s.T_W_B));
+      return;
+    }
     // The exact state at the exposure: what "truth" delivers, and the reference for the others.
     StateEstimate truth;
     truth.t_ns = s.t_ns;
@@ -66,11 +72,13 @@ class LoopSink : public sim::SensorSink {
     truth.omega_B_rad_s = s.omega_B_rad_s;
     truth.status = StateEstimate::Status::kTracking;
     if (features_) {
-      const FrameTracks tracks = features_->observe(s);
+      FrameTracks tracks = features_->observe(s);
+      if (faults_) tracks = faults_->tracks(tracks);
       feature_sum_ += static_cast<double>(tracks.features.size());
       stack_->addTracks(tracks, truth);
     } else if (renderer_ && (writer_ || stack_->name() != "truth")) {
-      const StereoFrame f = renderer_->render(s.t_ns, s.T_W_B);
+      StereoFrame f = renderer_->render(s.t_ns, s.T_W_B);
+      if (faults_) f = faults_->images(f);
       if (writer_) writer_->writeStereo(f);
       if (stack_->name() != "truth") {
         stack_->addImages(f, truth);
@@ -83,9 +91,22 @@ class LoopSink : public sim::SensorSink {
     }
     collect();
   }
-  // The downward camera (§5.4) is only recorded: no estimator uses it yet.
+  // The downward camera (§5.4): recorded, and given to the estimators that use it (chapter 6).
   void onDownCameraTrigger(const sim::TrueState& s) override {
-    if (down_ && writer_) writer_->writeCamera("cam2", s.t_ns, down_->render(s.T_W_B * T_B_down_));
+    if (!down_ || (!writer_ && !stack_->usesDownward())) return;
+    DownwardFrame f;
+    f.t_ns = s.t_ns;
+    f.gray = down_->render(s.T_W_B * T_B_down_);
+    if (writer_) writer_->writeCamera("cam2", s.t_ns, f.gray);
+    if (!stack_->usesDownward()) return;
+    StateEstimate truth;
+    truth.t_ns = s.t_ns;
+    truth.T_W_B = s.T_W_B;
+    truth.v_W_m_s = s.v_W_m_s;
+    truth.omega_B_rad_s = s.omega_B_rad_s;
+    truth.status = StateEstimate::Status::kTracking;
+    stack_->addDownward(f, truth);
+    collect();
   }
 
   // Estimates the stack has finished reach the controller `latency` after their frame.
@@ -93,7 +114,8 @@ class LoopSink : public sim::SensorSink {
     for (FrameEstimate& f : stack_->takeReady()) {
       pending_.push_back({f.truth.t_ns + o_.estimate_latency_ns, f.estimate});
       const std::optional<double> z_us = ultrasonicHeight(f.truth.t_ns, f.estimate.T_W_B);
-      pairs_->push_back({std::move(f.estimate), std::move(f.truth), std::move(f.vo), z_us});
+      pairs_->push_back(
+          {std::move(f.estimate), std::move(f.truth), std::move(f.vo), z_us, f.pad_status});
     }
   }
 
@@ -111,10 +133,29 @@ class LoopSink : public sim::SensorSink {
     return -it->range_m * d_W.z() - t_W.z();
   }
 
-  /// The newest estimate whose delivery time has come.
+  /// Sensor faults (issue 18): the simulator's streams then enter through the FaultSink.
+  void setFaults(sim::FaultInjector* faults, sim::SensorSink* input) {
+    faults_ = faults;
+    input_ = input;
+  }
+  /// Where the simulator sends its measurements: the fault sink, or this.
+  sim::SensorSink* input() { return input_ ? input_ : this; }
+  /// Estimates with a NaN or Inf the loop boundary withheld from the controller.
+  int nonfiniteWithheld() const { return nonfinite_; }
+
+  /// The newest estimate whose delivery time has come. No NaN or Inf passes: such an estimate
+  /// is replaced by the last finite one, marked lost (issue 18).
   const StateEstimate& estimateAt(Timestamp t_ns, std::vector<StampedPose>* log) {
     while (!pending_.empty() && pending_.front().first <= t_ns) {
-      current_ = pending_.front().second;
+      if (allFinite(pending_.front().second)) {
+        current_ = pending_.front().second;
+      } else {
+        ++nonfinite_;
+        current_.status = StateEstimate::Status::kLost;
+        current_.status_reason = "non-finite estimate withheld at the loop boundary";
+        pending_.pop_front();
+        continue;
+      }
       // estimate.tum: initialised estimates only, each once, in time order (evo and
       // `quadvio eval` read it as a trajectory).
       if (current_.status != StateEstimate::Status::kNotInitialised &&
@@ -146,6 +187,9 @@ class LoopSink : public sim::SensorSink {
   std::deque<std::pair<Timestamp, StateEstimate>> pending_;
   std::vector<RangeSample> ranges_;  // valid ones, in time order
   StateEstimate current_;            // kNotInitialised until the first one arrives
+  sim::FaultInjector* faults_ = nullptr;
+  sim::SensorSink* input_ = nullptr;
+  int nonfinite_ = 0;
 };
 
 // The two ways the vehicle moves: flown by the controller in the Bullet world, or replaying a
@@ -166,7 +210,7 @@ struct ClosedLoopPlant {
       const StateEstimate& est = sink.estimateAt(sim.now(), log);
       cmd = controller.update(sim.now(), est, sink.attitude(), sp).rotor_speed_rad_s;
     }
-    sim.step(cmd, &sink);
+    sim.step(cmd, sink.input());
   }
 };
 
@@ -180,7 +224,7 @@ struct ReplayPlant {
   bool crashed() const { return false; }
   void step(LoopSink& sink, const control::PositionSetpoint&, std::vector<StampedPose>* log) {
     sink.estimateAt(sim->now(), log);
-    sim->step(&sink);
+    sim->step(sink.input());
   }
 };
 
@@ -233,6 +277,19 @@ void runLoop(const ClosedLoopOptions& o, Plant& plant, LoopSink& sink, AslWriter
 
 }  // namespace
 
+std::string visionStatusName(VisionStatus s) {
+  switch (s) {
+    case VisionStatus::kOk:
+      return "ok";
+    case VisionStatus::kDegraded:
+      return "degraded";
+    case VisionStatus::kPredicted:
+      return "predicted";
+    default:
+      return "lost";
+  }
+}
+
 std::string frontendConfigPath(const std::string& config_dir, const std::string& frontend_config,
                                const std::string& camera_mode) {
   if (!frontend_config.empty()) return frontend_config;
@@ -249,11 +306,13 @@ frontend::FrontendOptions frontendOptionsFor(const ClosedLoopOptions& o,
 }
 
 ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
-  if (o.camera_mode == "none" && o.estimator != "truth") {
+  const bool downward = estimatorUsesDownward(o.estimator);
+  if (o.camera_mode == "none" && o.estimator != "truth" && !downward) {
     throw Error("estimator '" + o.estimator + "' needs camera data: use features or images mode");
   }
   const auto wall0 = std::chrono::steady_clock::now();
   sim::SimulatorConfig sc = o.scenario.simulatorConfig(o.seed);
+  if (downward) sc.sensors.down_camera.enabled = true;  // the estimator's only camera
   const sim::Scene scene = sim::makeIndoorRoom(o.scenario.scene);
   for (const sim::SceneBox& b : scene.collisionBoxes()) {
     sc.scene_boxes.push_back({b.T_W_box, b.half_extents_m});
@@ -274,7 +333,8 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   }
 
   std::unique_ptr<AslWriter> writer;
-  std::unique_ptr<sim::Renderer> down;  // rendered only to be saved
+  std::unique_ptr<sim::Renderer> down;  // rendered to be saved or for a downward estimator
+  if (downward) down = std::make_unique<sim::Renderer>(scene, sc.sensors.down_camera.camera);
   if (!o.save_dataset_dir.empty()) {
     AslWriterOptions wo;
     AslImuCalibration imu;
@@ -300,7 +360,7 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
       wo.cam1 = camCalib(rig.cam1, rig.T_B_C1());
     }
     if (sc.sensors.down_camera.enabled) {
-      down = std::make_unique<sim::Renderer>(scene, sc.sensors.down_camera.camera);
+      if (!down) down = std::make_unique<sim::Renderer>(scene, sc.sensors.down_camera.camera);
       wo.extra_cameras.push_back({"cam2", sim::aslCalibration(sc.sensors.down_camera)});
     }
     writer = std::make_unique<AslWriter>(o.save_dataset_dir, wo);
@@ -315,11 +375,29 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   // pose, or the replay's first pose (its heading is the recording's, not 0).
   const SE3 T_W_B0 =
       replay_spline ? replay_spline->pose(replay_spline->startNs()) : sc.initial_T_W_B;
-  EstimatorStack stack(o.estimator, rig, T_W_B0, o.config_dir,
-                       frontendOptionsFor(o, o.camera_mode));
+  std::optional<DownwardSetup> down_setup;
+  if (downward) {
+    if (!scene.landingPad()) {
+      throw Error("estimator '" + o.estimator + "' needs a landing pad: scenario '" +
+                  o.scenario.name + "' has scene.landing_pad.enabled false");
+    }
+    down_setup =
+        DownwardSetup{sc.sensors.down_camera.camera, sc.sensors.down_camera.T_B_C,
+                      scene.landingPad()->T_W_pad, o.config_dir + "/frontend/down_camera.yaml"};
+  }
+  EstimatorStack stack(o.estimator, rig, T_W_B0, o.config_dir, frontendOptionsFor(o, o.camera_mode),
+                       down_setup);
   ClosedLoopResult r;
   LoopSink sink(o, writer.get(), features.get(), renderer.get(), &stack, &r.estimate_vs_truth,
                 down.get(), sc.sensors.down_camera.T_B_C);
+  std::unique_ptr<sim::FaultInjector> faults;
+  std::unique_ptr<sim::FaultSink> fault_sink;
+  if (!o.scenario.faults.empty()) {
+    faults = std::make_unique<sim::FaultInjector>(o.scenario.faults, o.seed, sc.sensors.imu);
+    fault_sink =
+        std::make_unique<sim::FaultSink>(faults.get(), &sink, sc.sensors.ultrasonic.min_range_m);
+    sink.setFaults(faults.get(), fault_sink.get());
+  }
 
   double duration = o.duration_s > 0 ? o.duration_s : o.scenario.duration_s;
   if (o.scenario.kind == "replay") {
@@ -334,7 +412,10 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
     duration = std::min(duration, toSeconds(plant.sim->durationNs()));
     runLoop(o, plant, sink, writer.get(), duration, &r);
   } else {
-    ClosedLoopPlant plant(sc, o.controller);
+    control::FlightControllerConfig controller = o.controller;
+    // The position loop runs at the rate of its feedback: the downward camera's 15 Hz (§6.1.5).
+    if (downward) controller.position_rate_hz = sc.sensors.down_camera.rate_hz;
+    ClosedLoopPlant plant(sc, controller);
     runLoop(o, plant, sink, writer.get(), duration, &r);
   }
   if (writer) writer->close();
@@ -343,6 +424,8 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   r.frontend_ms = stack.frontendMs();
   r.backend_stage_ms = stack.backendStageMs();
   r.mean_features = sink.meanFeatures();
+  r.nonfinite_withheld = sink.nonfiniteWithheld();
+  if (faults) r.fault_intervals = faults->intervals();
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return r;
 }
@@ -377,27 +460,15 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
   fr << "t_s,status,p_x_m,p_y_m,p_z_m,v_x_m_s,v_y_m_s,v_z_m_s,true_p_x_m,true_p_y_m,true_p_z_m,"
         "true_v_x_m_s,true_v_y_m_s,true_v_z_m_s,vo_status,vo_p_x_m,vo_p_y_m,vo_p_z_m,"
         "roll_deg,pitch_deg,yaw_deg,true_roll_deg,true_pitch_deg,true_yaw_deg,vo_roll_deg,"
-        "vo_pitch_deg,vo_yaw_deg,ultrasonic_z_m\n";
+        "vo_pitch_deg,vo_yaw_deg,ultrasonic_z_m,pad_status\n";
   fr.precision(9);
-  const auto statusName = [](StateEstimate::Status s) {
-    switch (s) {
-      case StateEstimate::Status::kNotInitialised:
-        return "not_initialised";
-      case StateEstimate::Status::kTracking:
-        return "tracking";
-      case StateEstimate::Status::kDegraded:
-        return "degraded";
-      default:
-        return "lost";
-    }
-  };
   // Euler angles (roll, pitch, yaw of R = Rz Ry Rx) in degrees: Fig. 7.9 compares the VO's with
   // the IMU's (the book filters' estimate carries the attitude sensor's).
   const auto rpyDeg = [](const SE3& T) {
     return Vec3(rollPitchYawFromRotation(T.rotationMatrix()) * 180.0 / M_PI);
   };
   for (const EstimatePair& p : r.estimate_vs_truth) {
-    fr << toSeconds(p.truth.t_ns) << "," << statusName(p.estimate.status);
+    fr << toSeconds(p.truth.t_ns) << "," << toString(p.estimate.status);
     const Vec3 pe = p.estimate.T_W_B.translation(), pt = p.truth.T_W_B.translation();
     for (const Vec3* v : {&pe, &p.estimate.v_W_m_s, &pt, &p.truth.v_W_m_s})
       fr << "," << v->x() << "," << v->y() << "," << v->z();
@@ -422,6 +493,8 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
     }
     fr << ",";
     if (p.ultrasonic_z_m) fr << *p.ultrasonic_z_m;
+    fr << ",";
+    if (p.pad_status) fr << visionStatusName(*p.pad_status);
     fr << "\n";
   }
   if (!fr) throw Error(dir + "/frames.csv: write failed");
@@ -432,6 +505,28 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
   j["camera_frames"] = r.camera_frames;
   j["mean_features"] = r.mean_features;
   j["crashed"] = r.crashed;
+  j["nonfinite_withheld"] = r.nonfinite_withheld;
+  // Health (issue 18): frames per status, and the first frame of each status change with its
+  // reason (at most 50).
+  {
+    nlohmann::ordered_json counts, changes = nlohmann::json::array();
+    for (const char* k : {"not_initialised", "tracking", "degraded", "lost", "reinitialising"})
+      counts[k] = 0;
+    std::string last;
+    for (const EstimatePair& p : r.estimate_vs_truth) {
+      const std::string st = toString(p.estimate.status);
+      counts[st] = counts[st].get<int>() + 1;
+      const std::string key = st + ":" + p.estimate.status_reason.substr(0, 20);
+      if (key != last && changes.size() < 50) {
+        changes.push_back({{"t_s", toSeconds(p.truth.t_ns)},
+                           {"status", st},
+                           {"reason", p.estimate.status_reason}});
+      }
+      last = key;
+    }
+    j["status_frames"] = counts;
+    j["status_changes"] = changes;
+  }
   if (r.crashed) j["crashed_at_s"] = r.crashed_at_s;
   // Estimator timing: the update's wall time per frame, and the sliding window's own parts
   // (thread CPU time per update), median and 99th percentile.
@@ -450,6 +545,11 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
   std::ofstream f(dir + "/stats.json");
   f << j.dump(2) << "\n";
   if (!f) throw Error(dir + "/stats.json: write failed");
+}
+
+double defaultLatencyS(const sim::Scenario& scenario, const std::string& estimator) {
+  return 1.0 / (estimatorUsesDownward(estimator) ? scenario.sensors.down_camera.rate_hz
+                                                 : scenario.sensors.camera.rate_hz);
 }
 
 std::vector<control::FlightSample> estimateFlightSamples(const std::vector<EstimatePair>& pairs,

@@ -24,7 +24,9 @@
 #include "compare_report.hpp"
 #include "config_paths.hpp"
 #include "estimator_stack.hpp"
+#include "fault_figures.hpp"
 #include "plot.hpp"
+#include "quadvio/core/constants.hpp"
 #include "quadvio/core/error.hpp"
 #include "quadvio/core/trajectory_eval.hpp"
 #include "quadvio/version.hpp"
@@ -52,6 +54,7 @@ struct Options {
   bool mode_given = false;        // --mode on the command line (a cell's own mode must agree)
   std::string json_path;
   std::string report_dir;
+  std::string faults_file;  // --faults: appended to the scenario's faults
 };
 
 // 64-bit FNV-1a: a fingerprint of files (not a cryptographic hash: it tells builds and
@@ -87,7 +90,7 @@ struct Provenance {
 };
 
 Provenance makeProvenance(const sim::Scenario& sc, const std::string& controller_file,
-                          const std::string& frontend_file) {
+                          const std::string& frontend_file, const std::string& faults_file) {
   Provenance p;
   p.build_id = hex64(fnv1a64(readBytes("/proc/self/exe")));
   p.files = {{"scenario", sc.file},
@@ -97,6 +100,7 @@ Provenance makeProvenance(const sim::Scenario& sc, const std::string& controller
   if (sc.kind == "replay") p.files.push_back({"trajectory", sc.trajectory_file});
   p.files.push_back({"controller", controller_file});
   p.files.push_back({"frontend", frontend_file});
+  if (!faults_file.empty()) p.files.push_back({"faults", faults_file});
   // Every estimator's file, whichever the cell runs: one hash for all cells of a campaign.
   for (const auto& n : estimatorNames()) {
     const std::string f = configDir() + "/estimators/" + n + ".yaml";
@@ -127,6 +131,7 @@ struct Setup {
   sim::Scenario scenario;
   control::FlightControllerConfig controller;
   double latency_s = 0.0;
+  bool latency_given = false;  // --latency-ms; else one period of each estimator's camera
   double settle_s = 10.0;
   bool open_loop = false;
   std::string camera_mode = "features";
@@ -138,6 +143,9 @@ struct Setup {
 Setup makeSetup(const std::string& scenario, const std::string& mode, const Options& o) {
   Setup s;
   s.scenario = sim::loadScenario(resolveConfig("scenarios", scenario));
+  if (!o.faults_file.empty()) {
+    for (const sim::Fault& f : sim::loadFaultFile(o.faults_file)) s.scenario.faults.push_back(f);
+  }
   if (o.open_loop && s.scenario.kind != "replay") {
     throw Error("--open-loop needs a replay scenario (kind: replay), e.g. replay_v1_02; '" +
                 s.scenario.name + "' is " + s.scenario.kind);
@@ -148,13 +156,15 @@ Setup makeSetup(const std::string& scenario, const std::string& mode, const Opti
   const std::string controller_file = resolveConfig("controllers", o.controller);
   s.controller = control::loadFlightControllerConfig(controller_file);
   s.latency_s = o.latency_ms >= 0 ? o.latency_ms * 1e-3 : 1.0 / s.scenario.sensors.camera.rate_hz;
+  s.latency_given = o.latency_ms >= 0;
   s.settle_s = o.settle_s;
   s.open_loop = o.open_loop;
   s.camera_mode = mode;
   s.frontend_config = o.frontend_config;
   s.render_threads = o.render_threads;
-  s.provenance = makeProvenance(s.scenario, controller_file,
-                                frontendConfigPath(configDir(), o.frontend_config, mode));
+  s.provenance =
+      makeProvenance(s.scenario, controller_file,
+                     frontendConfigPath(configDir(), o.frontend_config, mode), o.faults_file);
   return s;
 }
 
@@ -167,6 +177,11 @@ Json setupJson(const Setup& s) {
   j["open_loop"] = s.open_loop;
   j["camera_mode"] = s.camera_mode;
   j["frontend_config"] = s.frontend_config;
+  if (!s.scenario.faults.empty()) {
+    Json f = Json::array();
+    for (const sim::Fault& x : s.scenario.faults) f.push_back(x.describe());
+    j["faults"] = f;
+  }
   return j;
 }
 
@@ -190,12 +205,14 @@ Json runCell(const Setup& s, const std::string& estimator, std::uint64_t seed) {
   lo.camera_mode = s.camera_mode;
   lo.render_threads = s.render_threads;
   lo.frontend_config = s.frontend_config;
-  lo.estimate_latency_ns = fromSeconds(s.latency_s);
+  // Default latency: one period of the estimator's own camera (pad: the downward camera's).
+  lo.estimate_latency_ns =
+      fromSeconds(s.latency_given ? s.latency_s : defaultLatencyS(s.scenario, estimator));
   const ClosedLoopResult r = runClosedLoop(lo);
 
   const Timestamp from = fromSeconds(s.settle_s);
   const control::RunMetrics m =
-      control::computeRunMetrics(r.samples, s.scenario.vehicle.mass_kg, 9.81, from);
+      control::computeRunMetrics(r.samples, s.scenario.vehicle.mass_kg, kGravity_m_s2, from);
   std::map<std::string, double> v = {
       {"x_mean_m", m.x_mean_m},         {"x_std_m", m.x_std_m},
       {"y_mean_m", m.y_mean_m},         {"y_std_m", m.y_std_m},
@@ -288,6 +305,7 @@ Json runCell(const Setup& s, const std::string& estimator, std::uint64_t seed) {
   j["failed"] = failed;
   j["crashed"] = r.crashed;
   j["max_position_error_m"] = worst;
+  if (!r.fault_intervals.empty()) j["faults"] = faultFiguresJson(computeFaultFigures(r));
   Json f;
   for (const auto& k : runKeys()) f[k] = number(v[k]);
   j["figures"] = f;
@@ -373,8 +391,11 @@ int run(const Options& o) {
   const Setup s = makeSetup(o.scenario, o.mode, o);
   std::vector<std::string> names = o.estimators;
   if (names.empty()) {
+    // full_batch: on request (slow); the downward estimators only where there is a pad.
     for (const auto& n : estimatorNames())
-      if (n != "vo" && n != "full_batch") names.push_back(n);  // full_batch: on request (slow)
+      if (n != "vo" && n != "full_batch" &&
+          (!estimatorUsesDownward(n) || s.scenario.scene.landing_pad))
+        names.push_back(n);
   }
   for (const auto& n : names) checkEstimatorName(n);
   if (o.list_cells) {
@@ -441,8 +462,8 @@ Command addCompare(CLI::App& app) {
   CLI::Option* estimators =
       sub->add_option(
              "--estimators", o->estimators,
-             "Comma-separated list (default: every available one but vo and full_batch; see "
-             "docs/estimators.md)")
+             "Comma-separated list (default: every available one but vo and full_batch, and "
+             "pad, pad_kf only where the scene has a landing pad; see docs/estimators.md)")
           ->delimiter(',');
   sub->add_option("--controller", o->controller,
                   "Position controller (book §7.2.4: nested_saturation)")
@@ -489,6 +510,10 @@ Command addCompare(CLI::App& app) {
       ->excludes(jobs)
       ->excludes(report);
   sub->add_option("--json", o->json_path, "Write the figures as JSON (with --cell: the cell)");
+  sub->add_option("--faults", o->faults_file,
+                  "Sensor faults file (config/faults/*.yaml) added to the scenario's: the fault "
+                  "figures join the table, JSON and report (docs/reliability.md)")
+      ->check(CLI::ExistingFile);
   sub->add_flag("--list-cells", o->list_cells,
                 "Print the campaign's cells (from --scenario, --seeds, --estimators, --mode), one "
                 "exact --cell argument a line, and run nothing (scripts/campaign)");

@@ -6,6 +6,8 @@
 #include "commands.hpp"
 #include "config_paths.hpp"
 #include "dataset_runner.hpp"
+#include "fault_figures.hpp"
+#include "quadvio/core/constants.hpp"
 #include "quadvio/core/error.hpp"
 
 namespace quadvio::apps {
@@ -24,6 +26,7 @@ struct SimOptions {
   std::string save_dataset;
   std::string frontend_config;
   bool down_camera = false;
+  std::string faults_file;
   int render_threads = 1;
   bool quiet = false;
 };
@@ -38,13 +41,17 @@ int run(const SimOptions& o) {
   lo.duration_s = o.duration_s;
   // Default latency: one vision period (the book's finding, §7.2.4).
   const double latency_s =
-      o.latency_ms >= 0 ? o.latency_ms * 1e-3 : 1.0 / lo.scenario.sensors.camera.rate_hz;
+      o.latency_ms >= 0 ? o.latency_ms * 1e-3 : defaultLatencyS(lo.scenario, o.estimator);
   lo.estimate_latency_ns = fromSeconds(latency_s);
   lo.save_dataset_dir = o.save_dataset;
   lo.camera_mode = o.mode;
   lo.frontend_config = o.frontend_config;
   lo.render_threads = o.render_threads;
   if (o.down_camera) lo.scenario.sensors.down_camera.enabled = true;
+  if (!o.faults_file.empty()) {
+    for (const sim::Fault& f : sim::loadFaultFile(o.faults_file)) lo.scenario.faults.push_back(f);
+  }
+  for (const sim::Fault& f : lo.scenario.faults) std::cerr << "sim: fault " << f.describe() << "\n";
   if (!o.quiet) {
     lo.progress = [](double t, double d) {
       std::fprintf(stderr, "\rsim: %6.1f / %.1f s", t, d);
@@ -60,7 +67,7 @@ int run(const SimOptions& o) {
   // Steady-state figures after the first 10% (take-off transient).
   const Timestamp from = fromSeconds(0.1 * r.sim_s);
   const control::RunMetrics m =
-      control::computeRunMetrics(r.samples, lo.scenario.vehicle.mass_kg, 9.81, from);
+      control::computeRunMetrics(r.samples, lo.scenario.vehicle.mass_kg, kGravity_m_s2, from);
   std::printf(
       "simulated %.1f s in %.2f s wall (%.0fx real time), %d camera frames%s%s\n", r.sim_s,
       r.wall_s, r.wall_s > 0 ? r.sim_s / r.wall_s : 0.0, r.camera_frames,
@@ -87,6 +94,12 @@ int run(const SimOptions& o) {
     }
     std::printf("\n");
   }
+  if (!r.fault_intervals.empty()) {
+    std::printf("%s\n", describeFaultFigures(computeFaultFigures(r)).c_str());
+  }
+  if (r.nonfinite_withheld > 0) {
+    std::printf("non-finite estimates withheld from the controller: %d\n", r.nonfinite_withheld);
+  }
   if (!o.out_dir.empty()) {
     writeRunOutputs(o.out_dir, r);
     std::printf("wrote %s/{groundtruth.tum,groundtruth.csv,estimate.tum,frames.csv,stats.json}\n",
@@ -108,7 +121,7 @@ Command addSim(CLI::App& app) {
          "--scenario", o->scenario,
          "Scenario file, or the name of a shipped one (hover, square, altitude_sweep, "
          "takeoff_land, hall_loop, motor_mismatch, motor_mismatch_esc, tilt_vo, replay_v1_02, "
-         "replay_v1_02_flatness)")
+         "replay_v1_02_flatness, pad_hover, pad_offset)")
       ->required();
   sub->add_option("--controller", o->controller,
                   "Position controller: pd, nested_saturation, backstepping, sliding_mode, or a "
@@ -117,7 +130,8 @@ Command addSim(CLI::App& app) {
   sub->add_option("--estimator", o->estimator,
                   "State source for the controller: truth, vo, kalman, luenberger, complementary, "
                   "their book variants kalman_book, luenberger_book, complementary_book, "
-                  "sliding_window")
+                  "sliding_window, full_batch, pad, pad_kf (the landing pad on the downward "
+                  "camera, chapter 6: pad scenarios)")
       ->capture_default_str();
   sub->add_option("--mode", o->mode, "Camera simulation: features or images")
       ->check(CLI::IsMember({"features", "images"}))
@@ -144,6 +158,10 @@ Command addSim(CLI::App& app) {
                   "about twice the rendering speed on two free cores)")
       ->check(CLI::Range(1, 2))
       ->capture_default_str();
+  sub->add_option("--faults", o->faults_file,
+                  "Sensor faults file (config/faults/*.yaml) added to the scenario's `faults:` "
+                  "(docs/sim.md, Faults)")
+      ->check(CLI::ExistingFile);
   sub->add_flag("-q,--quiet", o->quiet, "No progress line");
   return [o] { return run(*o); };
 }

@@ -7,6 +7,7 @@
 //   sliding_window_update.cpp           the update (one frame): start, prediction, keyframes
 //   sliding_window_problem.cpp          the Ceres problem of the window, the solve, outliers
 //   sliding_window_marginalisation.cpp  Schur-complement marginalisation (FEJ) and covariance
+//   sliding_window_health.cpp           IMU gate, camera outages, restart when lost, health
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/loss_function.h>
 #include <ceres/problem.h>
@@ -178,6 +179,33 @@ struct SlidingWindowEstimator::Impl {
   void marginaliseOldest(Built* b);
   void updateCovariance(Built* b);
   InformationSystem reducedStateInformation(const Built& b) const;
+
+  // --- IMU gate, outages and health (sliding_window_health.cpp) ------------------------------
+  ImuGate imu_gate;
+  Timestamp last_visual_ns = 0;              // newest frame with >= health.min_tracks features
+  std::optional<Timestamp> last_imu_gap_ns;  // newest IMU gap (> 5 periods) seen
+  std::deque<Timestamp> saturated_ns;        // flagged samples still in the buffer, in order
+  std::optional<Timestamp> lost_at_ns;       // newest time the window was lost
+  bool restarting = false;                   // lost, waiting for the restart (kReinitialising)
+  std::string lost_reason;
+  /// A sample through the gate into the buffer (the gate holds one back); false if none went in.
+  bool addGatedImu(const ImuSample& sample);
+  /// The pending (held-back) sample, if it would pass the gate, after the buffer: for outputs.
+  std::vector<ImuSample> imuWithPending() const;
+  /// Books a frame's vision; true when the IMU alone has carried the window too long (lost).
+  bool visionOutageTooLong(const FrameTracks& f);
+  /// Lost: the window is emptied and restarts from its newest state (initialiseWith's path).
+  void restartFromNewest();
+  /// Waiting to restart: a frame without enough features is not taken as the first keyframe.
+  bool waitForVision(const FrameTracks& f) const;
+  /// While restarting: the last state propagated by the IMU to the newest sample.
+  StateEstimate restartEstimate() const;
+  /// The IMU densities for a span: the configured ones, raised to what the span's samples show
+  /// (first differences, as raiseNoiseToVibration) when it holds saturated samples: a clipped,
+  /// vibrating IMU is not the quiet one of the datasheet, and vision must carry the span.
+  ImuNoiseParams noiseFor(Timestamp t0, Timestamp t1) const;
+  /// Status and reason of an estimate at e->t_ns.
+  void setHealth(StateEstimate* e) const;
 
   // --- the update (sliding_window_update.cpp) -------------------------------------------------
   /// The first keyframe at f (a known start, the static or the moving start); false when none.

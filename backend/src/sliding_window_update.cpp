@@ -17,6 +17,10 @@ void SlidingWindowEstimator::Impl::processFrame(const FrameTracks& f) {
   ++stats.frames_processed;
   stats.build_ms = stats.solve_ms = stats.covariance_ms = stats.marginalisation_ms = 0.0;
   if (!initialised) {
+    if (waitForVision(f)) {  // lost: the restart waits for a frame with features
+      rememberFrame(f);
+      return;
+    }
     const bool started = start(f);
     rememberFrame(f);
     if (started) {
@@ -27,6 +31,11 @@ void SlidingWindowEstimator::Impl::processFrame(const FrameTracks& f) {
     return;
   }
   if (f.t_ns <= states.back()->t_ns) return;  // out of order or duplicate: ignored
+  if (visionOutageTooLong(f)) {
+    restartFromNewest();
+    rememberFrame(f);
+    return;
+  }
   std::unique_ptr<State> s = predictNewState(f);
   settleNewest(f);
   appendState(std::move(s), f);
@@ -53,12 +62,16 @@ bool SlidingWindowEstimator::Impl::start(const FrameTracks& f) {
   } else {
     return false;
   }
-  stats.moving_start = s.moving;
   if (s.moving) {
+    stats.moving_start = true;
     stats.moving_gravity_norm_m_s2 = s.moving_gravity_norm_m_s2;
     stats.moving_min_inliers = s.moving_min_inliers;
     stats.moving_residual_rms = s.moving_residual_rms;
   }
+  // A restart after being lost starts from the last estimate with the moving start's sigmas.
+  if (restarting) s.moving = true;
+  restarting = false;
+  last_visual_ns = f.t_ns;
   startWindow(f.t_ns, s, f);
   return true;
 }

@@ -7,7 +7,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
+#include <map>
 #include <memory>
+#include <random>
 #include <vector>
 
 #include "../frontend/frontend_fixtures.hpp"
@@ -47,10 +50,12 @@ struct RunResult {
   int standstill_frames = 0;
   int marginalisations = 0;
   double mean_nees_pose = 0.0;
+  std::int64_t imu_spikes = 0;  // dropped by the window's gate
 };
 
 RunResult runSim(const SimSetup& setup, const std::vector<StampedPose>& poses,
-                 const SlidingWindowOptions& options, std::uint64_t seed, int max_features = 150) {
+                 const SlidingWindowOptions& options, std::uint64_t seed, int max_features = 150,
+                 std::function<void(ImuSample*)> imu_fault = {}) {
   const sim::TrajectorySpline spline(poses, 0.05);
   sim::ReplaySimulator replay(spline, setup.sensors, seed);
   sim::FeatureCameraOptions fo;
@@ -59,6 +64,7 @@ RunResult runSim(const SimSetup& setup, const std::vector<StampedPose>& poses,
   sim::FeatureCamera camera(setup.scene, setup.rig, fo, seed + 100);
   SlidingWindowEstimator est(options, setup.rig);
   Feeder feeder(&est, &camera);
+  feeder.imu_fault = std::move(imu_fault);
   RunResult res;
   std::optional<SE3> T_est0, T_true0;
   // Dead reckoning from the estimator's first state with its bias, IMU only.
@@ -120,6 +126,7 @@ RunResult runSim(const SimSetup& setup, const std::vector<StampedPose>& poses,
   res.init_failure = est.lastInitialisationFailure();
   res.marginalisations = est.stats().num_marginalisations;
   res.mean_nees_pose = nees_n > 0 ? nees_sum / nees_n : 0.0;
+  res.imu_spikes = est.stats().imu_spikes;
   return res;
 }
 
@@ -193,6 +200,18 @@ TEST(SlidingWindowOptions, DefaultsInCodeEqualTheShippedFile) {
   QV_NEAR(imu.noise.accel_random_walk);
   QV_NEAR(imu.gravity_m_s2);
   QV_EQ(imu.integration);
+  QV_EQ(imu_gate.enabled);
+  QV_EQ(imu_gate.past_samples);
+  QV_EQ(imu_gate.max_spike_samples);
+  QV_NEAR(imu_gate.threshold_mad);
+  QV_NEAR(imu_gate.min_gyro_jump_rad_s);
+  QV_NEAR(imu_gate.min_accel_jump_m_s2);
+  QV_NEAR(imu_gate.gyro_range_rad_s);
+  QV_NEAR(imu_gate.accel_range_m_s2);
+  QV_NEAR(imu_gate.saturation_margin);
+  QV_EQ(health.min_tracks);
+  QV_NEAR(health.max_imu_only_s);
+  QV_NEAR(health.recent_fault_s);
   QV_NEAR(vision.pixel_sigma_px);
   QV_EQ(vision.loss);
   QV_NEAR(vision.loss_scale_sigma);
@@ -253,6 +272,8 @@ TEST(SlidingWindowOptions, DefaultsInCodeEqualTheShippedFile) {
   EXPECT_EQ(sizeof(SlidingWindowOptions::Window), 40u);
   EXPECT_EQ(sizeof(SlidingWindowOptions::Imu), 48u);
   EXPECT_EQ(sizeof(SlidingWindowOptions::Vision), 48u);
+  EXPECT_EQ(sizeof(SlidingWindowOptions::Health), 24u);
+  EXPECT_EQ(sizeof(ImuGateOptions), 64u);
   EXPECT_EQ(sizeof(SlidingWindowOptions::Standstill), 88u);
   EXPECT_EQ(sizeof(SlidingWindowOptions::Initialisation), 160u);
   EXPECT_EQ(sizeof(SlidingWindowOptions::Solver), 32u);
@@ -340,6 +361,167 @@ TEST(SlidingWindow, TracksASimulatedFlightFarBetterThanDeadReckoning) {
   // at the static start (about 0.2 deg) and only partly observable later.
   EXPECT_LT(r.max_rot_err_deg, 2.0);
   EXPECT_LT(r.mean_nees_pose, 10.0);
+}
+
+// Issue 18: spikes on 1 % of the IMU samples (+5 rad/s or +50 m/s^2 on one axis) wrecked the
+// window (600 mm, 17.8 deg on a saved square flight); the gate drops them.
+TEST(SlidingWindow, ImuSpikesOnOnePercentOfSamplesAreGated) {
+  const SimSetup setup = makeSimSetup();
+  const auto poses = makeTrajectory(1.0, 9.0, 1.0);
+  const SlidingWindowOptions o = shippedOptions();
+  const RunResult clean = runSim(setup, poses, o, 11);
+  int injected = 0;
+  std::mt19937_64 rng(18);
+  const auto spikes = [&](ImuSample* s) {
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    if (u(rng) >= 0.01) return;
+    ++injected;
+    const int axis = static_cast<int>(u(rng) * 3.0) % 3;
+    if (u(rng) < 0.5) {
+      s->gyro_rad_s[axis] += 5.0;
+    } else {
+      s->accel_m_s2[axis] += 50.0;
+    }
+  };
+  const RunResult gated = runSim(setup, poses, o, 11, 150, spikes);
+  SlidingWindowOptions off = o;
+  off.imu_gate.enabled = false;
+  injected = 0;
+  rng.seed(18);
+  const RunResult ungated = runSim(setup, poses, off, 11, 150, spikes);
+  print("clean", clean);
+  print("1 % IMU spikes, gated", gated);
+  print("1 % IMU spikes, gate off", ungated);
+  std::printf("[sliding window] %d spikes injected, %lld dropped by the gate\n", injected,
+              static_cast<long long>(gated.imu_spikes));
+  ASSERT_TRUE(gated.initialised) << gated.init_failure;
+  EXPECT_EQ(gated.imu_spikes, injected);
+  EXPECT_LT(gated.max_pos_err_m, 2.0 * clean.max_pos_err_m);
+  EXPECT_LT(gated.max_rot_err_deg, 2.0 * clean.max_rot_err_deg);
+  // The fault is real: without the gate the same spikes cost far more.
+  EXPECT_GT(ungated.max_pos_err_m, 3.0 * clean.max_pos_err_m);
+}
+
+// Issue 18: a 2 s vibration burst beyond the accelerometer's range (60 m/s^2 at 73 Hz clipped at
+// 49 m/s^2, config/faults/imu_saturation.yaml): the flagged span's IMU noise is raised to what
+// its samples show, so vision carries it.
+TEST(SlidingWindow, SaturatedImuSpansAreTrustedOnlyAsFarAsTheirSamplesShow) {
+  const SimSetup setup = makeSimSetup();
+  const auto poses = makeTrajectory(1.0, 9.0, 1.0);
+  const auto burst = [](ImuSample* s) {
+    const double t = toSeconds(s->t_ns);
+    if (t < 4.0 || t >= 6.0) return;
+    for (int a = 0; a < 3; ++a) {
+      s->accel_m_s2[a] = std::clamp(
+          s->accel_m_s2[a] + 60.0 * std::sin(2.0 * M_PI * 73.0 * t + 2.0 * M_PI * a / 3.0), -49.0,
+          49.0);
+    }
+  };
+  const SlidingWindowOptions o = shippedOptions();
+  const RunResult clean = runSim(setup, poses, o, 11);
+  const RunResult flagged = runSim(setup, poses, o, 11, 150, burst);
+  SlidingWindowOptions blind = o;  // no range known: nothing flagged
+  blind.imu_gate.accel_range_m_s2 = 0.0;
+  blind.imu_gate.gyro_range_rad_s = 0.0;
+  const RunResult unflagged = runSim(setup, poses, blind, 11, 150, burst);
+  print("clean", clean);
+  print("saturation burst, flagged", flagged);
+  print("saturation burst, not flagged", unflagged);
+  ASSERT_TRUE(flagged.initialised);
+  EXPECT_LT(flagged.max_pos_err_m, 0.1);
+  EXPECT_LT(flagged.final_pos_err_m, 0.05);
+  EXPECT_GT(unflagged.max_pos_err_m, 2.0 * flagged.max_pos_err_m);
+}
+
+// Issue 18: through a camera outage the IMU carries the window (degraded) for
+// health.max_imu_only_s at most; a longer one loses it, and it restarts from its last state.
+struct OutageRun {
+  std::map<StateEstimate::Status, int> status_frames;
+  double max_err_before_m = 0, max_err_during_m = 0, max_err_after_m = 0, err_at_restart_m = -1;
+  double final_err_m = 0;
+  int reinitialisations = 0;
+  bool all_finite = true;
+  std::string reason_seen;
+};
+
+OutageRun runOutage(double from_s, double to_s, double total_s) {
+  const SimSetup setup = makeSimSetup();
+  const auto poses = makeTrajectory(1.0, total_s, 0.5);
+  const sim::TrajectorySpline spline(poses, 0.05);
+  sim::ReplaySimulator replay(spline, setup.sensors, 5);
+  sim::FeatureCameraOptions fo;
+  fo.pixel_noise_px = setup.sensors.camera.pixel_noise_px;
+  sim::FeatureCamera camera(setup.scene, setup.rig, fo, 105);
+  SlidingWindowEstimator est(shippedOptions(), setup.rig);
+  Feeder feeder(&est, &camera);
+  feeder.tracks_fault = [&](FrameTracks* f) {
+    if (f->t_ns >= fromSeconds(from_s) && f->t_ns < fromSeconds(to_s)) f->features.clear();
+  };
+  OutageRun r;
+  std::optional<SE3> T_est0, T_true0;
+  size_t frames_seen = 0;
+  while (!replay.done()) {
+    replay.step(&feeder);
+    if (feeder.frames.size() == frames_seen) continue;
+    frames_seen = feeder.frames.size();
+    const StateEstimate e = est.estimate();
+    if (e.status == StateEstimate::Status::kNotInitialised) continue;
+    const sim::TrueState& truth = feeder.frames.back();
+    ++r.status_frames[e.status];
+    if (e.status != StateEstimate::Status::kTracking && r.reason_seen.empty()) {
+      r.reason_seen = e.status_reason;
+    }
+    r.all_finite = r.all_finite && allFinite(e);
+    if (!T_est0) {
+      T_est0 = e.T_W_B;
+      T_true0 = truth.T_W_B;
+    }
+    // Relative to the first poses, as runSim; the estimate is propagated to the newest IMU
+    // sample, up to 5 ms after the frame: the truth at the frame is close enough at 0.5 m/s.
+    const Vec3 err = T_est0->quaternion() * ((T_est0->inverse() * e.T_W_B).translation() -
+                                             (T_true0->inverse() * truth.T_W_B).translation());
+    const double t = toSeconds(truth.t_ns);
+    double& slot = t < from_s ? r.max_err_before_m
+                   : t < to_s ? r.max_err_during_m
+                              : r.max_err_after_m;
+    slot = std::max(slot, err.norm());
+    if (r.err_at_restart_m < 0 && e.status == StateEstimate::Status::kReinitialising) {
+      r.err_at_restart_m = err.norm();
+    }
+    r.final_err_m = err.norm();
+  }
+  r.reinitialisations = est.stats().reinitialisations;
+  return r;
+}
+
+TEST(SlidingWindow, ACameraOutageIsBridgedByTheImuThenALongOneRestartsTheWindow) {
+  // 2 s (the issue's blackout): degraded, bounded, back to tracking.
+  OutageRun s = runOutage(4.0, 6.0, 12.0);
+  std::printf(
+      "[sliding window] 2 s outage: max error before %.4f m, during %.4f m, after %.4f m, "
+      "final %.4f m; %d frames degraded; \"%s\"\n",
+      s.max_err_before_m, s.max_err_during_m, s.max_err_after_m, s.final_err_m,
+      s.status_frames[StateEstimate::Status::kDegraded], s.reason_seen.c_str());
+  EXPECT_TRUE(s.all_finite);
+  EXPECT_EQ(s.reinitialisations, 0);
+  EXPECT_GE(s.status_frames[StateEstimate::Status::kDegraded], 24);  // 26 frames at 13 Hz
+  EXPECT_NE(s.reason_seen.find("camera outage"), std::string::npos) << s.reason_seen;
+  EXPECT_LT(s.max_err_during_m, 0.2);
+  EXPECT_LT(s.final_err_m, 0.05);
+  // 8 s: beyond health.max_imu_only_s (5 s): lost, restarted from the last state, tracking again.
+  OutageRun l = runOutage(4.0, 12.0, 18.0);
+  std::printf(
+      "[sliding window] 8 s outage: max error before %.4f m, during %.4f m (%.4f m at the "
+      "restart), after %.4f m, final %.4f m; %d frames reinitialising, %d restarts\n",
+      l.max_err_before_m, l.max_err_during_m, l.err_at_restart_m, l.max_err_after_m, l.final_err_m,
+      l.status_frames[StateEstimate::Status::kReinitialising], l.reinitialisations);
+  EXPECT_TRUE(l.all_finite);
+  EXPECT_EQ(l.reinitialisations, 1);
+  EXPECT_GT(l.status_frames[StateEstimate::Status::kReinitialising], 30);  // ~3 s of 13 Hz
+  // After the restart the window tracks again: the error does not keep growing as the IMU
+  // alone's does (it keeps what it had, the gauge moved with the drift).
+  EXPECT_GT(l.status_frames[StateEstimate::Status::kTracking], 100);
+  EXPECT_LT(l.final_err_m, l.max_err_during_m + 0.1);
 }
 
 TEST(SlidingWindow, DriftsLittleAtASimulatedStandstill) {
@@ -682,6 +864,12 @@ TEST(SlidingWindow, EurocMicroStandstill) {
   EXPECT_LT(max_dev_m, 0.003);
   EXPECT_LT(yaw_drift_deg, 0.1);
   EXPECT_LT(tilt_err_deg, 0.5);
+  // The rotors' vibration raised the densities in use; the configured options stay as given.
+  EXPECT_GT(est.stats().gyro_noise_density, 1.5 * ds.imuCalibration()->noise.gyro_noise_density);
+  EXPECT_EQ(est.options().imu.noise.gyro_noise_density,
+            ds.imuCalibration()->noise.gyro_noise_density);
+  EXPECT_EQ(est.options().imu.noise.accel_noise_density,
+            ds.imuCalibration()->noise.accel_noise_density);
 }
 
 }  // namespace

@@ -21,6 +21,7 @@
 
 #include "quadvio/backend/estimator.hpp"
 #include "quadvio/backend/factors/range_factor.hpp"
+#include "quadvio/backend/imu_gate.hpp"
 #include "quadvio/backend/imu_preintegration.hpp"
 #include "quadvio/backend/visual_inertial_alignment.hpp"
 #include "quadvio/calib/rig.hpp"
@@ -63,6 +64,22 @@ struct SlidingWindowOptions {
       n.accel_random_walk = 3.0e-3;
       return n;
     }
+  };
+  /// Spike gate and saturation flag on the IMU samples before they are buffered (imu_gate.hpp);
+  /// ranges of the book's 3DM-GX3-25 (config/sensors/book.yaml).
+  static ImuGateOptions defaultImuGate() {
+    ImuGateOptions g;
+    g.gyro_range_rad_s = 5.23599;
+    g.accel_range_m_s2 = 49.0;
+    return g;
+  }
+  /// Health (docs/backend.md, "Health"). A frame with fewer than min_tracks features is a camera
+  /// outage: the IMU alone carries the window (degraded) for max_imu_only_s at most, then the
+  /// window is lost and restarts from its last estimate (reinitialising).
+  struct Health {
+    int min_tracks = 10;
+    double max_imu_only_s = 5.0;
+    double recent_fault_s = 1.0;  ///< a spike or saturation this recent: degraded
   };
   struct Vision {
     double pixel_sigma_px = 0.5;
@@ -154,6 +171,8 @@ struct SlidingWindowOptions {
 
   Window window;
   Imu imu;
+  ImuGateOptions imu_gate = defaultImuGate();
+  Health health;
   Vision vision;
   Ultrasonic ultrasonic;
   Standstill standstill;
@@ -204,6 +223,10 @@ class SlidingWindowEstimator final : public Estimator {
     double moving_gravity_norm_m_s2 = 0.0;
     int moving_min_inliers = 0;
     double moving_residual_rms = 0.0;
+    /// IMU gate (since the start): samples dropped as spikes, flagged saturated.
+    std::int64_t imu_spikes = 0;
+    std::int64_t imu_saturated = 0;
+    int reinitialisations = 0;  ///< restarts after being lost
   };
 
   /// Throws quadvio::Error for inconsistent options (window_size < 2, non-positive sigmas,

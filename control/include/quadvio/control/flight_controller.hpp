@@ -13,18 +13,19 @@
 #include "quadvio/control/pd_loops.hpp"
 #include "quadvio/control/position_controller.hpp"
 #include "quadvio/control/types.hpp"
+#include "quadvio/core/constants.hpp"
 #include "quadvio/core/state.hpp"
 #include "quadvio/core/vehicle.hpp"
 
 namespace quadvio::control {
 
 struct FlightControllerConfig {
-  double attitude_rate_hz = 0.0;  ///< attitude loop, torques and mixer
-  double position_rate_hz = 0.0;  ///< position and altitude loops (the book: 13 Hz, §7.2.4)
-  AltitudePdParams altitude;      ///< (6.11), §6.4
-  AnglePdGains yaw;               ///< (6.12)
-  PositionLawParams law;          ///< selected by the file's `controller:` key
-  double gravity_m_s2 = 9.81;     ///< not read from the file
+  double attitude_rate_hz = 0.0;        ///< attitude loop, torques and mixer
+  double position_rate_hz = 0.0;        ///< position and altitude loops (the book: 13 Hz, §7.2.4)
+  AltitudePdParams altitude;            ///< (6.11), §6.4
+  AnglePdGains yaw;                     ///< (6.12)
+  PositionLawParams law;                ///< selected by the file's `controller:` key
+  double gravity_m_s2 = kGravity_m_s2;  ///< not read from the file
 
   std::string lawName() const { return control::lawName(law); }
   /// Multi-line, key: value, for logs and reports.
@@ -68,8 +69,9 @@ class FlightController {
   /// Call as often as the caller likes with non-decreasing t_ns (throws quadvio::Error if time
   /// goes back or the attitude is not finite). The position loop latches `estimate` when its
   /// period is due (an estimate not tracking or degraded, or not finite, is not latched: the
-  /// last one is held, at start the setpoint, i.e. zero error); the attitude loop runs when
-  /// due, otherwise the last command is returned.
+  /// last one is held, at start the setpoint, i.e. zero error; a finite lost estimate makes the
+  /// laws hold level attitude, zero horizontal error and velocity, while the altitude PD uses
+  /// its z and v_z); the attitude loop runs when due, otherwise the last command is returned.
   FlightCommand update(Timestamp t_ns, const StateEstimate& estimate, const AttitudeState& attitude,
                        const PositionSetpoint& setpoint);
 
