@@ -147,16 +147,23 @@ DatasetRunResult runDataset(const AslDataset& ds, const calib::StereoRig& rig,
   const Clock::time_point wall0 = Clock::now();
   const Timestamp t_first = pairs.front().t_ns;
   PngGrayReader png_reader;  // buffers reused from pair to pair
+  const auto* window = dynamic_cast<const backend::SlidingWindowEstimator*>(est.get());
+  const int hold_back = est->imuHoldBackSamples();
   for (size_t i = 0; i < pairs.size(); ++i) {
     const Timestamp t = pairs[i].t_ns;
-    // Every sample up to this frame, in time order (IMU first on ties).
+    // Every sample up to this frame, in time order (IMU first on ties), and the IMU samples after
+    // it that the estimator holds back before it processes the frame (with the ranges between).
     const Clock::time_point b0 = Clock::now();
+    int after_frame = 0;
     while (next_imu < imu.size() || next_range < ranges.size()) {
       const bool imu_next =
           next_imu < imu.size() &&
           (next_range >= ranges.size() || imu[next_imu].t_ns <= ranges[next_range].t_ns);
       const Timestamp ts = imu_next ? imu[next_imu].t_ns : ranges[next_range].t_ns;
-      if (ts > t) break;
+      if (ts > t) {
+        if (after_frame >= hold_back || next_imu >= imu.size()) break;
+        if (imu_next) ++after_frame;
+      }
       if (imu_next) {
         last_gyro = imu[next_imu].gyro_rad_s;
         est->addImu(imu[next_imu++]);
@@ -237,7 +244,10 @@ DatasetRunResult runDataset(const AslDataset& ds, const calib::StereoRig& rig,
     }
     est->addTracks(out.tracks);
     if (with_vo) est->addVo(vo);
-    const StateEstimate e = est->estimate();
+    StateEstimate e = est->estimate();
+    // The window's output at the frame is the frame's own state (estimate() runs on through the
+    // samples fed after it).
+    if (window != nullptr && window->initialised()) e = window->frameEstimate();
     backend_ms += msSince(b1);
     r.backend_ms.push_back(backend_ms);
     ++r.status_counts[toString(e.status)];

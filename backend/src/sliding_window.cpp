@@ -103,6 +103,10 @@ void SlidingWindowEstimator::addRange(const RangeSample& sample) {
   impl_->pending_ranges.push_back(sample);
 }
 
+int SlidingWindowEstimator::imuHoldBackSamples() const {
+  return impl_->o.imu_gate.enabled ? impl_->o.imu_gate.max_spike_samples : 0;
+}
+
 void SlidingWindowEstimator::addTracks(const FrameTracks& tracks) {
   impl_->pending_frames.push_back(impl_->screenRepeatedFrame(tracks));
   impl_->processPending();

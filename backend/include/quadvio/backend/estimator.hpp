@@ -35,6 +35,10 @@ class Estimator {
   virtual std::optional<RoadState> roadState() const { return std::nullopt; }
   /// Whether addFlow()/addPad() are used: callers skip the downward camera's processing otherwise.
   virtual bool usesDownward() const { return false; }
+  /// IMU samples after a frame's time the estimator needs before it processes the frame (the
+  /// window's IMU gate holds samples back to tell a spike from motion): an offline runner feeds
+  /// that many more before reading the frame's estimate.
+  virtual int imuHoldBackSamples() const { return 0; }
   virtual StateEstimate estimate() const = 0;
 };
 

@@ -243,6 +243,7 @@ class SlidingWindowEstimator final : public Estimator {
   /// Not used: the window uses the raw tracks.
   void addVo(const VoMeasurement&) override {}
   bool usesVo() const override { return false; }
+  int imuHoldBackSamples() const override;
   /// The newest window state propagated by the IMU to the latest IMU sample (the controller's
   /// IMU-rate output); its covariance is the frame estimate's (not propagated).
   StateEstimate estimate() const override;
