@@ -26,6 +26,7 @@ add_executable(quadvio
   src/dataset_runner.cpp
   src/plot.cpp
   src/closed_loop.cpp
+  src/closed_loop_outputs.cpp
   src/fault_figures.cpp
   src/estimator_stack.cpp
   src/config_paths.cpp)
