@@ -18,24 +18,11 @@ Vec3 vec3(const ConfigNode& node, const std::string& key) {
 
 }  // namespace
 
-BookFilterInputOptions BookFilterInputOptions::fromConfig(const ConfigNode& node) {
-  node.requireOnlyKeys({"gravity_m_s2", "attitude_max_age_s", "vo_use_degraded",
-                        "vo_degraded_after_s", "vo_lost_after_s", "imu_gate", "ultrasonic"});
-  BookFilterInputOptions o;
-  o.gravity_m_s2 = node.getDouble("gravity_m_s2", 9.0, 10.5);
-  o.attitude_max_age_s = node.getDouble("attitude_max_age_s", 1e-3, 1.0);
-  o.vo_use_degraded = node.getBool("vo_use_degraded");
-  o.vo_degraded_after_s = node.getDouble("vo_degraded_after_s", 0.01, 60.0);
-  o.vo_lost_after_s = node.getDouble("vo_lost_after_s", 0.01, 600.0);
-  if (o.vo_lost_after_s <= o.vo_degraded_after_s) {
-    throw ConfigError(node.where("vo_lost_after_s") + ": must exceed vo_degraded_after_s");
-  }
-  o.imu_gate = ImuGateOptions::fromConfig(node.child("imu_gate"));
-  const ConfigNode us = node.child("ultrasonic");
+UltrasonicOptions UltrasonicOptions::fromConfig(const ConfigNode& us) {
   us.requireOnlyKeys({"enabled", "t_B_U_m", "floor_z_W_m", "min_range_m", "max_range_m",
                       "max_tilt_deg", "max_innovation_m", "relock_after_samples",
                       "relock_consistency_m", "max_age_s"});
-  UltrasonicOptions& u = o.ultrasonic;
+  UltrasonicOptions u;
   u.enabled = us.getBool("enabled");
   u.t_B_U_m = vec3(us, "t_B_U_m");
   if (u.t_B_U_m.norm() > 2.0) {
@@ -52,6 +39,23 @@ BookFilterInputOptions BookFilterInputOptions::fromConfig(const ConfigNode& node
   u.relock_after_samples = static_cast<int>(us.getInt("relock_after_samples", 0, 10000));
   u.relock_consistency_m = us.getDouble("relock_consistency_m", 0.0, 10.0);
   u.max_age_s = us.getDouble("max_age_s", 1e-3, 10.0);
+  return u;
+}
+
+BookFilterInputOptions BookFilterInputOptions::fromConfig(const ConfigNode& node) {
+  node.requireOnlyKeys({"gravity_m_s2", "attitude_max_age_s", "vo_use_degraded",
+                        "vo_degraded_after_s", "vo_lost_after_s", "imu_gate", "ultrasonic"});
+  BookFilterInputOptions o;
+  o.gravity_m_s2 = node.getDouble("gravity_m_s2", 9.0, 10.5);
+  o.attitude_max_age_s = node.getDouble("attitude_max_age_s", 1e-3, 1.0);
+  o.vo_use_degraded = node.getBool("vo_use_degraded");
+  o.vo_degraded_after_s = node.getDouble("vo_degraded_after_s", 0.01, 60.0);
+  o.vo_lost_after_s = node.getDouble("vo_lost_after_s", 0.01, 600.0);
+  if (o.vo_lost_after_s <= o.vo_degraded_after_s) {
+    throw ConfigError(node.where("vo_lost_after_s") + ": must exceed vo_degraded_after_s");
+  }
+  o.imu_gate = ImuGateOptions::fromConfig(node.child("imu_gate"));
+  o.ultrasonic = UltrasonicOptions::fromConfig(node.child("ultrasonic"));
   return o;
 }
 

@@ -9,11 +9,6 @@
 namespace quadvio::backend {
 namespace {
 
-Vec3 vec3(const ConfigNode& node, const std::string& key) {
-  const std::vector<double> v = node.getDoubleList(key, 3);
-  return Vec3(v[0], v[1], v[2]);
-}
-
 bool finitePose(const SE3& T) {
   return T.translation().allFinite() && T.quaternion().coeffs().allFinite() &&
          T.quaternion().norm() > 0.5;
@@ -39,27 +34,8 @@ PadEstimatorOptions PadEstimatorOptions::fromConfig(const ConfigNode& node) {
   }
   o.flow_max_age_s = node.getDouble("flow_max_age_s", 1e-3, 10.0);
   o.altitude_rate_baseline_s = node.getDouble("altitude_rate_baseline_s", 0.01, 10.0);
-  const ConfigNode us = node.child("ultrasonic");
-  us.requireOnlyKeys({"enabled", "t_B_U_m", "floor_z_W_m", "min_range_m", "max_range_m",
-                      "max_tilt_deg", "max_innovation_m", "relock_after_samples",
-                      "relock_consistency_m", "max_age_s"});
-  UltrasonicOptions& u = o.ultrasonic;
-  u.enabled = us.getBool("enabled");
-  u.t_B_U_m = vec3(us, "t_B_U_m");
-  if (u.t_B_U_m.norm() > 2.0) {
-    throw ConfigError(us.where("t_B_U_m") + ": lever arm longer than 2 m");
-  }
-  u.floor_z_W_m = us.getDouble("floor_z_W_m", -1e4, 1e4);
-  u.min_range_m = us.getDouble("min_range_m", 0.0, 100.0);
-  u.max_range_m = us.getDouble("max_range_m", 0.01, 100.0);
-  if (u.max_range_m <= u.min_range_m) {
-    throw ConfigError(us.where("max_range_m") + ": must exceed min_range_m");
-  }
-  u.max_tilt_deg = us.getDouble("max_tilt_deg", 0.0, 80.0);
-  u.max_innovation_m = us.getDouble("max_innovation_m", 0.0, 100.0);
-  u.relock_after_samples = static_cast<int>(us.getInt("relock_after_samples", 0, 10000));
-  u.relock_consistency_m = us.getDouble("relock_consistency_m", 0.0, 10.0);
-  u.max_age_s = us.getDouble("max_age_s", 1e-3, 10.0);
+  o.ultrasonic = UltrasonicOptions::fromConfig(node.child("ultrasonic"));
+  const UltrasonicOptions& u = o.ultrasonic;
   if (o.altitude_source == "ultrasonic" && !u.enabled) {
     throw ConfigError(node.where("altitude_source") +
                       ": 'ultrasonic' needs ultrasonic.enabled: true");

@@ -36,6 +36,10 @@ struct UltrasonicOptions {
   int relock_after_samples = 10;
   double relock_consistency_m = 0.1;
   double max_age_s = 0.2;  ///< Luenberger/complementary: a height older than this is not used
+
+  /// Reads an `ultrasonic:` mapping (every key required; docs/config.md), shared by the book's
+  /// filters and the pad estimator.
+  static UltrasonicOptions fromConfig(const ConfigNode& us);
 };
 
 /// Options shared by the three filters (the `inputs:` mapping of config/estimators/*.yaml).
