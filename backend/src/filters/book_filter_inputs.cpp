@@ -103,18 +103,25 @@ bool BookFilterBase::checkTime(Timestamp t_ns, const char* /*what*/) {
   return true;
 }
 
+std::optional<Quat> attitudeCarriedTo(const std::optional<AttitudeSample>& a, Timestamp t_ns,
+                                      double max_age_s) {
+  if (!a) return std::nullopt;
+  const double age_s = toSeconds(t_ns - a->t_ns);
+  if (age_s > max_age_s) return std::nullopt;
+  return (a->q_W_B * expSO3(a->omega_B_rad_s * age_s)).normalized();
+}
+
+bool usableAttitude(const AttitudeSample& a) {
+  return a.q_W_B.coeffs().allFinite() && a.omega_B_rad_s.allFinite() && a.q_W_B.norm() >= 0.5;
+}
+
 std::optional<Quat> BookFilterBase::attitudeAt(Timestamp t_ns) const {
-  if (!attitude_) return std::nullopt;
-  const double age_s = toSeconds(t_ns - attitude_->t_ns);
-  if (age_s > inputs_.attitude_max_age_s) return std::nullopt;
-  // Carried forward with the body rates: q(t) = q_a Exp(omega_B dt).
-  return (attitude_->q_W_B * expSO3(attitude_->omega_B_rad_s * age_s)).normalized();
+  return attitudeCarriedTo(attitude_, t_ns, inputs_.attitude_max_age_s);
 }
 
 void BookFilterBase::addAttitude(const AttitudeSample& sample) {
   if (!checkTime(sample.t_ns, "attitude sample")) return;
-  if (!sample.q_W_B.coeffs().allFinite() || !sample.omega_B_rad_s.allFinite() ||
-      sample.q_W_B.norm() < 0.5) {
+  if (!usableAttitude(sample)) {
     ++diag_.non_finite_dropped;
     return;
   }

@@ -158,15 +158,12 @@ void PadEstimator::checkTime(Timestamp t_ns, const char* what) {
 }
 
 std::optional<Quat> PadEstimator::attitudeAt(Timestamp t_ns) const {
-  if (!attitude_) return std::nullopt;
-  const double age_s = toSeconds(t_ns - attitude_->t_ns);
-  if (age_s > options_.attitude_max_age_s) return std::nullopt;
-  return (attitude_->q_W_B * expSO3(attitude_->omega_B_rad_s * age_s)).normalized();
+  return attitudeCarriedTo(attitude_, t_ns, options_.attitude_max_age_s);
 }
 
 void PadEstimator::addAttitude(const AttitudeSample& s) {
   checkTime(s.t_ns, "attitude sample");
-  if (!s.q_W_B.coeffs().allFinite() || !s.omega_B_rad_s.allFinite() || s.q_W_B.norm() < 0.5) {
+  if (!usableAttitude(s)) {
     ++diag_.non_finite_dropped;
     return;
   }

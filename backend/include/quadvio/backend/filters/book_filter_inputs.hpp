@@ -43,6 +43,14 @@ struct UltrasonicOptions {
 };
 
 /// Options shared by the three filters (the `inputs:` mapping of config/estimators/*.yaml).
+/// The attitude sensor's last reading carried to t_ns with its body rates, q(t) = q_a Exp(omega_B
+/// dt); nullopt without a reading or when it is older than max_age_s. Shared by the book filters
+/// and the pad estimator.
+std::optional<Quat> attitudeCarriedTo(const std::optional<AttitudeSample>& a, Timestamp t_ns,
+                                      double max_age_s);
+/// A reading an estimator can use: finite, with a quaternion not far from unit length.
+bool usableAttitude(const AttitudeSample& a);
+
 struct BookFilterInputOptions {
   double gravity_m_s2 = kGravity_m_s2;
   /// An IMU or range sample is used only if an attitude sample at most this old exists; the
