@@ -56,6 +56,13 @@ foreach(module core calib frontend backend control sim apps)
   endif()
 endforeach()
 
+# The docs name only paths that exist (tests/docs/check_doc_paths.cmake: backticked repository
+# paths and relative Markdown links in docs/*.md and docs/results/*.md).
+add_test(NAME DocsPaths
+         COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_doc_paths.cmake)
+set_tests_properties(DocsPaths PROPERTIES TIMEOUT 60 LABELS unit)
+
 # The exported package: install into a scratch prefix and build a downstream project against it
 # (not under sanitizers: the downstream link would need their runtime too).
 if(NOT QUADVIO_SANITIZE)
