@@ -1,5 +1,5 @@
-# Fails when docs/*.md (and docs/results/*.md) name a repository path or a test that does not
-# exist.
+# Fails when README.md, docs/*.md or docs/results/*.md name a repository path or a test that
+# does not exist.
 #   cmake -DSOURCE_DIR=<repo> -P tests/docs/check_doc_paths.cmake
 # Checked: the first word of every `backticked` span that starts with a module folder
 # (config/ docs/ scripts/ backend/ frontend/ core/ calib/ sim/ control/ apps/ tests/), a glob
@@ -14,7 +14,7 @@ if(NOT SOURCE_DIR)
   message(FATAL_ERROR "check_doc_paths: pass -DSOURCE_DIR=<repository root>")
 endif()
 
-file(GLOB docs "${SOURCE_DIR}/docs/*.md" "${SOURCE_DIR}/docs/results/*.md")
+file(GLOB docs "${SOURCE_DIR}/README.md" "${SOURCE_DIR}/docs/*.md" "${SOURCE_DIR}/docs/results/*.md")
 set(prefix_regex "^(config|docs|scripts|backend|frontend|core|calib|sim|control|apps|tests)/")
 string(ASCII 1 semicolon_stand_in)
 string(ASCII 2 open_stand_in)
