@@ -5,6 +5,7 @@ quadvio_module(backend
     src/imu_preintegration.cpp
     src/factors/imu_factor.cpp
     src/factors/bias_random_walk_factor.cpp
+    src/factors/robust_loss.cpp
     src/factors/range_factor.cpp
     src/factors/propagated_range_factor.cpp
     src/factors/zero_velocity_factor.cpp

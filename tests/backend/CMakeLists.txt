@@ -1,6 +1,7 @@
 quadvio_test(test_backend
   SOURCES test_pose_manifold.cpp test_imu_preintegration.cpp test_imu_factor.cpp
-          test_range_factor.cpp test_bias_and_zero_velocity_factors.cpp test_imu_euroc.cpp
+          test_range_factor.cpp test_robust_loss.cpp test_bias_and_zero_velocity_factors.cpp
+          test_imu_euroc.cpp
           test_propagated_range_factor.cpp test_factor_composition.cpp test_imu_gate.cpp
           test_standstill_and_start_factors.cpp test_window_parts.cpp
   LIBS quadvio::backend quadvio::calib GTest::gmock)

@@ -159,18 +159,7 @@ TEST(RangeFactor, GatingFlagsOutliersAndSaysWhy) {
   EXPECT_FALSE(factor->Evaluate(params, &r, nullptr));
 }
 
-TEST(RangeFactor, RobustLossAndBadInput) {
-  std::unique_ptr<ceres::LossFunction> huber(makeRobustLoss(RobustLoss::kHuber, 1.0));
-  std::unique_ptr<ceres::LossFunction> cauchy(makeRobustLoss(RobustLoss::kCauchy, 1.0));
-  ASSERT_NE(huber, nullptr);
-  ASSERT_NE(cauchy, nullptr);
-  EXPECT_EQ(makeRobustLoss(RobustLoss::kNone, 1.0), nullptr);
-  double rho[3];
-  huber->Evaluate(100.0, rho);  // s = r^2 = 100: Huber grows like 2 |r| - 1
-  EXPECT_NEAR(rho[0], 19.0, 1e-12);
-  cauchy->Evaluate(100.0, rho);
-  EXPECT_NEAR(rho[0], std::log(101.0), 1e-12);
-  EXPECT_THROW(makeRobustLoss(RobustLoss::kHuber, 0.0), Error);
+TEST(RangeFactor, BadInputThrows) {
   RangeFactorOptions bad;
   bad.sigma_m = 0.0;
   RangeSample ok;
@@ -224,61 +213,6 @@ TEST(RangeFactor, SolveFixesHeightOnly) {
   EXPECT_NEAR(pose[2], truth.translation().z(), 1e-5);
   EXPECT_NEAR(pose[0], start.x(), 1e-12);
   EXPECT_NEAR(pose[1], start.y(), 1e-12);
-}
-
-}  // namespace
-}  // namespace quadvio::backend
-
-namespace quadvio::backend {
-namespace {
-
-// r = (x0 + 2 x1 - a, x0 x1 - b): a 2-row block whose Jacobian depends on x.
-struct TwoRows {
-  double a, b;
-  template <typename T>
-  bool operator()(const T* x, T* r) const {
-    r[0] = x[0] + 2.0 * x[1] - a;
-    r[1] = x[0] * x[1] - b;
-    return true;
-  }
-};
-
-// correctJacobianForLoss reproduces Ceres' own correction (EvaluateResidualBlock with the loss
-// applied) for Huber in both regions, Cauchy, and TolerantLoss, whose rho'' > 0 takes the
-// rank-one branch.
-TEST(RobustLossCorrection, EqualsCeresCorrector) {
-  const std::unique_ptr<ceres::LossFunction> losses[] = {
-      std::unique_ptr<ceres::LossFunction>(makeRobustLoss(RobustLoss::kHuber, 1.0)),
-      std::unique_ptr<ceres::LossFunction>(makeRobustLoss(RobustLoss::kCauchy, 1.0)),
-      std::make_unique<ceres::TolerantLoss>(2.0, 1.0)};
-  const double points[][2] = {{0.1, 0.2}, {3.0, -1.0}, {1.5, 2.5}};
-  for (const auto& loss : losses) {
-    for (const auto& x0 : points) {
-      double x[2] = {x0[0], x0[1]};
-      ceres::Problem::Options po;
-      po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-      ceres::Problem problem(po);
-      const auto id = problem.AddResidualBlock(
-          new ceres::AutoDiffCostFunction<TwoRows, 2, 2>(new TwoRows{0.3, -0.4}), loss.get(), x);
-      Eigen::Vector2d e;
-      Eigen::Matrix<double, 2, 2, Eigen::RowMajor> J, J_ceres;
-      double* jac[1] = {J.data()};
-      ASSERT_TRUE(problem.EvaluateResidualBlock(id, false, nullptr, e.data(), jac));
-      correctJacobianForLoss<2, 2>(loss.get(), e, &J);
-      Eigen::Vector2d e_ceres;
-      double* jac_ceres[1] = {J_ceres.data()};
-      ASSERT_TRUE(problem.EvaluateResidualBlock(id, true, nullptr, e_ceres.data(), jac_ceres));
-      EXPECT_LT((J - J_ceres).norm(), 1e-12 * (1.0 + J_ceres.norm()))
-          << "at (" << x[0] << ", " << x[1] << "), |e|^2 " << e.squaredNorm();
-    }
-  }
-  // No loss: unchanged.
-  Eigen::Vector2d e(1.0, 2.0);
-  Eigen::Matrix<double, 2, 2, Eigen::RowMajor> J;
-  J << 1, 2, 3, 4;
-  const Eigen::Matrix<double, 2, 2, Eigen::RowMajor> J0 = J;
-  correctJacobianForLoss<2, 2>(nullptr, e, &J);
-  EXPECT_EQ(J, J0);
 }
 
 }  // namespace

@@ -72,22 +72,6 @@ RangeGate gateRange(const RangeSample& sample, const SE3& T_W_B, const SE3& T_B_
   return g;
 }
 
-ceres::LossFunction* makeRobustLoss(RobustLoss loss, double scale) {
-  if (loss != RobustLoss::kNone && !(std::isfinite(scale) && scale > 0.0)) {
-    throw Error("makeRobustLoss: scale must be positive and finite (got " + std::to_string(scale) +
-                ")");
-  }
-  switch (loss) {
-    case RobustLoss::kNone:
-      return nullptr;
-    case RobustLoss::kHuber:
-      return new ceres::HuberLoss(scale);
-    case RobustLoss::kCauchy:
-      return new ceres::CauchyLoss(scale);
-  }
-  return nullptr;
-}
-
 RangeFactor* RangeFactor::Create(const RangeSample& sample, double sqrt_information,
                                  const SE3& T_B_U) {
   if (!sample.valid || !std::isfinite(sample.range_m)) {

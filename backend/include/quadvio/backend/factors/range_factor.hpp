@@ -5,18 +5,15 @@
 // The book's filters take the ultrasonic altitude directly as the measured z of (7.30), (7.32);
 // this is the same measurement with the attitude coupling made explicit, so tilt is no bias.
 // Residual r = h(T_W_B) - range_m. Block: pose_k [7].
-#include <ceres/loss_function.h>
 #include <ceres/sized_cost_function.h>
 
-#include <cmath>
 #include <string>
 
+#include "quadvio/backend/factors/robust_loss.hpp"
 #include "quadvio/core/geometry.hpp"
 #include "quadvio/core/measurements.hpp"
 
 namespace quadvio::backend {
-
-enum class RobustLoss { kNone, kHuber, kCauchy };
 
 struct RangeFactorOptions {
   double sigma_m = 0.02;                 ///< range noise standard deviation
@@ -51,32 +48,6 @@ inline bool isRangeOutlier(const RangeSample& sample, const SE3& T_W_B, const SE
                            const RangeFactorOptions& options,
                            const Mat6* pose_covariance = nullptr) {
   return gateRange(sample, T_W_B, T_B_U, options, pose_covariance).outlier;
-}
-
-/// The robust loss the options ask for (nullptr for kNone); the caller (ceres::Problem) owns it.
-ceres::LossFunction* makeRobustLoss(RobustLoss loss, double scale);
-
-/// Ceres' correction of a residual block's Jacobian for a robust loss (Triggs et al., "Bundle
-/// adjustment - a modern synthesis", 1999, as ceres::internal::Corrector does), for code that
-/// evaluates a factor itself: J <- sqrt(rho') (I - alpha e e^T / |e|^2) J with
-/// alpha = 1 - sqrt(1 + 2 |e|^2 rho'' / rho'), a plain scaling where rho'' <= 0 (Huber, Cauchy).
-/// `e` is the uncorrected whitened residual; nullptr `loss` leaves J unchanged.
-template <int Rows, int Cols>
-void correctJacobianForLoss(const ceres::LossFunction* loss,
-                            const Eigen::Matrix<double, Rows, 1>& e,
-                            Eigen::Matrix<double, Rows, Cols, Eigen::RowMajor>* J) {
-  if (loss == nullptr) return;
-  const double sq = e.squaredNorm();
-  double rho[3];
-  loss->Evaluate(sq, rho);
-  const double sqrt_rho1 = std::sqrt(rho[1]);
-  if (sq == 0.0 || rho[2] <= 0.0) {
-    *J *= sqrt_rho1;
-    return;
-  }
-  const double alpha = 1.0 - std::sqrt(1.0 + 2.0 * sq * rho[2] / rho[1]);
-  const Eigen::Matrix<double, 1, Cols> eTJ = e.transpose() * *J;
-  *J = sqrt_rho1 * (*J - (alpha / sq) * e * eTJ);
 }
 
 class RangeFactor final : public ceres::SizedCostFunction<1, 7> {
