@@ -12,6 +12,7 @@ quadvio_module(backend
     src/factors/no_motion_factor.cpp
     src/factors/static_gravity_factor.cpp
     src/factors/reprojection_factor.cpp
+    src/schur_complement.cpp
     src/factors/marginalisation_prior.cpp
     src/factors/first_estimate_cost_function.cpp
     src/sliding_window.cpp

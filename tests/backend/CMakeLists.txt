@@ -10,7 +10,7 @@ quadvio_test(test_book_filters SOURCES test_book_filters.cpp test_book_filter_mo
 quadvio_test(test_pad_estimator SOURCES test_pad_estimator.cpp LIBS quadvio::backend)
 quadvio_test(test_road_estimator SOURCES test_road_estimator.cpp LIBS quadvio::backend)
 quadvio_test(test_reprojection_factor SOURCES test_reprojection_factor.cpp LIBS quadvio::backend)
-quadvio_test(test_marginalisation_prior SOURCES test_marginalisation_prior.cpp
+quadvio_test(test_marginalisation_prior SOURCES test_marginalisation_prior.cpp test_schur_complement.cpp
   test_first_estimate_cost_function.cpp LIBS quadvio::backend)
 quadvio_test(test_sliding_window SOURCES test_sliding_window.cpp test_sliding_window_gauge.cpp
   test_sliding_window_options.cpp test_sliding_window_euroc.cpp
