@@ -27,6 +27,8 @@ quadvio_module(backend
     src/sliding_window_health.cpp
     src/imu_gate.cpp
     src/visual_inertial_alignment.cpp
+    src/alignment/stereo_span.cpp
+    src/alignment/inertial_alignment.cpp
     # The book's three filters (§7.2, issue 8).
     src/filters/book_filter_inputs.cpp
     src/filters/kalman_filter.cpp

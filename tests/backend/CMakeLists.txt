@@ -16,6 +16,7 @@ quadvio_test(test_sliding_window SOURCES test_sliding_window.cpp test_sliding_wi
   test_sliding_window_options.cpp test_sliding_window_euroc.cpp
   LIBS quadvio::backend quadvio::sim quadvio::frontend)
 quadvio_test(test_visual_inertial_alignment SOURCES test_visual_inertial_alignment.cpp
+  test_alignment_stages.cpp
   LIBS quadvio::backend quadvio::sim)
 quadvio_test(test_sliding_window_consistency SOURCES test_sliding_window_consistency.cpp
   LIBS quadvio::backend quadvio::sim
