@@ -37,6 +37,7 @@ quadvio_module(backend
     src/filters/book_filters.cpp
     # The landing-pad estimator of chapter 6 (§6.1, issue 17).
     src/pad/pad_estimator.cpp
+    src/pad/pad_estimator_options.cpp
     # The road estimator of chapter 6 (§6.3, issue 19).
     src/road/road_estimator.cpp
   PUBLIC_DEPS quadvio::core quadvio::calib Ceres::ceres)

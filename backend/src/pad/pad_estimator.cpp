@@ -1,9 +1,7 @@
 #include "quadvio/backend/pad/pad_estimator.hpp"
 
 #include <cmath>
-#include <sstream>
 
-#include "quadvio/core/config.hpp"
 #include "quadvio/core/error.hpp"
 
 namespace quadvio::backend {
@@ -15,83 +13,6 @@ bool finitePose(const SE3& T) {
 }
 
 }  // namespace
-
-PadEstimatorOptions PadEstimatorOptions::fromConfig(const ConfigNode& node) {
-  node.requireOnlyKeys({"mode", "gravity_m_s2", "attitude_max_age_s", "altitude_source",
-                        "use_predicted", "use_degraded", "degraded_after_s", "lost_after_s",
-                        "flow_max_age_s", "altitude_rate_baseline_s", "ultrasonic", "kalman"});
-  PadEstimatorOptions o;
-  o.mode = node.getChoice("mode", {"direct", "kalman"});
-  o.gravity_m_s2 = node.getDouble("gravity_m_s2", 9.0, 10.5);
-  o.attitude_max_age_s = node.getDouble("attitude_max_age_s", 1e-3, 1.0);
-  o.altitude_source = node.getChoice("altitude_source", {"ultrasonic", "pad"});
-  o.use_predicted = node.getBool("use_predicted");
-  o.use_degraded = node.getBool("use_degraded");
-  o.degraded_after_s = node.getDouble("degraded_after_s", 0.01, 60.0);
-  o.lost_after_s = node.getDouble("lost_after_s", 0.01, 600.0);
-  if (o.lost_after_s <= o.degraded_after_s) {
-    throw ConfigError(node.where("lost_after_s") + ": must exceed degraded_after_s");
-  }
-  o.flow_max_age_s = node.getDouble("flow_max_age_s", 1e-3, 10.0);
-  o.altitude_rate_baseline_s = node.getDouble("altitude_rate_baseline_s", 0.01, 10.0);
-  o.ultrasonic = UltrasonicOptions::fromConfig(node.child("ultrasonic"));
-  const UltrasonicOptions& u = o.ultrasonic;
-  if (o.altitude_source == "ultrasonic" && !u.enabled) {
-    throw ConfigError(node.where("altitude_source") +
-                      ": 'ultrasonic' needs ultrasonic.enabled: true");
-  }
-  const ConfigNode k = node.child("kalman");
-  k.requireOnlyKeys({"accel_noise_m_s2", "accel_bias_walk_m_s3", "pad_position_min_std_m",
-                     "flow_velocity_min_std_m_s", "ultrasonic_std_m", "initial_position_std_m",
-                     "initial_velocity_std_m_s", "initial_bias_std_m_s2", "gate_sigma"});
-  PadKalmanOptions& kf = o.kalman;
-  kf.accel_noise_m_s2 = k.getDouble("accel_noise_m_s2", 1e-4, 100.0);
-  kf.accel_bias_walk_m_s3 = k.getDouble("accel_bias_walk_m_s3", 0.0, 10.0);
-  kf.pad_position_min_std_m = k.getDouble("pad_position_min_std_m", 1e-5, 10.0);
-  kf.flow_velocity_min_std_m_s = k.getDouble("flow_velocity_min_std_m_s", 1e-5, 10.0);
-  kf.ultrasonic_std_m = k.getDouble("ultrasonic_std_m", 1e-5, 10.0);
-  kf.initial_position_std_m = k.getDouble("initial_position_std_m", 1e-5, 100.0);
-  kf.initial_velocity_std_m_s = k.getDouble("initial_velocity_std_m_s", 1e-5, 100.0);
-  kf.initial_bias_std_m_s2 = k.getDouble("initial_bias_std_m_s2", 0.0, 100.0);
-  kf.gate_sigma = k.getDouble("gate_sigma", 0.0, 1000.0);
-  return o;
-}
-
-std::string PadEstimatorOptions::describe() const {
-  std::ostringstream os;
-  const UltrasonicOptions& u = ultrasonic;
-  const PadKalmanOptions& k = kalman;
-  os << "pad: mode " << mode << ", gravity_m_s2 " << gravity_m_s2 << ", attitude_max_age_s "
-     << attitude_max_age_s << ", altitude_source " << altitude_source << "\n"
-     << "pad observations: use_predicted " << (use_predicted ? "yes" : "no") << ", use_degraded "
-     << (use_degraded ? "yes" : "no") << ", degraded_after_s " << degraded_after_s
-     << ", lost_after_s " << lost_after_s << ", flow_max_age_s " << flow_max_age_s
-     << ", altitude_rate_baseline_s " << altitude_rate_baseline_s << "\n"
-     << "ultrasonic: " << (u.enabled ? "on" : "off") << ", t_B_U_m [" << u.t_B_U_m.transpose()
-     << "], floor_z_W_m " << u.floor_z_W_m << ", range_m [" << u.min_range_m << ", "
-     << u.max_range_m << "], max_tilt_deg " << u.max_tilt_deg << ", max_innovation_m "
-     << u.max_innovation_m << " (relock after " << u.relock_after_samples << " within "
-     << u.relock_consistency_m << " m), max_age_s " << u.max_age_s << "\n";
-  if (mode == "kalman") {
-    os << "kalman: accel_noise_m_s2 " << k.accel_noise_m_s2 << ", accel_bias_walk_m_s3 "
-       << k.accel_bias_walk_m_s3 << ", pad_position_min_std_m " << k.pad_position_min_std_m
-       << ", flow_velocity_min_std_m_s " << k.flow_velocity_min_std_m_s << ", ultrasonic_std_m "
-       << k.ultrasonic_std_m << ", initial_position_std_m " << k.initial_position_std_m
-       << ", initial_velocity_std_m_s " << k.initial_velocity_std_m_s << ", initial_bias_std_m_s2 "
-       << k.initial_bias_std_m_s2 << ", gate_sigma " << k.gate_sigma << "\n";
-  }
-  return os.str();
-}
-
-PadEstimatorOptions padEstimatorOptionsFromNode(const ConfigNode& root) {
-  root.requireOnlyKeys({"estimator", "pad"});
-  root.getChoice("estimator", {"pad"});
-  return PadEstimatorOptions::fromConfig(root.child("pad"));
-}
-
-PadEstimatorOptions loadPadEstimatorOptions(const std::string& path) {
-  return padEstimatorOptionsFromNode(ConfigNode::loadFile(path));
-}
 
 PadEstimator::PadEstimator(const PadEstimatorOptions& options, const PadGeometry& geometry)
     : options_(options), geometry_(geometry) {
