@@ -38,6 +38,7 @@ quadvio_module(backend
     # The landing-pad estimator of chapter 6 (§6.1, issue 17).
     src/pad/pad_estimator.cpp
     src/pad/pad_estimator_options.cpp
+    src/pad/pad_axis_filter.cpp
     # The road estimator of chapter 6 (§6.3, issue 19).
     src/road/road_estimator.cpp
   PUBLIC_DEPS quadvio::core quadvio::calib Ceres::ceres)

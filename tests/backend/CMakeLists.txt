@@ -7,7 +7,8 @@ quadvio_test(test_backend
   LIBS quadvio::backend quadvio::calib GTest::gmock)
 quadvio_benchmark(bench_imu SOURCES bench_imu.cpp LIBS quadvio::backend)
 quadvio_test(test_book_filters SOURCES test_book_filters.cpp test_book_filter_models.cpp LIBS quadvio::backend)
-quadvio_test(test_pad_estimator SOURCES test_pad_estimator.cpp LIBS quadvio::backend)
+quadvio_test(test_pad_estimator SOURCES test_pad_estimator.cpp test_pad_axis_filter.cpp
+  LIBS quadvio::backend)
 quadvio_test(test_road_estimator SOURCES test_road_estimator.cpp LIBS quadvio::backend)
 quadvio_test(test_reprojection_factor SOURCES test_reprojection_factor.cpp LIBS quadvio::backend)
 quadvio_test(test_marginalisation_prior SOURCES test_marginalisation_prior.cpp test_schur_complement.cpp

@@ -93,7 +93,7 @@ void PadEstimator::addAttitude(const AttitudeSample& s) {
 }
 
 void PadEstimator::initAxis(int i, double p, double p_var) {
-  Axis& a = axes_[i];
+  PadAxisState& a = axes_[i];
   a.initialised = true;
   const double v0 = (flow_t_ns_ ? flow_v_W_[i] : 0.0);
   a.x = Eigen::Vector3d(p, v0, 0.0);
@@ -104,18 +104,7 @@ void PadEstimator::initAxis(int i, double p, double p_var) {
 }
 
 bool PadEstimator::update(int i, int k, double z, double var, bool force) {
-  Axis& a = axes_[i];
-  const double innovation = z - a.x[k];
-  const double S = a.P(k, k) + var;
-  const double gate = options_.kalman.gate_sigma;
-  if (!force && gate > 0.0 && innovation * innovation > gate * gate * S) return false;
-  const Eigen::Vector3d K = a.P.col(k) / S;
-  a.x += K * innovation;
-  // Joseph form for (I - K H) P (I - K H)^T + K R K^T, symmetric by construction.
-  Eigen::Matrix3d IKH = Eigen::Matrix3d::Identity();
-  IKH.col(k) -= K;
-  a.P = IKH * a.P * IKH.transpose() + K * var * K.transpose();
-  return true;
+  return updatePadAxis(k, z, var, options_.kalman.gate_sigma, force, &axes_[i]);
 }
 
 void PadEstimator::addImu(const ImuSample& s) {
@@ -135,21 +124,11 @@ void PadEstimator::addImu(const ImuSample& s) {
   const Vec3 a_W = BookFilterBase::worldAcceleration(*q, s.accel_m_s2, options_.gravity_m_s2);
   if (imu_t_ns_) {
     const double dt = toSeconds(s.t_ns - *imu_t_ns_);
-    // p' = v, v' = a_meas - b, b' = w_b: exact discretisation for a held acceleration.
-    Eigen::Matrix3d F;
-    F << 1.0, dt, -0.5 * dt * dt, 0.0, 1.0, -dt, 0.0, 0.0, 1.0;
-    const double qa = options_.kalman.accel_noise_m_s2 * options_.kalman.accel_noise_m_s2;
-    const double qb = options_.kalman.accel_bias_walk_m_s3 * options_.kalman.accel_bias_walk_m_s3;
-    Eigen::Matrix3d Q = Eigen::Matrix3d::Zero();
-    Q(0, 0) = qa * dt * dt * dt / 3.0;
-    Q(0, 1) = Q(1, 0) = qa * dt * dt / 2.0;
-    Q(1, 1) = qa * dt;
-    Q(2, 2) = qb * dt;
+    const Eigen::Matrix3d F = padAxisTransition(dt);
+    const Eigen::Matrix3d Q = padAxisProcessNoise(dt, options_.kalman.accel_noise_m_s2,
+                                                  options_.kalman.accel_bias_walk_m_s3);
     for (int i = 0; i < 3; ++i) {
-      Axis& ax = axes_[i];
-      if (!ax.initialised) continue;
-      ax.x = F * ax.x + Eigen::Vector3d(0.5 * dt * dt, dt, 0.0) * a_W[i];
-      ax.P = F * ax.P * F.transpose() + Q;
+      if (axes_[i].initialised) predictPadAxis(F, Q, dt, a_W[i], &axes_[i]);
     }
   }
   imu_t_ns_ = s.t_ns;

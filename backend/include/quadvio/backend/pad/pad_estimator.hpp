@@ -25,6 +25,7 @@
 
 #include "quadvio/backend/estimator.hpp"
 #include "quadvio/backend/filters/book_filter_inputs.hpp"
+#include "quadvio/backend/pad/pad_axis_filter.hpp"
 
 namespace quadvio {
 class ConfigNode;
@@ -128,15 +129,10 @@ class PadEstimator final : public Estimator {
                                                   double camera_height_m);
 
  private:
-  struct Axis {  // kalman: (p, v, b_a) of one axis of W
-    bool initialised = false;
-    Eigen::Vector3d x = Eigen::Vector3d::Zero();
-    Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
-  };
   void checkTime(Timestamp t_ns, const char* what);
   std::optional<Quat> attitudeAt(Timestamp t_ns) const;
   void setHeight(Timestamp t_ns, double z_m, double std_m);
-  /// kalman: scalar update of axis i with H = e_k (k 0 position, 1 velocity); false if gated.
+  /// kalman: updatePadAxis on axis i with the gate of the options; false if gated.
   bool update(int i, int k, double z, double var, bool force);
   void initAxis(int i, double p, double p_var);
   double currentZ() const;
@@ -162,7 +158,7 @@ class PadEstimator final : public Estimator {
   std::optional<double> last_height_m_;
   int consistent_run_ = 0;
   // Kalman mode.
-  std::array<Axis, 3> axes_;
+  std::array<PadAxisState, 3> axes_;  // (p, v, b_a) of each axis of W
   std::optional<Timestamp> imu_t_ns_;
   std::optional<SE3> start_pose_;  // applied at the first measurement
   void applyStartPose(Timestamp t_ns);
