@@ -27,6 +27,7 @@ quadvio_module(backend
     src/visual_inertial_alignment.cpp
     # The book's three filters (§7.2, issue 8).
     src/filters/book_filter_inputs.cpp
+    src/filters/range_height_gate.cpp
     src/filters/kalman_filter.cpp
     src/filters/luenberger_observer.cpp
     src/filters/complementary_filter.cpp

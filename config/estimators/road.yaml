@@ -7,3 +7,15 @@ road:
   hold_s: 0.3                 # no road for this long: lost (held as degraded before)
   flow_max_age_s: 0.2         # an older flow gives no rates
   use_degraded: true          # use one-border / no-barrier observations
+  attitude_max_age_s: 0.1     # a range needs an attitude sample this recent
+  ultrasonic:                 # the altimeter, held on while the road is lost (the book filters'
+    enabled: true             # `inputs.ultrasonic` keys, docs/config.md; max_age_s: an older
+    t_B_U_m: [0.0, 0.0, -0.05]  # height is not valid; the gate's altitude is the road's while
+    floor_z_W_m: 0.0          # it is seen, else the last height)
+    min_range_m: 0.15
+    max_range_m: 4.0
+    max_tilt_deg: 30.0
+    max_innovation_m: 0.5
+    relock_after_samples: 10
+    relock_consistency_m: 0.1
+    max_age_s: 0.2

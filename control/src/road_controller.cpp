@@ -101,6 +101,7 @@ void RoadFlightController::reset() {
   latched_t_ns_.reset();
   valid_ = false;
   forward_integral_rad_ = 0.0;
+  altitude_hold_m_.reset();
   last_ = FlightCommand{};
 }
 
@@ -125,6 +126,12 @@ FlightCommand RoadFlightController::update(Timestamp t_ns, const RoadState& stat
         finite && (state.status == VisionStatus::kOk || state.status == VisionStatus::kDegraded);
     need_yaw_at_latch_ = true;
     latched_now = true;
+    if (valid_) {
+      altitude_hold_m_.reset();
+    } else if (state.range_valid && std::isfinite(state.range_height_m) &&
+               std::isfinite(state.range_rate_m_s) && !altitude_hold_m_) {
+      altitude_hold_m_ = state.range_height_m;
+    }
     if (!valid_) {
       forward_integral_rad_ = 0.0;
     } else if (had_previous && state.flow_valid && state.t_ns > previous) {
@@ -184,10 +191,22 @@ FlightCommand RoadFlightController::update(Timestamp t_ns, const RoadState& stat
     out.saturation.tilt_law =
         std::abs(ref.x()) >= p_.max_tilt_rad || std::abs(ref.y()) >= p_.max_tilt_rad;
   } else {
-    out.thrust_cmd_N =
-        tiltCompensatedThrust(0.0, vehicle_.mass_kg, g_, rpy.x(), rpy.y(), &tilt_limited);
+    // The road lost: level attitude (ref 0) and, while the altimeter reads, the altitude held on
+    // it by the PD of (6.128) in metres (the same kp, kd); without it, the hover thrust.
+    double acc = 0.0;
+    if (altitude_hold_m_ && latched_.range_valid && std::isfinite(latched_.range_height_m) &&
+        std::isfinite(latched_.range_rate_m_s)) {
+      const double raw = -p_.altitude_kp_1_s2 * (latched_.range_height_m - *altitude_hold_m_) -
+                         p_.altitude_kd_1_s * latched_.range_rate_m_s;
+      acc = std::clamp(raw, -p_.max_climb_acc_m_s2, p_.max_climb_acc_m_s2);
+      alt_sat = acc != raw;
+    }
+    out.thrust_cmd_N = tiltCompensatedThrust(vehicle_.mass_kg * acc, vehicle_.mass_kg, g_, rpy.x(),
+                                             rpy.y(), &tilt_limited);
   }
-  out.z_ref_m = sp.inv_omega_1_px / std::max(latched_.K_im_1_px_m, 1e-12);
+  out.z_ref_m = !valid_ && altitude_hold_m_
+                    ? *altitude_hold_m_
+                    : sp.inv_omega_1_px / std::max(latched_.K_im_1_px_m, 1e-12);
   out.rpy_ref_rad = Vec3(ref.x(), ref.y(), sp.road_angle_rad);
   out.euler_acc_cmd_rad_s2 = Vec3(anglePd(p_.roll, rpy.x() - ref.x(), eta_d.x()),   // (6.145)
                                   anglePd(p_.pitch, rpy.y() - ref.y(), eta_d.y()),  // (6.138)

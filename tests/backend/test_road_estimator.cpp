@@ -57,6 +57,18 @@ TEST(RoadEstimator, ShippedFileEqualsTheDefaults) {
   EXPECT_EQ(a.hold_s, b.hold_s);
   EXPECT_EQ(a.flow_max_age_s, b.flow_max_age_s);
   EXPECT_EQ(a.use_degraded, b.use_degraded);
+  EXPECT_EQ(a.attitude_max_age_s, b.attitude_max_age_s);
+  const UltrasonicOptions &u = a.ultrasonic, &v = b.ultrasonic;
+  EXPECT_EQ(u.enabled, v.enabled);
+  EXPECT_EQ(u.t_B_U_m, v.t_B_U_m);
+  EXPECT_EQ(u.floor_z_W_m, v.floor_z_W_m);
+  EXPECT_EQ(u.min_range_m, v.min_range_m);
+  EXPECT_EQ(u.max_range_m, v.max_range_m);
+  EXPECT_EQ(u.max_tilt_deg, v.max_tilt_deg);
+  EXPECT_EQ(u.max_innovation_m, v.max_innovation_m);
+  EXPECT_EQ(u.relock_after_samples, v.relock_after_samples);
+  EXPECT_EQ(u.relock_consistency_m, v.relock_consistency_m);
+  EXPECT_EQ(u.max_age_s, v.max_age_s);
 }
 
 // A climb at 0.2 m/s: d/dt (1/omega) converges to K_im z'; the metric estimate follows z.
@@ -140,4 +152,81 @@ TEST(RoadEstimator, MissingRoadIsHeldThenLost) {
   one.status = VisionStatus::kDegraded;
   e2.addRoad(one);
   EXPECT_FALSE(e2.roadState().has_value());
+}
+
+namespace {
+
+/// The range a beam along -z_B from t_B_U reads over the floor (z = 0) at body height h.
+double rangeAt(double h_m, const Quat& q_W_B, const UltrasonicOptions& us) {
+  const Mat3 R = q_W_B.toRotationMatrix();
+  return (h_m + (R * us.t_B_U_m).z()) / R(2, 2);
+}
+
+}  // namespace
+
+// The altimeter in the road state: the tilt-corrected height and its rate against a climb, an
+// outlier refused while the road is seen, the height no longer valid once older than max_age_s,
+// and the estimate's z from it when the road is lost.
+TEST(RoadEstimator, AltimeterHeightRidesInTheRoadState) {
+  RoadEstimator est(kOpt, geometry());
+  const UltrasonicOptions& us = kOpt.ultrasonic;
+  // Tilted 8 deg in roll, 5 in pitch, heading along the road.
+  const Quat q = Quat(Eigen::AngleAxisd(M_PI / 2, Vec3::UnitZ()) *
+                      Eigen::AngleAxisd(5 * M_PI / 180, Vec3::UnitY()) *
+                      Eigen::AngleAxisd(8 * M_PI / 180, Vec3::UnitX()));
+  auto height = [](Timestamp t) { return 2.0 + 0.2 * toSeconds(t); };
+  const Duration dt_range = fromMilliseconds(50);
+  const Duration dt_road = static_cast<Duration>(1e9 / 15);
+  Timestamp next_road = 0;
+  for (Timestamp t = 0; t <= fromSeconds(2.0); t += dt_range) {
+    AttitudeSample a;
+    a.t_ns = t;
+    a.q_W_B = q;
+    est.addAttitude(a);
+    while (next_road <= t) {
+      // The camera's height over the road: the body's plus the mounting, turned by q.
+      const double z_cam = height(next_road) + (q * geometry().T_B_C.translation()).z();
+      est.addRoad(observe(next_road, 0.0, z_cam, 0.0));
+      next_road += dt_road;
+    }
+    RangeSample r;
+    r.t_ns = t;
+    r.range_m = rangeAt(height(t), q, us);
+    est.addRange(r);
+  }
+  RoadState s = *est.roadState();
+  EXPECT_TRUE(s.range_valid);
+  EXPECT_NEAR(s.range_height_m, height(fromSeconds(2.0)), 1e-9);
+  EXPECT_NEAR(s.range_rate_m_s, 0.2, 1e-6);
+  // A multipath echo 1 m long while the road is seen: refused.
+  RangeSample outlier;
+  outlier.t_ns = fromSeconds(2.05);
+  outlier.range_m = rangeAt(height(outlier.t_ns) + 1.0, q, us);
+  est.addRange(outlier);
+  EXPECT_NEAR(est.roadState()->range_height_m, height(fromSeconds(2.0)), 1e-9);
+  // The road lost (no observation for hold_s), the altimeter still reading: the estimate's z is
+  // its height; then the altimeter stops and its height goes stale after max_age_s.
+  RoadObservation lost;
+  lost.status = VisionStatus::kLost;
+  lost.problem = RoadProblem::kNoRoad;
+  lost.t_ns = fromSeconds(2.5);
+  est.addRoad(lost);
+  AttitudeSample a;
+  a.t_ns = fromSeconds(2.5);
+  a.q_W_B = q;
+  est.addAttitude(a);
+  RangeSample r;
+  r.t_ns = fromSeconds(2.55);
+  r.range_m = rangeAt(2.5, q, us);
+  est.addRange(r);
+  lost.t_ns = fromSeconds(2.6);
+  est.addRoad(lost);
+  s = *est.roadState();
+  EXPECT_EQ(s.status, VisionStatus::kLost);
+  EXPECT_TRUE(s.range_valid);
+  EXPECT_NEAR(est.estimate().T_W_B.translation().z(), 2.5, 1e-9);
+  lost.t_ns = fromSeconds(2.55 + us.max_age_s + 0.01);
+  est.addRoad(lost);
+  EXPECT_FALSE(est.roadState()->range_valid);
+  EXPECT_EQ(est.roadState()->range_rate_m_s, 0.0);
 }

@@ -210,9 +210,15 @@ struct RoadRun {
   bool finite;
 };
 
-RoadRun flyRoad(test::QuadState x, const RoadSetpoint& sp, double duration_s, bool lost) {
+/// `lost`: the state says lost; `with_range`: it carries the altimeter's exact height and rate;
+/// `controller_mass_scale`: the controller believes the vehicle this much heavier (a thrust
+/// mismatch the open-loop hover thrust cannot hold).
+RoadRun flyRoad(test::QuadState x, const RoadSetpoint& sp, double duration_s, bool lost,
+                bool with_range = false, double controller_mass_scale = 1.0) {
   const VehicleParams v = xFlyer();
-  RoadFlightController fc(shipped(), v);
+  VehicleParams believed = v;
+  believed.mass_kg *= controller_mass_scale;
+  RoadFlightController fc(shipped(), believed);
   test::QuadModel model(v, kG);
   RoadState state;
   RoadRun r{0, 0, 0, 0, 0, true};
@@ -223,6 +229,9 @@ RoadRun flyRoad(test::QuadState x, const RoadSetpoint& sp, double duration_s, bo
     if (t >= next_vision) {
       state = exactState(t, x);
       if (lost) state.status = VisionStatus::kLost;
+      state.range_valid = with_range;
+      state.range_height_m = with_range ? x.p_W.z() : 0.0;
+      state.range_rate_m_s = with_range ? x.v_W.z() : 0.0;
       next_vision += vision;
     }
     AttitudeState att;
@@ -285,4 +294,24 @@ TEST(RoadLaws, LostStateHoldsLevelAndAltitude) {
   EXPECT_LT(r.max_tilt_deg, 0.5);
   EXPECT_NEAR(r.z_m, 2.3, 0.05);
   EXPECT_NEAR(r.lateral_m, 0.3, 0.01);
+}
+
+// The road lost with a 1 % thrust mismatch: the hover thrust alone climbs (as the Bullet vehicle
+// did over road_follow_dark's patch); on the altimeter the PD holds the altitude where the road
+// was lost, up to its steady offset g d / ((1 + d) kp) = 2.4 cm for d = 1 %, still level.
+TEST(RoadLaws, LostStateHoldsTheAltitudeOnTheAltimeter) {
+  RoadSetpoint sp;
+  sp.inv_omega_1_px = kKim * 2.3;
+  const test::QuadState start = hoverAt(Vec3(0.3, 0.0, 2.3), M_PI / 2);
+  const RoadRun open = flyRoad(start, sp, 3.0, true, false, 1.01);
+  const RoadRun held = flyRoad(start, sp, 3.0, true, true, 1.01);
+  std::printf(
+      "[ figures  ] road lost 3 s, controller mass +1 %%: z %.3f m on the hover thrust, "
+      "%.3f m on the altimeter (from 2.3 m)\n",
+      open.z_m, held.z_m);
+  EXPECT_GT(open.z_m, 2.3 + 0.3);  // 0.01 g for 3 s: about 0.44 m up
+  EXPECT_TRUE(held.finite);
+  EXPECT_NEAR(held.z_m, 2.3, 0.05);
+  EXPECT_LT(held.max_tilt_deg, 0.5);
+  EXPECT_NEAR(held.lateral_m, 0.3, 0.01);
 }

@@ -172,21 +172,13 @@ void BookFilterBase::addRange(const RangeSample& sample) {
     ++diag_.range_rejected;
     return;
   }
-  // Gating against the filter's own altitude alone would lock the sensor out for good once a
-  // drifting VO has pulled the altitude away: a run of mutually consistent heights wins.
-  const bool consistent =
-      last_height_m_ && std::abs(*z - *last_height_m_) <= us.relock_consistency_m;
-  consistent_run_ = consistent ? consistent_run_ + 1 : 1;
-  last_height_m_ = *z;
-  const bool gated = initialised() && us.max_innovation_m > 0.0 &&
-                     std::abs(*z - altitudeForGate(sample.t_ns)) > us.max_innovation_m;
-  if (gated) {
-    if (us.relock_after_samples == 0 || consistent_run_ < us.relock_after_samples) {
-      ++diag_.range_rejected;
-      return;
-    }
-    ++diag_.range_relocked;
+  const RangeHeightGate::Verdict verdict = range_gate_.check(
+      *z, initialised() ? std::optional<double>(altitudeForGate(sample.t_ns)) : std::nullopt, us);
+  if (verdict == RangeHeightGate::Verdict::kRejected) {
+    ++diag_.range_rejected;
+    return;
   }
+  if (verdict == RangeHeightGate::Verdict::kRelocked) ++diag_.range_relocked;
   ++diag_.range_used;
   onHeight(sample.t_ns, *z);
 }

@@ -14,14 +14,16 @@ RoadEstimatorOptions RoadEstimatorOptions::loadFile(const std::string& path) {
     throw ConfigError(root.where("estimator") + ": expected 'road'");
   }
   const ConfigNode n = root.child("road");
-  n.requireOnlyKeys(
-      {"centre_width_m", "rate_filter_tau_s", "hold_s", "flow_max_age_s", "use_degraded"});
+  n.requireOnlyKeys({"centre_width_m", "rate_filter_tau_s", "hold_s", "flow_max_age_s",
+                     "use_degraded", "attitude_max_age_s", "ultrasonic"});
   RoadEstimatorOptions o;
   o.centre_width_m = n.getDouble("centre_width_m", 0.05, 100.0);
   o.rate_filter_tau_s = n.getDouble("rate_filter_tau_s", 0.0, 10.0);
   o.hold_s = n.getDouble("hold_s", 0.0, 10.0);
   o.flow_max_age_s = n.getDouble("flow_max_age_s", 0.0, 10.0);
   o.use_degraded = n.getBool("use_degraded");
+  o.attitude_max_age_s = n.getDouble("attitude_max_age_s", 0.0, 10.0);
+  o.ultrasonic = UltrasonicOptions::fromConfig(n.child("ultrasonic"));
   return o;
 }
 
@@ -101,9 +103,48 @@ void RoadEstimator::addFlow(const FlowMeasurement& flow) {
   along_m_ += state_.forward_flow_px_s / f_px_ * z_cam_m_ * toSeconds(flow.dt_ns);
 }
 
+void RoadEstimator::addRange(const RangeSample& r) {
+  const UltrasonicOptions& us = options_.ultrasonic;
+  if (!us.enabled || !r.valid || !std::isfinite(r.range_m) || r.range_m < us.min_range_m ||
+      r.range_m > us.max_range_m || (range_t_ns_ && r.t_ns <= *range_t_ns_)) {
+    return;
+  }
+  const std::optional<Quat> q = attitudeCarriedTo(attitude_, r.t_ns, options_.attitude_max_age_s);
+  if (!q) return;
+  const std::optional<double> z = BookFilterBase::heightFromRange(*q, r.range_m, us);
+  if (!z) return;  // too tilted: the echo is not the floor below
+  // Gated against the road's altitude while it is seen, else against the last height.
+  std::optional<double> reference;
+  if (roadSeen()) {
+    reference = visionBodyHeight(*q);
+  } else if (range_t_ns_) {
+    reference = state_.range_height_m;
+  }
+  if (range_gate_.check(*z, reference, us) == RangeHeightGate::Verdict::kRejected) return;
+  // Its rate by numerical differentiation, low-pass filtered as d/dt (1/omega) is ((6.128)).
+  if (range_t_ns_ && toSeconds(r.t_ns - *range_t_ns_) <= us.max_age_s) {
+    const double dt = toSeconds(r.t_ns - *range_t_ns_);
+    const double raw = (*z - state_.range_height_m) / dt;
+    state_.range_rate_m_s += dt / (options_.rate_filter_tau_s + dt) * (raw - state_.range_rate_m_s);
+  } else {
+    state_.range_rate_m_s = 0.0;
+  }
+  state_.range_height_m = *z;
+  range_t_ns_ = r.t_ns;
+}
+
+double RoadEstimator::visionBodyHeight(const Quat& q_W_B) const {
+  const Vec3 p_road_C(0.0, 0.0, z_cam_m_);
+  return (geometry_.T_W_road * p_road_C).z() - (q_W_B * geometry_.T_B_C.translation()).z();
+}
+
 std::optional<RoadState> RoadEstimator::roadState() const {
   if (!have_road_) return std::nullopt;
-  return state_;
+  RoadState s = state_;
+  s.range_valid =
+      range_t_ns_ && toSeconds(state_.t_ns - *range_t_ns_) <= options_.ultrasonic.max_age_s;
+  if (!s.range_valid) s.range_rate_m_s = 0.0;
+  return s;
 }
 
 StateEstimate RoadEstimator::estimate() const {
@@ -127,6 +168,13 @@ StateEstimate RoadEstimator::estimate() const {
   const Vec3 v_road(state_.varsigma_rate_px_s * z / f_px_, state_.forward_flow_px_s * z / f_px_,
                     state_.inv_omega_rate_1_px_s / state_.K_im_1_px_m);
   e.v_W_m_s = geometry_.T_W_road.quaternion() * v_road;
+  const RoadState now = *roadState();
+  if (state_.status == VisionStatus::kLost && now.range_valid) {
+    // The road lost: the altitude is the altimeter's (as every estimator here does).
+    e.T_W_B =
+        SE3(q, Vec3(e.T_W_B.translation().x(), e.T_W_B.translation().y(), now.range_height_m));
+    e.v_W_m_s.z() = now.range_rate_m_s;
+  }
   return e;
 }
 

@@ -109,6 +109,8 @@ class RoadFlightController {
   double yaw_at_latch_rad_ = 0.0;
   double forward_integral_rad_ = 0.0;  ///< -ki int (V - V_ref) dt, clipped
   bool need_yaw_at_latch_ = false;
+  /// While the road is lost: the altimeter's height to hold (its first reading after the loss).
+  std::optional<double> altitude_hold_m_;
   FlightCommand last_;
 };
 

@@ -122,6 +122,13 @@ struct RoadState {
   double forward_flow_px_s = 0.0;
   double road_angle_rad = 0.0;  ///< the body's heading relative to the road, CCW
   bool flow_valid = false;      ///< the rates come from this frame's flow
+  /// The ultrasonic altimeter's height of the body above the floor (m, tilt-corrected) and its
+  /// rate, low-pass filtered; range_valid when a reading at most the estimator's max age old was
+  /// used. The road laws hold the altitude on it while the road is lost (the vision altitude
+  /// 1/omega is then unknown).
+  bool range_valid = false;
+  double range_height_m = 0.0;
+  double range_rate_m_s = 0.0;
 };
 
 /// K_im of (6.115) for a focal length f and a road whose border centre lines are W apart (the

@@ -42,7 +42,26 @@ struct UltrasonicOptions {
   static UltrasonicOptions fromConfig(const ConfigNode& us);
 };
 
-/// Options shared by the three filters (the `inputs:` mapping of config/estimators/*.yaml).
+/// The outlier rule for ultrasonic heights, shared by the book filters, the pad estimator and the
+/// road estimator: a height farther than max_innovation_m from the estimator's altitude is
+/// rejected, unless it ends a run of relock_after_samples mutually consistent heights (each within
+/// relock_consistency_m of the one before). Gating against the estimator's own altitude alone
+/// would lock the sensor out for good once something else (a drifting VO, a lost road) has pulled
+/// that altitude away.
+class RangeHeightGate {
+ public:
+  enum class Verdict { kUsed, kRelocked, kRejected };
+
+  /// `height_m`: this reading's height; `estimate_m`: the estimator's altitude now, nullopt when
+  /// it has none (then nothing is gated). Every reading counts for the consistency run, used or
+  /// not.
+  Verdict check(double height_m, std::optional<double> estimate_m, const UltrasonicOptions& us);
+
+ private:
+  std::optional<double> last_height_m_;
+  int consistent_run_ = 0;
+};
+
 /// The attitude sensor's last reading carried to t_ns with its body rates, q(t) = q_a Exp(omega_B
 /// dt); nullopt without a reading or when it is older than max_age_s. Shared by the book filters
 /// and the pad estimator.
@@ -51,6 +70,7 @@ std::optional<Quat> attitudeCarriedTo(const std::optional<AttitudeSample>& a, Ti
 /// A reading an estimator can use: finite, with a quaternion not far from unit length.
 bool usableAttitude(const AttitudeSample& a);
 
+/// Options shared by the three filters (the `inputs:` mapping of config/estimators/*.yaml).
 struct BookFilterInputOptions {
   double gravity_m_s2 = kGravity_m_s2;
   /// An IMU or range sample is used only if an attitude sample at most this old exists; the
@@ -148,8 +168,7 @@ class BookFilterBase : public Estimator {
   std::optional<Timestamp> last_t_ns_;
   std::optional<AttitudeSample> attitude_;
   std::optional<Timestamp> last_vo_ns_;  // last usable VO
-  int consistent_run_ = 0;               // consecutive heights that agree with each other
-  std::optional<double> last_height_m_;  // the previous height (used or not)
+  RangeHeightGate range_gate_;
   bool last_vo_degraded_ = false;
 };
 

@@ -6,11 +6,13 @@
 // optical-flow speed (6.126). Its StateEstimate is the same state in metres for the logs: the
 // altitude z = (1/omega) / K_im, the lateral position x_b + varsigma z / f, the position along the
 // road integrated from the forward flow, the attitude sensor's orientation (docs/estimators.md,
-// "road").
+// "road"). The ultrasonic altimeter's height rides along in RoadState: the road laws hold the
+// altitude on it while the road is lost, when 1/omega is unknown.
 #include <optional>
 #include <string>
 
 #include "quadvio/backend/estimator.hpp"
+#include "quadvio/backend/filters/book_filter_inputs.hpp"
 #include "quadvio/core/downward.hpp"
 #include "quadvio/core/geometry.hpp"
 
@@ -23,6 +25,11 @@ struct RoadEstimatorOptions {
   double hold_s = 0.3;             ///< no road for this long: lost (held, status degraded, before)
   double flow_max_age_s = 0.2;     ///< an older flow gives no rates (flow_valid false)
   bool use_degraded = true;        ///< use observations with one border or no barrier
+  /// A range needs an attitude sample this recent (carried to the range's time by its rates).
+  double attitude_max_age_s = 0.1;
+  /// The altimeter (the book filters' `ultrasonic:` keys; max_age_s: an older height is not
+  /// range_valid; the gate's altitude is the road's while it is seen, else the last height).
+  UltrasonicOptions ultrasonic;
 
   static RoadEstimatorOptions loadFile(const std::string& path);
 };
@@ -40,7 +47,7 @@ class RoadEstimator final : public Estimator {
 
   std::string name() const override { return "road"; }
   void addImu(const ImuSample&) override {}
-  void addRange(const RangeSample&) override {}
+  void addRange(const RangeSample& sample) override;
   void addAttitude(const AttitudeSample& sample) override { attitude_ = sample; }
   void addTracks(const FrameTracks&) override {}
   void addVo(const VoMeasurement&) override {}
@@ -69,6 +76,11 @@ class RoadEstimator final : public Estimator {
   Mat3 R_L_C_ = Mat3::Identity();
   double along_m_ = 0.0;  ///< position along the road, integrated from the forward flow
   double z_cam_m_ = 0.0;  ///< the level camera's height over the road at the last observation
+  std::optional<Timestamp> range_t_ns_;  ///< the last height used
+  RangeHeightGate range_gate_;
+  bool roadSeen() const { return have_road_ && state_.status != VisionStatus::kLost; }
+  /// The body's height above W's origin from the road's 1/omega (while the road is seen).
+  double visionBodyHeight(const Quat& q_W_B) const;
 };
 
 RoadEstimatorOptions loadRoadEstimatorOptions(const std::string& path);
