@@ -573,5 +573,27 @@ TEST(BookVariant, KalmanPerVoStepUsesOneAccelerationPerStep) {
   EXPECT_NE(dynamic_cast<KalmanFilter&>(*g).state(), y_before);
 }
 
+// The shared outlier rule: far from the estimate is refused, unless it closes a run of
+// relock_after_samples mutually consistent heights; no estimate, no gate; 0 disables relocking.
+TEST(RangeHeightGate, RefusesOutliersAndRelocksOnAConsistentRun) {
+  UltrasonicOptions us;
+  us.max_innovation_m = 0.5;
+  us.relock_after_samples = 3;
+  us.relock_consistency_m = 0.1;
+  RangeHeightGate gate;
+  using V = RangeHeightGate::Verdict;
+  EXPECT_EQ(gate.check(2.0, std::nullopt, us), V::kUsed);
+  EXPECT_EQ(gate.check(2.3, 2.0, us), V::kUsed);       // within 0.5 m
+  EXPECT_EQ(gate.check(3.0, 2.0, us), V::kRejected);   // run 1
+  EXPECT_EQ(gate.check(3.05, 2.0, us), V::kRejected);  // run 2
+  EXPECT_EQ(gate.check(3.1, 2.0, us), V::kRelocked);   // run 3: the estimate is what is off
+  EXPECT_EQ(gate.check(4.0, 2.0, us), V::kRejected);   // a jump breaks the run
+  us.relock_after_samples = 0;
+  RangeHeightGate never;
+  for (int k = 0; k < 20; ++k) EXPECT_EQ(never.check(3.0, 2.0, us), V::kRejected);
+  us.max_innovation_m = 0.0;  // no gate
+  EXPECT_EQ(never.check(9.0, 2.0, us), V::kUsed);
+}
+
 }  // namespace
 }  // namespace quadvio::backend
