@@ -191,6 +191,24 @@ void BookFilterBase::addRange(const RangeSample& sample) {
   onHeight(sample.t_ns, *z);
 }
 
+void BookFilterBase::onHeight(Timestamp t_ns, double z_W_m) {
+  held_height_t_ns_ = t_ns;
+  held_height_m_ = z_W_m;
+}
+
+double BookFilterBase::heldHeightBlend(Timestamp t_ns, double z_vo_m, double w) const {
+  if (w > 0.0 && held_height_t_ns_ &&
+      toSeconds(t_ns - *held_height_t_ns_) <= inputs_.ultrasonic.max_age_s) {
+    return (1.0 - w) * z_vo_m + w * held_height_m_;
+  }
+  return z_vo_m;
+}
+
+void BookFilterBase::markStarted() {
+  if (initialised_) ++diag_.reinitialisations;
+  initialised_ = true;
+}
+
 void BookFilterBase::addTracks(const FrameTracks& /*tracks*/) {
   // The book's filters consume the VO pose (addVo), not raw tracks.
 }

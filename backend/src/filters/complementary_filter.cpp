@@ -31,17 +31,12 @@ std::string ComplementaryFilter::describe() const {
 }
 
 void ComplementaryFilter::onAccel(Timestamp t_ns, const Vec3& a_W_m_s2) {
-  if (initialised_ && have_accel_) {
+  if (initialised() && have_accel_) {
     dv_ += 0.5 * (last_a_W_ + a_W_m_s2) * toSeconds(t_ns - t_int_ns_);  // trapezoid
   }
   t_int_ns_ = t_ns;
   last_a_W_ = a_W_m_s2;
   have_accel_ = true;
-}
-
-void ComplementaryFilter::onHeight(Timestamp t_ns, double z_W_m) {
-  height_t_ns_ = t_ns;
-  height_m_ = z_W_m;
 }
 
 Vec3 ComplementaryFilter::deltaVAt(Timestamp t_ns) const {
@@ -51,15 +46,10 @@ Vec3 ComplementaryFilter::deltaVAt(Timestamp t_ns) const {
 
 void ComplementaryFilter::onVo(Timestamp t_ns, const Vec3& p_W_m, bool after_loss) {
   Vec3 p = p_W_m;
-  const double w = options_.ultrasonic_weight;
-  if (w > 0.0 && height_t_ns_ &&
-      toSeconds(t_ns - *height_t_ns_) <= inputOptions().ultrasonic.max_age_s) {
-    p.z() = (1.0 - w) * p_W_m.z() + w * height_m_;
-  }
-  if (!initialised_ || after_loss) {
+  p.z() = heldHeightBlend(t_ns, p_W_m.z(), options_.ultrasonic_weight);
+  if (!initialised() || after_loss) {
     // Start (or restart after a loss) at rest: both parts and the position difference zero.
-    if (initialised_) ++diag_.reinitialisations;
-    initialised_ = true;
+    markStarted();
     x_D_k_.setZero();
     x_I_k_.setZero();
     u_D_k_.setZero();

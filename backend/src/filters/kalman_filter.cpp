@@ -99,7 +99,7 @@ void KalmanFilter::updateScalar(int index, double z, double r) {
 
 void KalmanFilter::onAccel(Timestamp t_ns, const Vec3& a_W_m_s2) {
   last_a_W_ = a_W_m_s2;
-  if (!initialised_) return;
+  if (!initialised()) return;
   if (options_.accel_update == "per_vo") {
     accel_sum_W_ += a_W_m_s2;  // used once, at the next VO step (7.45)
     ++accel_count_;
@@ -110,15 +110,15 @@ void KalmanFilter::onAccel(Timestamp t_ns, const Vec3& a_W_m_s2) {
 }
 
 void KalmanFilter::onHeight(Timestamp t_ns, double z_W_m) {
-  if (!initialised_) return;
+  if (!initialised()) return;
   predictTo(t_ns);
   updateScalar(idx(2, kPos), z_W_m, options_.v_ultrasonic_m2);
 }
 
 void KalmanFilter::onVo(Timestamp t_ns, const Vec3& p_W_m, bool /*after_loss*/) {
-  if (!initialised_) {
+  if (!initialised()) {
     // Start at the first VO: its position, at rest, with the last measured acceleration.
-    initialised_ = true;
+    markStarted();
     t_ns_ = t_ns;
     x_.setZero();
     P_.setZero();

@@ -88,18 +88,9 @@ void LuenbergerObserver::onAccel(Timestamp /*t_ns*/, const Vec3& a_W_m_s2) {
   have_accel_ = true;
 }
 
-void LuenbergerObserver::onHeight(Timestamp t_ns, double z_W_m) {
-  height_t_ns_ = t_ns;
-  height_m_ = z_W_m;
-}
-
 Vec3 LuenbergerObserver::fusedPosition(Timestamp t_ns, const Vec3& p_vo) const {
   Vec3 p = p_vo;
-  const double w = options_.ultrasonic_weight;
-  if (w > 0.0 && height_t_ns_ &&
-      toSeconds(t_ns - *height_t_ns_) <= inputOptions().ultrasonic.max_age_s) {
-    p.z() = (1.0 - w) * p_vo.z() + w * height_m_;
-  }
+  p.z() = heldHeightBlend(t_ns, p_vo.z(), options_.ultrasonic_weight);
   return p;
 }
 
@@ -111,11 +102,10 @@ void LuenbergerObserver::onVo(Timestamp t_ns, const Vec3& p_W_m, bool after_loss
   const Vec3 a = (have_mean ? Vec3(accel_sum_ / accel_count_) : last_a_W_) - b_hat_W_m_s2_;
   accel_sum_.setZero();
   accel_count_ = 0;
-  if (!initialised_ || after_loss) {
+  if (!initialised() || after_loss) {
     // Start (or restart after a loss: the extrapolation over the gap is not trusted) at the VO
     // position, at rest, with the measured acceleration; e = 0 since x^ matches y.
-    if (initialised_) ++diag_.reinitialisations;
-    initialised_ = true;
+    markStarted();
     t_k_ns_ = t_ns;
     x_k_.setZero();
     for (int i = 0; i < 3; ++i) {

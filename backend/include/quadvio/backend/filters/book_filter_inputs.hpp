@@ -126,15 +126,23 @@ class BookFilterBase : public Estimator {
     std::optional<StateEstimate::Covariance> covariance;
   };
   virtual void onAccel(Timestamp t_ns, const Vec3& a_W_m_s2) = 0;
-  /// `z_W_m`: height of B from the ultrasonic, already limit-checked (not gated).
-  virtual void onHeight(Timestamp t_ns, double z_W_m) = 0;
+  /// `z_W_m`: height of B from the ultrasonic, already limit-checked and gated. By default it is
+  /// held for heldHeightBlend() (the Luenberger observer and the complementary filter).
+  virtual void onHeight(Timestamp t_ns, double z_W_m);
   /// A usable VO position. `after_loss`: no usable VO for vo_lost_after_s before this one.
   virtual void onVo(Timestamp t_ns, const Vec3& p_W_m, bool after_loss) = 0;
-  virtual bool initialised() const = 0;
   /// The filter's state at t_ns (>= every time passed to the hooks).
   virtual FilterOutput outputAt(Timestamp t_ns) const = 0;
   /// Filters' altitude now, for the range gate (only called once initialised).
   virtual double altitudeForGate(Timestamp t_ns) const = 0;
+
+  /// Started by a first usable VO (markStarted()); until then estimate() is not_initialised.
+  bool initialised() const { return initialised_; }
+  /// The filter (re)starts now; a start after the first counts as a reinitialisation.
+  void markStarted();
+  /// (1 - w) z_vo + w z_as with the height held by the default onHeight() if it is at most
+  /// ultrasonic.max_age_s old at t_ns (and w > 0); else z_vo.
+  double heldHeightBlend(Timestamp t_ns, double z_vo_m, double w) const;
 
   BookFilterDiagnostics diag_;
 
@@ -151,6 +159,9 @@ class BookFilterBase : public Estimator {
   int consistent_run_ = 0;               // consecutive heights that agree with each other
   std::optional<double> last_height_m_;  // the previous height (used or not)
   bool last_vo_degraded_ = false;
+  bool initialised_ = false;
+  std::optional<Timestamp> held_height_t_ns_;  // the default onHeight()'s latest height
+  double held_height_m_ = 0.0;
 };
 
 }  // namespace quadvio::backend

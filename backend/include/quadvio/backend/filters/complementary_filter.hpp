@@ -43,9 +43,7 @@ class ComplementaryFilter final : public BookFilterBase {
 
  protected:
   void onAccel(Timestamp t_ns, const Vec3& a_W_m_s2) override;
-  void onHeight(Timestamp t_ns, double z_W_m) override;
   void onVo(Timestamp t_ns, const Vec3& p_W_m, bool after_loss) override;
-  bool initialised() const override { return initialised_; }
   FilterOutput outputAt(Timestamp t_ns) const override;
   double altitudeForGate(Timestamp t_ns) const override;
 
@@ -56,7 +54,6 @@ class ComplementaryFilter final : public BookFilterBase {
 
   ComplementaryFilterOptions options_;
   double tau_s_;
-  bool initialised_ = false;
   Timestamp t_k_ns_ = 0;
   Vec3 p_k_ = Vec3::Zero();    // position output at step k (VO, z blended with ultrasonic)
   Vec3 u_D_k_ = Vec3::Zero();  // (p[k] - p[k-1]) / T[k-1]
@@ -66,8 +63,6 @@ class ComplementaryFilter final : public BookFilterBase {
   Timestamp t_int_ns_ = 0;
   Vec3 last_a_W_ = Vec3::Zero();
   bool have_accel_ = false;
-  std::optional<Timestamp> height_t_ns_;
-  double height_m_ = 0.0;
 };
 
 }  // namespace quadvio::backend

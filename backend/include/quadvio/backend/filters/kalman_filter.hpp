@@ -65,7 +65,6 @@ class KalmanFilter final : public BookFilterBase {
   void onAccel(Timestamp t_ns, const Vec3& a_W_m_s2) override;
   void onHeight(Timestamp t_ns, double z_W_m) override;
   void onVo(Timestamp t_ns, const Vec3& p_W_m, bool after_loss) override;
-  bool initialised() const override { return initialised_; }
   FilterOutput outputAt(Timestamp t_ns) const override;
   double altitudeForGate(Timestamp t_ns) const override;
 
@@ -75,7 +74,6 @@ class KalmanFilter final : public BookFilterBase {
   void updateScalar(int index, double z, double r);
 
   KalmanFilterOptions options_;
-  bool initialised_ = false;
   Timestamp t_ns_ = 0;
   Vector9 x_ = Vector9::Zero();
   Matrix9 P_ = Matrix9::Zero();

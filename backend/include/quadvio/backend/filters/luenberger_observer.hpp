@@ -71,9 +71,7 @@ class LuenbergerObserver final : public BookFilterBase {
 
  protected:
   void onAccel(Timestamp t_ns, const Vec3& a_W_m_s2) override;
-  void onHeight(Timestamp t_ns, double z_W_m) override;
   void onVo(Timestamp t_ns, const Vec3& p_W_m, bool after_loss) override;
-  bool initialised() const override { return initialised_; }
   FilterOutput outputAt(Timestamp t_ns) const override;
   double altitudeForGate(Timestamp t_ns) const override;
 
@@ -84,7 +82,6 @@ class LuenbergerObserver final : public BookFilterBase {
   LuenbergerObserverOptions options_;
   Matrix9x6 L_;
   Matrix6x9 C_;
-  bool initialised_ = false;
   Timestamp t_k_ns_ = 0;                                                   // time of the last step
   Vector9 x_k_ = Vector9::Zero();                                          // x^[k]
   Eigen::Matrix<double, 6, 1> e_k_ = Eigen::Matrix<double, 6, 1>::Zero();  // C x^[k] - y[k]
@@ -93,8 +90,6 @@ class LuenbergerObserver final : public BookFilterBase {
   Vec3 last_a_W_ = Vec3::Zero();
   bool have_accel_ = false;
   Vec3 b_hat_W_m_s2_ = Vec3::Zero();  // acceleration-offset estimate (kept across restarts)
-  std::optional<Timestamp> height_t_ns_;
-  double height_m_ = 0.0;
 };
 
 }  // namespace quadvio::backend
