@@ -22,6 +22,17 @@ double medianOf(std::vector<double>* v) {
   return 0.5 * (lo + hi);
 }
 
+/// Whether an axis with a range (> 0) has a |value| that `beyond(|value|, range)` accepts
+/// (axes as ImuGate::axes: gyro x y z, accel x y z).
+template <typename Beyond>
+bool anyRangedAxis(const double x[6], const ImuGateOptions& o, Beyond beyond) {
+  for (int ax = 0; ax < 6; ++ax) {
+    const double range = ax < 3 ? o.gyro_range_rad_s : o.accel_range_m_s2;
+    if (range > 0.0 && beyond(std::abs(x[ax]), range)) return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 ImuGateOptions ImuGateOptions::fromConfig(const ConfigNode& n) {
@@ -88,21 +99,15 @@ ImuGate::AxisStats ImuGate::stats() const {
 bool ImuGate::saturated(const ImuSample& s) const {
   double x[6];
   axes(s, x);
-  for (int ax = 0; ax < 6; ++ax) {
-    const double range = ax < 3 ? o_.gyro_range_rad_s : o_.accel_range_m_s2;
-    if (range > 0.0 && std::abs(x[ax]) >= (1.0 - o_.saturation_margin) * range) return true;
-  }
-  return false;
+  const double limit = 1.0 - o_.saturation_margin;
+  return anyRangedAxis(x, o_, [limit](double v, double range) { return v >= limit * range; });
 }
 
 bool ImuGate::outOfRange(const ImuSample& s) const {
   double x[6];
   axes(s, x);
-  for (int ax = 0; ax < 6; ++ax) {
-    const double range = ax < 3 ? o_.gyro_range_rad_s : o_.accel_range_m_s2;
-    if (range > 0.0 && std::abs(x[ax]) > (1.0 + o_.saturation_margin) * range) return true;
-  }
-  return false;
+  const double limit = 1.0 + o_.saturation_margin;
+  return anyRangedAxis(x, o_, [limit](double v, double range) { return v > limit * range; });
 }
 
 bool ImuGate::plausible(const ImuSample& s) const {
