@@ -4,7 +4,7 @@
 #include <cmath>
 #include <sstream>
 
-#include "quadvio/control/attitude_kinematics.hpp"
+#include "attitude_stage.hpp"
 #include "quadvio/core/config.hpp"
 #include "quadvio/core/error.hpp"
 
@@ -13,18 +13,6 @@ namespace {
 
 Duration periodNs(double rate_hz) {
   return static_cast<Duration>(std::llround(1e9 / rate_hz));
-}
-
-/// Advances a fixed-rate schedule; returns true when the loop is due at t.
-bool due(std::optional<Timestamp>* next, Timestamp t, Duration period) {
-  if (next->has_value() && t < **next) return false;
-  if (!next->has_value()) {
-    *next = t + period;
-  } else {
-    **next += period;
-    if (**next <= t) **next = t + period;  // fell behind by more than a period: resynchronise
-  }
-  return true;
 }
 
 }  // namespace
@@ -154,13 +142,10 @@ FlightCommand FlightController::update(Timestamp t_ns, const StateEstimate& esti
                 " to " + std::to_string(t_ns) + " ns");
   }
   last_t_ns_ = t_ns;
-  const bool position_due = due(&next_position_ns_, t_ns, position_period_ns_);
+  const bool position_due = detail::due(&next_position_ns_, t_ns, position_period_ns_);
   if (position_due) latchPosition(t_ns, estimate, setpoint);
-  if (!due(&next_attitude_ns_, t_ns, attitude_period_ns_)) {
-    FlightCommand held = last_;
-    held.attitude_updated = false;
-    held.position_updated = position_due;
-    return held;
+  if (!detail::due(&next_attitude_ns_, t_ns, attitude_period_ns_)) {
+    return detail::heldCommand(last_, position_due);
   }
 
   FlightCommand out;
@@ -174,11 +159,9 @@ FlightCommand FlightController::update(Timestamp t_ns, const StateEstimate& esti
     throw Error("FlightController::update: non-finite attitude at t = " + std::to_string(t_ns) +
                 " ns");
   }
-  Vec3 rpy = rollPitchYawFromRotation(attitude.q_W_B.toRotationMatrix());
-  // Z-Y-X rates are undefined at +-90 deg of pitch; the laws are meaningless there anyway.
-  constexpr double kMaxPitch = M_PI / 2 - 1e-3;
-  rpy.y() = std::clamp(rpy.y(), -kMaxPitch, kMaxPitch);
-  const Vec3 eta_d = eulerRatesFromBodyRates(rpy, attitude.omega_B_rad_s);
+  const detail::EulerAttitude euler = detail::eulerAttitude(attitude);
+  const Vec3& rpy = euler.rpy_rad;
+  const Vec3& eta_d = euler.rates_rad_s;
   out.rpy_rad = rpy;
 
   TiltState tilt;
@@ -196,19 +179,10 @@ FlightCommand FlightController::update(Timestamp t_ns, const StateEstimate& esti
   out.thrust_cmd_N = tiltCompensatedThrust(altitude_term_.force_N, vehicle_.mass_kg,
                                            config_.gravity_m_s2, rpy.x(), rpy.y(),
                                            &tilt_limited);  // (6.11)
-  out.torque_cmd_B_N_m = bodyTorqueForEulerAcceleration(
-      rpy, attitude.omega_B_rad_s, out.euler_acc_cmd_rad_s2, vehicle_.inertia_kg_m2);
-
-  const MixerOutput mix = mixer_.mix(out.thrust_cmd_N, out.torque_cmd_B_N_m);
-  out.rotor_speed_rad_s = mix.rotor_speed_rad_s;
-  out.thrust_N = mix.achieved[0];
-  out.torque_B_N_m = mix.achieved.tail<3>();
+  detail::torqueAndMix(mixer_, vehicle_.inertia_kg_m2, attitude.omega_B_rad_s, &out);
   out.saturation.tilt_law = tc.saturated;
   out.saturation.altitude = altitude_term_.saturated;
   out.saturation.tilt_compensation = tilt_limited;
-  out.saturation.mixer_thrust = mix.thrust_saturated;
-  out.saturation.mixer_roll_pitch = mix.roll_pitch_saturated;
-  out.saturation.mixer_yaw = mix.yaw_saturated;
   last_ = out;
   return out;
 }

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "quadvio/control/attitude_kinematics.hpp"
+#include "attitude_stage.hpp"
 #include "quadvio/core/config.hpp"
 #include "quadvio/core/error.hpp"
 
@@ -135,15 +135,9 @@ FlightCommand RoadFlightController::update(Timestamp t_ns, const RoadState& stat
                      -p_.max_tilt_rad, p_.max_tilt_rad);
     }
   }
-  const bool due = !next_attitude_ns_ || t_ns >= *next_attitude_ns_;
-  if (!due) {
-    FlightCommand held = last_;
-    held.attitude_updated = false;
-    held.position_updated = latched_now;
-    return held;
+  if (!detail::due(&next_attitude_ns_, t_ns, attitude_period_ns_)) {
+    return detail::heldCommand(last_, latched_now);
   }
-  next_attitude_ns_ = (next_attitude_ns_ ? *next_attitude_ns_ : t_ns) + attitude_period_ns_;
-  if (*next_attitude_ns_ <= t_ns) next_attitude_ns_ = t_ns + attitude_period_ns_;
   if (!attitude.q_W_B.coeffs().allFinite() || !attitude.omega_B_rad_s.allFinite()) {
     throw Error("RoadFlightController::update: non-finite attitude");
   }
@@ -152,10 +146,9 @@ FlightCommand RoadFlightController::update(Timestamp t_ns, const RoadState& stat
   out.position_updated = latched_now;
   out.estimate_valid = valid_;
   out.estimate_age_ns = t_ns - latched_.t_ns;
-  Vec3 rpy = rollPitchYawFromRotation(attitude.q_W_B.toRotationMatrix());
-  constexpr double kMaxPitch = M_PI / 2 - 1e-3;
-  rpy.y() = std::clamp(rpy.y(), -kMaxPitch, kMaxPitch);
-  const Vec3 eta_d = eulerRatesFromBodyRates(rpy, attitude.omega_B_rad_s);
+  const detail::EulerAttitude euler = detail::eulerAttitude(attitude);
+  const Vec3& rpy = euler.rpy_rad;
+  const Vec3& eta_d = euler.rates_rad_s;
   out.rpy_rad = rpy;
   if (need_yaw_at_latch_) {
     yaw_at_latch_rad_ = rpy.z();
@@ -192,17 +185,9 @@ FlightCommand RoadFlightController::update(Timestamp t_ns, const RoadState& stat
   out.euler_acc_cmd_rad_s2 = Vec3(anglePd(p_.roll, rpy.x() - ref.x(), eta_d.x()),   // (6.145)
                                   anglePd(p_.pitch, rpy.y() - ref.y(), eta_d.y()),  // (6.138)
                                   yaw_acc);
-  out.torque_cmd_B_N_m = bodyTorqueForEulerAcceleration(
-      rpy, attitude.omega_B_rad_s, out.euler_acc_cmd_rad_s2, vehicle_.inertia_kg_m2);
-  const MixerOutput mix = mixer_.mix(out.thrust_cmd_N, out.torque_cmd_B_N_m);
-  out.rotor_speed_rad_s = mix.rotor_speed_rad_s;
-  out.thrust_N = mix.achieved[0];
-  out.torque_B_N_m = mix.achieved.tail<3>();
+  detail::torqueAndMix(mixer_, vehicle_.inertia_kg_m2, attitude.omega_B_rad_s, &out);
   out.saturation.altitude = alt_sat;
   out.saturation.tilt_compensation = tilt_limited;
-  out.saturation.mixer_thrust = mix.thrust_saturated;
-  out.saturation.mixer_roll_pitch = mix.roll_pitch_saturated;
-  out.saturation.mixer_yaw = mix.yaw_saturated;
   last_ = out;
   return out;
 }
