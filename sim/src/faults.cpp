@@ -11,6 +11,21 @@ namespace quadvio::sim {
 
 namespace {
 
+/// A frozen camera repeats the last frame it delivered, stamped with the time of `in` (counted);
+/// otherwise `in` becomes that last frame and nullopt is returned.
+template <typename Frame>
+std::optional<Frame> repeatIfFrozen(bool frozen, const Frame& in, std::optional<Frame>* last,
+                                    std::int64_t* count) {
+  if (frozen && *last) {
+    Frame f = **last;
+    f.t_ns = in.t_ns;
+    ++*count;
+    return f;
+  }
+  *last = in;
+  return std::nullopt;
+}
+
 // The keys each type takes besides type, start_s and duration_s.
 const std::map<FaultType, std::vector<std::string>>& parameterKeys() {
   static const std::map<FaultType, std::vector<std::string>> keys = {
@@ -269,13 +284,10 @@ FrameTracks FaultInjector::tracks(const FrameTracks& in) {
     ++counts_.frames_blacked;
     return FrameTracks{t, {}};
   }
-  if (active(FaultType::kCameraFrozen, t) && last_tracks_) {
-    FrameTracks f = *last_tracks_;
-    f.t_ns = t;
-    ++counts_.frames_frozen;
-    return f;
+  if (auto frozen = repeatIfFrozen(active(FaultType::kCameraFrozen, t), in, &last_tracks_,
+                                   &counts_.frames_frozen)) {
+    return *frozen;
   }
-  last_tracks_ = in;
   FrameTracks f = in;
   if (active(FaultType::kRightCameraMissing, t)) {
     for (FeatureTrack& ft : f.features) ft.right_px.reset();
@@ -336,13 +348,10 @@ StereoFrame FaultInjector::images(const StereoFrame& in) {
     if (!in.right.empty()) f.right = black(in.right);
     return f;
   }
-  if (active(FaultType::kCameraFrozen, t) && last_images_) {
-    StereoFrame f = *last_images_;
-    f.t_ns = t;
-    ++counts_.frames_frozen;
-    return f;
+  if (auto frozen = repeatIfFrozen(active(FaultType::kCameraFrozen, t), in, &last_images_,
+                                   &counts_.frames_frozen)) {
+    return *frozen;
   }
-  last_images_ = in;
   StereoFrame f = in;
   size_t i = 0;
   if (active(FaultType::kExposureJump, t, &i)) {

@@ -221,6 +221,17 @@ std::string roomText(const Scenario& s) {
          ")";
 }
 
+/// The keys both kinds have: duration, seed, and the vehicle and sensor files (loaded).
+void readRunKeys(const ConfigNode& c, const std::string& path, Scenario* s) {
+  s->duration_s = c.getDouble("duration_s", 0.01, 36000.0);
+  s->seed = static_cast<std::uint64_t>(c.getInt("seed", 0));
+  s->vehicle_file = resolve(path, c.getString("vehicle"));
+  s->sensors_file = resolve(path, c.getString("sensors"));
+  s->vehicle = loadVehicleParams(s->vehicle_file);
+  s->sensors = loadSensorSuite(s->sensors_file);
+  s->sensors.camera.rig_file = resolve(s->sensors_file, s->sensors.camera.rig_file);
+}
+
 }  // namespace
 
 std::vector<StampedPose> replayPoses(const Scenario& s) {
@@ -278,13 +289,7 @@ Scenario loadScenario(const std::string& path) {
     c.requireOnlyKeys({"name", "kind", "duration_s", "seed", "vehicle", "sensors", "trajectory",
                        "knot_spacing_s", "start_at_origin", "T_Btraj_B", "attitude", "yaw",
                        "smoothing_s", "time_scale", "scene", "faults"});
-    s.duration_s = c.getDouble("duration_s", 0.01, 36000.0);
-    s.seed = static_cast<std::uint64_t>(c.getInt("seed", 0));
-    s.vehicle_file = resolve(path, c.getString("vehicle"));
-    s.sensors_file = resolve(path, c.getString("sensors"));
-    s.vehicle = loadVehicleParams(s.vehicle_file);
-    s.sensors = loadSensorSuite(s.sensors_file);
-    s.sensors.camera.rig_file = resolve(s.sensors_file, s.sensors.camera.rig_file);
+    readRunKeys(c, path, &s);
     s.trajectory_file = resolve(path, c.getString("trajectory"));
     s.knot_spacing_s = c.getDouble("knot_spacing_s", 0.005, 1.0);
     s.start_at_origin = c.getBool("start_at_origin");
@@ -346,13 +351,7 @@ Scenario loadScenario(const std::string& path) {
                      "initial_position_m", "initial_yaw_deg", "setpoints", "wind", "turbulence",
                      "scene", "faults", "road_following"});
   if (c.has("faults")) s.faults = readFaults(c);
-  s.duration_s = c.getDouble("duration_s", 0.01, 36000.0);
-  s.seed = static_cast<std::uint64_t>(c.getInt("seed", 0));
-  s.vehicle_file = resolve(path, c.getString("vehicle"));
-  s.sensors_file = resolve(path, c.getString("sensors"));
-  s.vehicle = loadVehicleParams(s.vehicle_file);
-  s.sensors = loadSensorSuite(s.sensors_file);
-  s.sensors.camera.rig_file = resolve(s.sensors_file, s.sensors.camera.rig_file);
+  readRunKeys(c, path, &s);
   readScene(c, path, &s);
   s.initial_p_W_m = vec3(c, "initial_position_m");
   if (!insideRoom(s.scene, s.initial_p_W_m)) {

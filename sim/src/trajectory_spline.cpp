@@ -133,26 +133,24 @@ SE3 TrajectorySpline::pose(Timestamp t_ns) const {
   return SE3(q.normalized(), p);
 }
 
-Vec3 TrajectorySpline::velocityW(Timestamp t_ns) const {
+Vec3 TrajectorySpline::positionDerivativeInU(Timestamp t_ns, int order) const {
   int i;
   double u;
   locate(t_ns, &i, &u);
   double b[4], db[4], ddb[4];
   basis(u, b, db, ddb);
-  Vec3 v = Vec3::Zero();
-  for (int a = 0; a < 4; ++a) v += db[a] * p_ctrl_[static_cast<size_t>(i + a)];
-  return v / dt_s_;
+  const double* w = order == 0 ? b : order == 1 ? db : ddb;
+  Vec3 d = Vec3::Zero();
+  for (int a = 0; a < 4; ++a) d += w[a] * p_ctrl_[static_cast<size_t>(i + a)];
+  return d;
+}
+
+Vec3 TrajectorySpline::velocityW(Timestamp t_ns) const {
+  return positionDerivativeInU(t_ns, 1) / dt_s_;
 }
 
 Vec3 TrajectorySpline::accelerationW(Timestamp t_ns) const {
-  int i;
-  double u;
-  locate(t_ns, &i, &u);
-  double b[4], db[4], ddb[4];
-  basis(u, b, db, ddb);
-  Vec3 a = Vec3::Zero();
-  for (int k = 0; k < 4; ++k) a += ddb[k] * p_ctrl_[static_cast<size_t>(i + k)];
-  return a / (dt_s_ * dt_s_);
+  return positionDerivativeInU(t_ns, 2) / (dt_s_ * dt_s_);
 }
 
 }  // namespace quadvio::sim

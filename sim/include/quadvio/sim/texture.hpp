@@ -55,6 +55,19 @@ class Texture {
     float scale;           ///< 256 / 2^level: level-0 texel coordinates to 1/256 texels
     float max_fx, max_fy;  ///< the last texel centre, in the same units
   };
+  /// The four texels around (x, y) on one level and the weights between them, 1/256 texel.
+  struct Footprint {
+    int x0, x1, y0;  ///< columns x0, x1 (x1 = x0 at the right edge) and the upper row
+    int ax, ay;      ///< weights of x1 and of the lower row, 0..255
+    bool has_lower;  ///< the lower row is y0 + 1 (else y0 again: bottom edge)
+  };
+  Footprint footprint(int level, float x, float y) const;
+  /// Bilinear blend of texels a, b (upper row) and c, d (lower row), as a float.
+  static float blend(int a, int b, int c, int d, const Footprint& f) {
+    const int top = (a << 8) + (b - a) * f.ax;
+    const int bottom = (c << 8) + (d - c) * f.ax;
+    return static_cast<float>((top << 8) + (bottom - top) * f.ay) * (1.0f / 65536.0f);
+  }
   std::vector<TextureLevel> levels_;
   std::vector<LevelSampling> sampling_;  ///< per level, computed once (not per sample)
   float max_lod_ = 0.0f;
@@ -62,7 +75,7 @@ class Texture {
 };
 
 // Inline: the renderer calls these once per pixel.
-inline float Texture::sampleBilinear(int level, float x, float y) const {
+inline Texture::Footprint Texture::footprint(int level, float x, float y) const {
   const TextureLevel& l = levels_[static_cast<size_t>(level)];
   const LevelSampling& m = sampling_[static_cast<size_t>(level)];
   // Fixed point with 8 fractional bits (1/256 texel, far below what corner positions need):
@@ -72,17 +85,22 @@ inline float Texture::sampleBilinear(int level, float x, float y) const {
   const float fy = std::clamp(y * m.scale - 128.0f, 0.0f, m.max_fy);
   const int X = static_cast<int>(fx);
   const int Y = static_cast<int>(fy);
-  const int x0 = X >> 8;
-  const int y0 = Y >> 8;
-  const int ax = X & 255;
-  const int ay = Y & 255;
-  const int x1 = x0 + 1 < l.width ? x0 + 1 : x0;
-  const size_t dy = y0 + 1 < l.height ? static_cast<size_t>(l.width) : 0;
-  const std::uint8_t* r0 = l.texels.data() + static_cast<size_t>(y0) * l.width;
-  const std::uint8_t* r1 = r0 + dy;
-  const int top = (r0[x0] << 8) + (r0[x1] - r0[x0]) * ax;
-  const int bottom = (r1[x0] << 8) + (r1[x1] - r1[x0]) * ax;
-  return static_cast<float>((top << 8) + (bottom - top) * ay) * (1.0f / 65536.0f);
+  Footprint f;
+  f.x0 = X >> 8;
+  f.y0 = Y >> 8;
+  f.ax = X & 255;
+  f.ay = Y & 255;
+  f.x1 = f.x0 + 1 < l.width ? f.x0 + 1 : f.x0;
+  f.has_lower = f.y0 + 1 < l.height;
+  return f;
+}
+
+inline float Texture::sampleBilinear(int level, float x, float y) const {
+  const TextureLevel& l = levels_[static_cast<size_t>(level)];
+  const Footprint f = footprint(level, x, y);
+  const std::uint8_t* r0 = l.texels.data() + static_cast<size_t>(f.y0) * l.width;
+  const std::uint8_t* r1 = r0 + (f.has_lower ? static_cast<size_t>(l.width) : 0);
+  return blend(r0[f.x0], r0[f.x1], r1[f.x0], r1[f.x1], f);
 }
 
 inline float Texture::sampleMipmapped(float x, float y, float lod) const {
@@ -106,24 +124,12 @@ inline void Texture::sampleBilinearRgb(int level, float x, float y, float* rgb) 
     rgb[0] = rgb[1] = rgb[2] = sampleBilinear(level, x, y);
     return;
   }
-  const LevelSampling& m = sampling_[static_cast<size_t>(level)];
-  const float fx = std::clamp(x * m.scale - 128.0f, 0.0f, m.max_fx);
-  const float fy = std::clamp(y * m.scale - 128.0f, 0.0f, m.max_fy);
-  const int X = static_cast<int>(fx);
-  const int Y = static_cast<int>(fy);
-  const int x0 = X >> 8;
-  const int y0 = Y >> 8;
-  const int ax = X & 255;
-  const int ay = Y & 255;
-  const int x1 = x0 + 1 < l.width ? x0 + 1 : x0;
-  const size_t dy = y0 + 1 < l.height ? 3 * static_cast<size_t>(l.width) : 0;
-  const std::uint8_t* r0 = l.rgb.data() + 3 * static_cast<size_t>(y0) * l.width;
-  const std::uint8_t* r1 = r0 + dy;
+  const Footprint f = footprint(level, x, y);
+  const std::uint8_t* r0 = l.rgb.data() + 3 * static_cast<size_t>(f.y0) * l.width;
+  const std::uint8_t* r1 = r0 + (f.has_lower ? 3 * static_cast<size_t>(l.width) : 0);
   for (int c = 0; c < 3; ++c) {
-    const int a0 = 3 * x0 + c, a1 = 3 * x1 + c;
-    const int top = (r0[a0] << 8) + (r0[a1] - r0[a0]) * ax;
-    const int bottom = (r1[a0] << 8) + (r1[a1] - r1[a0]) * ax;
-    rgb[c] = static_cast<float>((top << 8) + (bottom - top) * ay) * (1.0f / 65536.0f);
+    const int a0 = 3 * f.x0 + c, a1 = 3 * f.x1 + c;
+    rgb[c] = blend(r0[a0], r0[a1], r1[a0], r1[a1], f);
   }
 }
 

@@ -28,6 +28,8 @@ class TrajectorySpline {
  private:
   // Segment index and normalised time u in [0, 1) for t.
   void locate(Timestamp t_ns, int* i, double* u) const;
+  /// d^order p / du^order of the position spline at t (order 0, 1 or 2; per unit u, not second).
+  Vec3 positionDerivativeInU(Timestamp t_ns, int order) const;
 
   Timestamp t0_ = 0, t_end_ = 0;
   double dt_s_ = 0.05;
