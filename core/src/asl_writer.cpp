@@ -39,6 +39,20 @@ std::string list(const std::vector<double>& v) {
   return s + "]";
 }
 
+/// One image of an extra camera: <mav0>/<cam>/data/<t_ns>.png and its row in the camera's csv.
+template <typename Image>
+void writeExtraCamera(std::map<std::string, std::ofstream>* extra, const std::string& mav0,
+                      const std::string& cam, Timestamp t_ns, const Image& image,
+                      void (*write_png)(const std::string&, const Image&)) {
+  const auto it = extra->find(cam);
+  if (it == extra->end() || !it->second.is_open()) {
+    throw Error("AslWriter: no extra camera '" + cam + "' configured");
+  }
+  const std::string name = std::to_string(t_ns) + ".png";
+  write_png(mav0 + "/" + cam + "/data/" + name, image);
+  it->second << t_ns << "," << name << "\n";
+}
+
 }  // namespace
 
 struct AslWriter::Files {
@@ -135,23 +149,11 @@ void AslWriter::writeStereo(const StereoFrame& f) {
 }
 
 void AslWriter::writeCamera(const std::string& cam, Timestamp t_ns, const GrayImage& image) {
-  const auto it = files_->extra.find(cam);
-  if (it == files_->extra.end() || !it->second.is_open()) {
-    throw Error("AslWriter: no extra camera '" + cam + "' configured");
-  }
-  const std::string name = std::to_string(t_ns) + ".png";
-  writePngGray(mav0_ + "/" + cam + "/data/" + name, image);
-  it->second << t_ns << "," << name << "\n";
+  writeExtraCamera(&files_->extra, mav0_, cam, t_ns, image, writePngGray);
 }
 
 void AslWriter::writeCamera(const std::string& cam, Timestamp t_ns, const RgbImage& image) {
-  const auto it = files_->extra.find(cam);
-  if (it == files_->extra.end() || !it->second.is_open()) {
-    throw Error("AslWriter: no extra camera '" + cam + "' configured");
-  }
-  const std::string name = std::to_string(t_ns) + ".png";
-  writePngRgb(mav0_ + "/" + cam + "/data/" + name, image);
-  it->second << t_ns << "," << name << "\n";
+  writeExtraCamera(&files_->extra, mav0_, cam, t_ns, image, writePngRgb);
 }
 
 void AslWriter::writeGroundTruth(const GroundTruthSample& g) {

@@ -233,17 +233,18 @@ GrayImage readPngGray(const std::string& path) {
   return out;
 }
 
-void writePngGray(const std::string& path, const GrayImage& img) {
-  if (img.empty() || img.pixels->size() != static_cast<size_t>(img.width) * img.height) {
-    throw Error(path + ": cannot write an empty or inconsistent image");
-  }
+namespace {
+
+/// libpng's simplified API: `pixels` (rows of width samples of `format`, no padding) to path.
+void writePng(const std::string& path, int width, int height, png_uint_32 format,
+              const void* pixels) {
   png_image image;
   std::memset(&image, 0, sizeof(image));
   image.version = PNG_IMAGE_VERSION;
-  image.width = static_cast<png_uint_32>(img.width);
-  image.height = static_cast<png_uint_32>(img.height);
-  image.format = PNG_FORMAT_GRAY;
-  if (!png_image_write_to_file(&image, path.c_str(), 0, img.pixels->data(), 0, nullptr)) {
+  image.width = static_cast<png_uint_32>(width);
+  image.height = static_cast<png_uint_32>(height);
+  image.format = format;
+  if (!png_image_write_to_file(&image, path.c_str(), 0, pixels, 0, nullptr)) {
     const std::string msg = image.message;
     png_image_free(&image);
     throw Error(path + ": cannot write PNG: " + msg);
@@ -251,22 +252,20 @@ void writePngGray(const std::string& path, const GrayImage& img) {
   png_image_free(&image);
 }
 
+}  // namespace
+
+void writePngGray(const std::string& path, const GrayImage& img) {
+  if (img.empty() || img.pixels->size() != static_cast<size_t>(img.width) * img.height) {
+    throw Error(path + ": cannot write an empty or inconsistent image");
+  }
+  writePng(path, img.width, img.height, PNG_FORMAT_GRAY, img.pixels->data());
+}
+
 void writePngRgb(const std::string& path, const RgbImage& img) {
   if (img.empty() || img.pixels->size() != 3 * static_cast<size_t>(img.width) * img.height) {
     throw Error(path + ": cannot write an empty or inconsistent colour image");
   }
-  png_image image;
-  std::memset(&image, 0, sizeof(image));
-  image.version = PNG_IMAGE_VERSION;
-  image.width = static_cast<png_uint_32>(img.width);
-  image.height = static_cast<png_uint_32>(img.height);
-  image.format = PNG_FORMAT_RGB;
-  if (!png_image_write_to_file(&image, path.c_str(), 0, img.pixels->data(), 0, nullptr)) {
-    const std::string msg = image.message;
-    png_image_free(&image);
-    throw Error(path + ": cannot write PNG: " + msg);
-  }
-  png_image_free(&image);
+  writePng(path, img.width, img.height, PNG_FORMAT_RGB, img.pixels->data());
 }
 
 }  // namespace quadvio
