@@ -42,6 +42,16 @@ struct PoseBlock {
 };
 
 // Thin Ceres adapters around projectRadtan (the pure model, equal to PinholeRadtan::project).
+// The residual of both: the projection of p_C less the observed corner [px].
+template <typename T>
+bool cornerResidual(const T* intr, const Eigen::Matrix<T, 3, 1>& p_C, const Vec2& obs, T* r) {
+  T px[2];
+  projectRadtan(intr, p_C.data(), px);
+  r[0] = px[0] - T(obs.x());
+  r[1] = px[1] - T(obs.y());
+  return true;
+}
+
 struct CornerCost {
   CornerCost(const Vec3& P_board, const Vec2& obs) : P_board_(P_board), obs_(obs) {}
   template <typename T>
@@ -49,11 +59,7 @@ struct CornerCost {
     const Eigen::Map<const Eigen::Quaternion<T>> q_C_board(q);
     const Eigen::Matrix<T, 3, 1> p =
         q_C_board * P_board_.cast<T>() + Eigen::Map<const Eigen::Matrix<T, 3, 1>>(t);
-    T px[2];
-    projectRadtan(intr, p.data(), px);
-    r[0] = px[0] - T(obs_.x());
-    r[1] = px[1] - T(obs_.y());
-    return true;
+    return cornerResidual(intr, p, obs_, r);
   }
   static ceres::CostFunction* Create(const Vec3& P_board, const Vec2& obs) {
     return new ceres::AutoDiffCostFunction<CornerCost, 2, kNumIntrinsics, 4, 3>(
@@ -74,11 +80,7 @@ struct RightCornerCost {
         q_C0_board * P_board_.cast<T>() + Eigen::Map<const Eigen::Matrix<T, 3, 1>>(t);
     const Eigen::Matrix<T, 3, 1> p_C1 =
         q_C1_C0 * p_C0 + Eigen::Map<const Eigen::Matrix<T, 3, 1>>(t_rig);
-    T px[2];
-    projectRadtan(intr, p_C1.data(), px);
-    r[0] = px[0] - T(obs_.x());
-    r[1] = px[1] - T(obs_.y());
-    return true;
+    return cornerResidual(intr, p_C1, obs_, r);
   }
   static ceres::CostFunction* Create(const Vec3& P_board, const Vec2& obs) {
     return new ceres::AutoDiffCostFunction<RightCornerCost, 2, kNumIntrinsics, 4, 3, 4, 3>(
