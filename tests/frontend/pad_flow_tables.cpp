@@ -11,6 +11,7 @@
 #include <string>
 
 #include "pad_fixtures.hpp"
+#include "pad_monte_carlo.hpp"
 #include "quadvio/frontend/landing_pad.hpp"
 
 using namespace quadvio;
@@ -343,19 +344,7 @@ int covarianceTable() {
     std::array<Eigen::Vector2d, 4> c;
     for (size_t i = 0; i < 4; ++i) c[i] = d.ellipseCentrePx(T_P_C.inverse(), static_cast<int>(i));
     const PadObservation ref = d.poseFromCentroids(c, 0, true);
-    std::mt19937 rng(11);
-    std::normal_distribution<double> n(0.0, o.centroid_sigma_px);
-    const int N = 3000;
-    std::vector<Vec3> p;
-    Vec3 mean = Vec3::Zero();
-    for (int k = 0; k < N; ++k) {
-      std::array<Eigen::Vector2d, 4> q = c;
-      for (auto& x : q) x += Eigen::Vector2d(n(rng), n(rng));
-      p.push_back(d.poseFromCentroids(q, 0, true).T_P_C.translation());
-      mean += p.back() / N;
-    }
-    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-    for (const Vec3& x : p) cov += (x - mean) * (x - mean).transpose() / (N - 1);
+    const Eigen::Matrix3d cov = test::padPositionSpread(d, c, o.centroid_sigma_px, 3000, 11).cov;
     std::printf("| %s | %.3f | %.3f | %.3f | %.3f |\n",
                 m == PadPoseMethod::kIppe ? "IPPE" : "homography",
                 cov(0, 0) / ref.p_P_C_cov_m2(0, 0), cov(1, 1) / ref.p_P_C_cov_m2(1, 1),

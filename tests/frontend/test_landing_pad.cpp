@@ -11,6 +11,8 @@
 #include <random>
 #include <sstream>
 
+#include "book_cameras.hpp"
+#include "pad_monte_carlo.hpp"
 #include "quadvio/core/config.hpp"
 #include "quadvio/core/error.hpp"
 #include "quadvio/frontend/landing_pad.hpp"
@@ -22,14 +24,7 @@ using namespace quadvio::frontend;
 namespace {
 
 calib::PinholeRadtan bookCamera() {  // K of (5.19) at 640 x 480 (config/sensors/book.yaml)
-  calib::PinholeRadtan c;
-  c.fx = 615.33303;
-  c.fy = 614.07367;
-  c.cx = 377.68498;
-  c.cy = 289.88436;
-  c.width = 640;
-  c.height = 480;
-  return c;
+  return test::bookDownCamera();
 }
 
 Eigen::Vector2d apply(const Eigen::Matrix3d& H, const Eigen::Vector2d& p) {
@@ -246,21 +241,10 @@ TEST(PadCovariance, FirstOrderMatchesMonteCarlo) {
     for (size_t i = 0; i < 4; ++i) c[i] = d.ellipseCentrePx(T_P_C.inverse(), static_cast<int>(i));
     const PadObservation ref = d.poseFromCentroids(c, 0, true);
     ASSERT_EQ(ref.status, VisionStatus::kOk);
-    std::mt19937 rng(11);
-    std::normal_distribution<double> n(0.0, o.centroid_sigma_px);
-    const int N = 3000;
-    std::vector<Vec3> p;
-    Vec3 mean = Vec3::Zero();
-    for (int k = 0; k < N; ++k) {
-      std::array<Eigen::Vector2d, 4> q = c;
-      for (auto& x : q) x += Eigen::Vector2d(n(rng), n(rng));
-      const PadObservation obs = d.poseFromCentroids(q, 0, true);
-      ASSERT_EQ(obs.status, VisionStatus::kOk);
-      p.push_back(obs.T_P_C.translation());
-      mean += p.back() / N;
-    }
-    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-    for (const Vec3& x : p) cov += (x - mean) * (x - mean).transpose() / (N - 1);
+    const test::PadPositionSpread mc = test::padPositionSpread(d, c, o.centroid_sigma_px, 3000, 11);
+    ASSERT_EQ(mc.not_ok, 0);
+    const Eigen::Matrix3d& cov = mc.cov;
+    const Vec3& mean = mc.mean;
     for (int i = 0; i < 3; ++i) {
       EXPECT_NEAR(cov(i, i) / ref.p_P_C_cov_m2(i, i), 1.0, 0.12)
           << "method " << static_cast<int>(m) << " axis " << i;

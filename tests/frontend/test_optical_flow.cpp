@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 
+#include "book_cameras.hpp"
 #include "quadvio/frontend/optical_flow.hpp"
 
 using namespace quadvio;
@@ -14,15 +15,8 @@ using namespace quadvio::frontend;
 
 namespace {
 
-calib::PinholeRadtan bookCamera() {
-  calib::PinholeRadtan c;
-  c.fx = 615.33303;
-  c.fy = 614.07367;
-  c.cx = 377.68498;
-  c.cy = 289.88436;
-  c.width = 640;
-  c.height = 480;
-  return c;
+calib::PinholeRadtan bookCamera() {  // K of (5.19) at 640 x 480 (config/sensors/book.yaml)
+  return test::bookDownCamera();
 }
 
 // Floor texture: 4 x 4 m at 2 mm per texel, blurred random blobs, centred on the origin of W.

@@ -6,6 +6,7 @@
 
 #include <cmath>
 
+#include "book_cameras.hpp"
 #include "quadvio/calib/rig_io.hpp"
 #include "quadvio/sim/feature_camera.hpp"
 #include "quadvio/sim/scene.hpp"
@@ -16,8 +17,7 @@ namespace quadvio::sim {
 namespace {
 
 calib::StereoRig bookRig() {
-  return calib::loadStereoRig(std::string(QUADVIO_SOURCE_DIR) +
-                              "/config/rigs/book_uEye_stereo.yaml");
+  return test::loadBookRig();
 }
 
 /// 64 body poses turning once around at 1.0-1.5 m while drifting over the flight area.

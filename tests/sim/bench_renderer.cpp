@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "book_cameras.hpp"
 #include "quadvio/calib/rig_io.hpp"
 #include "quadvio/sim/renderer.hpp"
 #include "quadvio/sim/scenario.hpp"
@@ -17,20 +18,7 @@ namespace quadvio::sim {
 namespace {
 
 calib::StereoRig bookRig() {
-  calib::StereoRig rig;
-  rig.cam0.fx = 369.30485;
-  rig.cam0.fy = 372.40078;
-  rig.cam0.cx = 173.42147;
-  rig.cam0.cy = 139.26367;
-  rig.cam1.fx = 368.41268;
-  rig.cam1.fy = 369.24829;
-  rig.cam1.cx = 200.22282;
-  rig.cam1.cy = 138.03250;
-  rig.cam0.width = rig.cam1.width = 376;
-  rig.cam0.height = rig.cam1.height = 240;
-  Mat3 R;
-  R << 0.9969, 0.0057, -0.0778, -0.0072, 0.9998, -0.0185, 0.07775, 0.0191, 0.9967;
-  rig.T_C0_C1 = SE3(Quat(R).normalized(), 1e-3 * Vec3(-354.9561, 9.3886, -19.6539)).inverse();
+  calib::StereoRig rig = test::bookStereoRig();
   Mat3 R_B_C;  // body x forward, z up; cameras look along x_B
   R_B_C.col(0) = -Vec3::UnitY();
   R_B_C.col(1) = -Vec3::UnitZ();
@@ -51,12 +39,9 @@ std::vector<SE3> path() {
   return poses;
 }
 
-void BM_RenderStereoPairBookRig(benchmark::State& state) {
-  SceneOptions options;
-  options.landing_pad = state.range(0) != 0;
-  const Scene scene = makeIndoorRoom(options);
-  const StereoRenderer renderer(scene, bookRig());
-  const std::vector<SE3> poses = path();
+/// The timed loop of the stereo benchmarks: one pair per iteration along `poses`, cyclically.
+void renderPairs(benchmark::State& state, const StereoRenderer& renderer,
+                 const std::vector<SE3>& poses) {
   size_t i = 0;
   for (auto _ : state) {
     StereoFrame f = renderer.render(0, poses[i++ % poses.size()]);
@@ -65,6 +50,15 @@ void BM_RenderStereoPairBookRig(benchmark::State& state) {
   }
   state.SetItemsProcessed(static_cast<int64_t>(state.iterations()));
   state.SetLabel("items/s = stereo pairs/s");
+}
+
+void BM_RenderStereoPairBookRig(benchmark::State& state) {
+  SceneOptions options;
+  options.landing_pad = state.range(0) != 0;
+  const Scene scene = makeIndoorRoom(options);
+  const StereoRenderer renderer(scene, bookRig());
+  const std::vector<SE3> poses = path();
+  renderPairs(state, renderer, poses);
 }
 BENCHMARK(BM_RenderStereoPairBookRig)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
@@ -203,14 +197,7 @@ void BM_RenderHallLoop(benchmark::State& state) {
     const double a = 2.0 * M_PI * i / 16.0;
     poses.emplace_back(expSO3(Vec3(0.03 * std::sin(a), 0.03 * std::cos(a), yaw[leg])), p);
   }
-  size_t i = 0;
-  for (auto _ : state) {
-    StereoFrame f = renderer.render(0, poses[i++ % poses.size()]);
-    benchmark::DoNotOptimize(f.left.pixels->data());
-    benchmark::DoNotOptimize(f.right.pixels->data());
-  }
-  state.SetItemsProcessed(static_cast<int64_t>(state.iterations()));
-  state.SetLabel("items/s = stereo pairs/s");
+  renderPairs(state, renderer, poses);
 }
 BENCHMARK(BM_RenderHallLoop)->Unit(benchmark::kMillisecond);
 

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <random>
 
+#include "book_cameras.hpp"
 #include "quadvio/calib/rig_io.hpp"
 #include "quadvio/core/error.hpp"
 #include "quadvio/sim/feature_camera.hpp"
@@ -14,8 +15,7 @@ using namespace quadvio::sim;
 namespace {
 
 calib::StereoRig bookRig() {
-  return calib::loadStereoRig(std::string(QUADVIO_SOURCE_DIR) +
-                              "/config/rigs/book_uEye_stereo.yaml");
+  return test::loadBookRig();
 }
 
 TrueState hoverAt(const Vec3& p, double yaw) {

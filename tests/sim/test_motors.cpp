@@ -12,6 +12,7 @@
 #include "quadvio/sim/scenario.hpp"
 #include "quadvio/sim/simulator.hpp"
 #include "test_util.hpp"
+#include "truth_estimate.hpp"
 
 using namespace quadvio;
 using namespace quadvio::sim;
@@ -314,12 +315,9 @@ AttitudeTrace fly(const Scenario& sc, const std::string& controller, bool ideal_
   RotorSpeeds cmd = sim.rotorSpeeds();
   while (sim.now() < fromSeconds(duration_s)) {
     if (sink.have) {
-      StateEstimate e;
-      e.t_ns = sim.now();
-      e.T_W_B = sim.truth().T_W_B;
-      e.v_W_m_s = sim.truth().v_W_m_s;
-      e.omega_B_rad_s = sim.truth().omega_B_rad_s;
-      e.status = attitude_only ? StateEstimate::Status::kLost : StateEstimate::Status::kTracking;
+      const StateEstimate e = test::truthEstimate(
+          sim.truth(), sim.now(),
+          attitude_only ? StateEstimate::Status::kLost : StateEstimate::Status::kTracking);
       const ScenarioSetpoint& sp = sc.setpointAt(toSeconds(sim.now()));
       const control::FlightCommand u =
           ctl.update(sim.now(), e, sink.att, control::PositionSetpoint{sp.p_W_m, sp.yaw_rad});

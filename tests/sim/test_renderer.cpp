@@ -11,6 +11,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "book_cameras.hpp"
 #include "quadvio/core/error.hpp"
 #include "quadvio/sim/renderer.hpp"
 #include "quadvio/sim/scene.hpp"
@@ -19,25 +20,8 @@
 namespace quadvio::sim {
 namespace {
 
-// The book's uEye pair: K_l, K_r (5.31)-(5.32); Bouguet's R, T (5.33)-(5.34) map left-camera
-// points into the right camera (T in mm), i.e. they are T_C1_C0. No distortion is given.
 calib::StereoRig bookRig() {
-  calib::StereoRig rig;
-  rig.cam0.fx = 369.30485;
-  rig.cam0.fy = 372.40078;
-  rig.cam0.cx = 173.42147;
-  rig.cam0.cy = 139.26367;
-  rig.cam1.fx = 368.41268;
-  rig.cam1.fy = 369.24829;
-  rig.cam1.cx = 200.22282;
-  rig.cam1.cy = 138.03250;
-  rig.cam0.width = rig.cam1.width = 376;
-  rig.cam0.height = rig.cam1.height = 240;
-  Mat3 R;
-  R << 0.9969, 0.0057, -0.0778, -0.0072, 0.9998, -0.0185, 0.07775, 0.0191, 0.9967;
-  const Vec3 T_mm(-354.9561, 9.3886, -19.6539);
-  rig.T_C0_C1 = SE3(Quat(R).normalized(), 1e-3 * T_mm).inverse();
-  return rig;
+  return test::bookStereoRig();
 }
 
 /// Camera looking along +x_W (image x = -y_W, image y = -z_W) at p_W, then rotated in its own

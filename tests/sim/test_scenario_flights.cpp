@@ -11,6 +11,7 @@
 #include "quadvio/sim/scene.hpp"
 #include "quadvio/sim/simulator.hpp"
 #include "test_util.hpp"
+#include "truth_estimate.hpp"
 
 using namespace quadvio;
 using namespace quadvio::sim;
@@ -60,12 +61,7 @@ Flight fly(const Scenario& scenario, double duration_s, bool noise_free) {
   sim::RotorSpeeds cmd = sim.rotorSpeeds();
   while (sim.now() < fromSeconds(duration_s)) {
     if (rec.have_att) {
-      StateEstimate e;
-      e.t_ns = sim.now();
-      e.T_W_B = sim.truth().T_W_B;
-      e.v_W_m_s = sim.truth().v_W_m_s;
-      e.omega_B_rad_s = sim.truth().omega_B_rad_s;
-      e.status = StateEstimate::Status::kTracking;
+      const StateEstimate e = test::truthEstimate(sim.truth(), sim.now());
       const ScenarioSetpoint& sp = scenario.setpointAt(toSeconds(sim.now()));
       const control::FlightCommand u =
           ctl.update(sim.now(), e, rec.att, control::PositionSetpoint{sp.p_W_m, sp.yaw_rad});

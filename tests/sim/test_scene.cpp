@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 #include <set>
 
+#include "book_cameras.hpp"
 #include "quadvio/core/error.hpp"
 #include "quadvio/sim/renderer.hpp"
 #include "quadvio/sim/scenario.hpp"
@@ -18,15 +19,8 @@
 namespace quadvio::sim {
 namespace {
 
-calib::PinholeRadtan bookLeftCamera() {
-  calib::PinholeRadtan cam;  // K_l (5.31), 376 x 240
-  cam.fx = 369.30485;
-  cam.fy = 372.40078;
-  cam.cx = 173.42147;
-  cam.cy = 139.26367;
-  cam.width = 376;
-  cam.height = 240;
-  return cam;
+calib::PinholeRadtan bookLeftCamera() {  // K_l (5.31), 376 x 240
+  return test::bookStereoRig().cam0;
 }
 
 SE3 forwardCamera(const Vec3& p_W, double yaw_W = 0.0) {
