@@ -46,6 +46,19 @@ inline void writeFile(const std::filesystem::path& p, const std::string& text) {
   f << text;
 }
 
+/// The message of the E that f() throws; "" and a test failure when it throws nothing (an
+/// exception of another type propagates and fails the test).
+template <typename E, typename F>
+std::string errorOf(F f) {
+  try {
+    f();
+  } catch (const E& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "expected an exception, none was thrown";
+  return "";
+}
+
 }  // namespace quadvio::test
 
 #define QUADVIO_REQUIRE_DATA(path)                                               \

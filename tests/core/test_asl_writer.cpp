@@ -65,6 +65,16 @@ void writeSmall(const std::string& dir, const AslWriterOptions& o = options(),
   w.close();
 }
 
+// options() with an extra camera "cam2" of width x height (cam0's calibration otherwise).
+AslWriterOptions optionsWithCam2(int width, int height) {
+  AslWriterOptions o = options();
+  AslCameraCalibration down = *o.cam0;
+  down.width = width;
+  down.height = height;
+  o.extra_cameras.push_back({"cam2", down});
+  return o;
+}
+
 }  // namespace
 
 TEST(AslWriter, WrittenFolderReadsBackCleanly) {
@@ -111,11 +121,7 @@ TEST(AslWriter, RefusesToOverwrite) {
 
 TEST(AslWriter, ExtraCameraGetsItsOwnFolderAndTheDatasetStillReadsCleanly) {
   const auto dir = quadvio::test::scratchDir("asl_cam2") / "ds";
-  AslWriterOptions o = options();
-  AslCameraCalibration down = *o.cam0;
-  down.width = 4;
-  down.height = 2;
-  o.extra_cameras.push_back({"cam2", down});
+  const AslWriterOptions o = optionsWithCam2(4, 2);
   writeSmall(dir.string(), o, [](AslWriter& w) {
     auto px = std::make_shared<std::vector<std::uint8_t>>(
         std::vector<std::uint8_t>{0, 10, 20, 30, 40, 50, 60, 70});
@@ -143,11 +149,7 @@ TEST(AslWriter, ExtraCameraGetsItsOwnFolderAndTheDatasetStillReadsCleanly) {
 // gray is not the 8-bit luminance: red stays brighter than blue).
 TEST(AslWriter, ColourCameraImagesStayColour) {
   const auto dir = quadvio::test::scratchDir("asl_cam2_rgb") / "ds";
-  AslWriterOptions o = options();
-  AslCameraCalibration down = *o.cam0;
-  down.width = 2;
-  down.height = 1;
-  o.extra_cameras.push_back({"cam2", down});
+  const AslWriterOptions o = optionsWithCam2(2, 1);
   writeSmall(dir.string(), o, [](AslWriter& w) {
     auto px = std::make_shared<std::vector<std::uint8_t>>(
         std::vector<std::uint8_t>{200, 20, 20, 20, 40, 200});  // red, blue

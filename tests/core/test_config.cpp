@@ -8,18 +8,6 @@ using namespace quadvio;
 
 namespace {
 
-// Runs `f` and returns the ConfigError message (fails the test if none is thrown).
-template <typename F>
-std::string errorOf(F f) {
-  try {
-    f();
-  } catch (const ConfigError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "expected a ConfigError";
-  return "";
-}
-
 const char* kYaml = R"(imu:
   rate_hz: 200
   gyro_noise: 1.7e-4
@@ -58,7 +46,7 @@ TEST(Config, ReadsTypedValues) {
 
 TEST(Config, MissingKeyNamesFileLineAndKey) {
   const ConfigNode imu = ConfigNode::fromString(kYaml, "test.yaml").child("imu");
-  const std::string msg = errorOf([&] { imu.getDouble("accel_noise"); });
+  const std::string msg = test::errorOf<ConfigError>([&] { imu.getDouble("accel_noise"); });
   EXPECT_NE(msg.find("test.yaml"), std::string::npos) << msg;
   EXPECT_NE(msg.find("imu.accel_noise"), std::string::npos) << msg;
   EXPECT_NE(msg.find("missing"), std::string::npos) << msg;
@@ -66,51 +54,64 @@ TEST(Config, MissingKeyNamesFileLineAndKey) {
 
 TEST(Config, MistypedValueNamesTheLine) {
   const ConfigNode imu = ConfigNode::fromString(kYaml, "test.yaml").child("imu");
-  const std::string msg = errorOf([&] { imu.getDouble("bad_number"); });
+  const std::string msg = test::errorOf<ConfigError>([&] { imu.getDouble("bad_number"); });
   EXPECT_NE(msg.find("test.yaml:6"), std::string::npos) << msg;
   EXPECT_NE(msg.find("imu.bad_number"), std::string::npos) << msg;
   EXPECT_NE(msg.find("'fast'"), std::string::npos) << msg;
-  EXPECT_NE(errorOf([&] { imu.getInt("gyro_noise"); }).find("integer"), std::string::npos);
-  EXPECT_NE(errorOf([&] { imu.getBool("name"); }).find("true or false"), std::string::npos);
-  EXPECT_NE(errorOf([&] { imu.getDoubleList("bad_list"); }).find("element 2"), std::string::npos);
-  EXPECT_NE(errorOf([&] { imu.getDouble("inf"); }).find("finite"), std::string::npos);
-  EXPECT_NE(errorOf([&] {
+  EXPECT_NE(test::errorOf<ConfigError>([&] { imu.getInt("gyro_noise"); }).find("integer"),
+            std::string::npos);
+  EXPECT_NE(test::errorOf<ConfigError>([&] { imu.getBool("name"); }).find("true or false"),
+            std::string::npos);
+  EXPECT_NE(test::errorOf<ConfigError>([&] { imu.getDoubleList("bad_list"); }).find("element 2"),
+            std::string::npos);
+  EXPECT_NE(test::errorOf<ConfigError>([&] { imu.getDouble("inf"); }).find("finite"),
+            std::string::npos);
+  EXPECT_NE(test::errorOf<ConfigError>([&] {
               imu.getChoice("name", {"a", "b"});
             }).find("one of a, b"),
             std::string::npos);
-  EXPECT_NE(errorOf([&] { imu.child("rate_hz"); }).find("mapping"), std::string::npos);
+  EXPECT_NE(test::errorOf<ConfigError>([&] { imu.child("rate_hz"); }).find("mapping"),
+            std::string::npos);
 }
 
 TEST(Config, OutOfRangeSaysTheRange) {
   const ConfigNode imu = ConfigNode::fromString(kYaml, "test.yaml").child("imu");
-  const std::string msg = errorOf([&] { imu.getDouble("rate_hz", 1.0, 100.0); });
+  const std::string msg = test::errorOf<ConfigError>([&] { imu.getDouble("rate_hz", 1.0, 100.0); });
   EXPECT_NE(msg.find("[1, 100]"), std::string::npos) << msg;
   EXPECT_NE(msg.find("200"), std::string::npos) << msg;
-  EXPECT_NE(errorOf([&] { imu.getInt("rate_hz", 0, 10); }).find("in [0, 10]"), std::string::npos);
+  EXPECT_NE(test::errorOf<ConfigError>([&] { imu.getInt("rate_hz", 0, 10); }).find("in [0, 10]"),
+            std::string::npos);
 }
 
 TEST(Config, WrongSizesAreRejected) {
   const ConfigNode root = ConfigNode::fromString(kYaml, "test.yaml");
-  EXPECT_NE(errorOf([&] { root.getDoubleList("list", 4); }).find("expected 4 numbers, got 3"),
+  EXPECT_NE(test::errorOf<ConfigError>([&] {
+              root.getDoubleList("list", 4);
+            }).find("expected 4 numbers, got 3"),
             std::string::npos);
-  EXPECT_NE(errorOf([&] { root.getMatrix("matrix", 3, 3); }).find("3x3"), std::string::npos);
+  EXPECT_NE(test::errorOf<ConfigError>([&] { root.getMatrix("matrix", 3, 3); }).find("3x3"),
+            std::string::npos);
 }
 
 TEST(Config, UnknownKeysAreRejected) {
   const ConfigNode root = ConfigNode::fromString("rate_hz: 1\nrtae_hz: 2\n", "typo.yaml");
-  const std::string msg = errorOf([&] { root.requireOnlyKeys({"rate_hz"}); });
+  const std::string msg = test::errorOf<ConfigError>([&] { root.requireOnlyKeys({"rate_hz"}); });
   EXPECT_NE(msg.find("typo.yaml:2"), std::string::npos) << msg;
   EXPECT_NE(msg.find("rtae_hz"), std::string::npos) << msg;
 }
 
 TEST(Config, BadFilesFailLoudly) {
-  EXPECT_NE(errorOf([] { ConfigNode::loadFile("/nonexistent/x.yaml"); }).find("cannot open"),
+  EXPECT_NE(test::errorOf<ConfigError>([] {
+              ConfigNode::loadFile("/nonexistent/x.yaml");
+            }).find("cannot open"),
             std::string::npos);
-  EXPECT_NE(errorOf([] {
+  EXPECT_NE(test::errorOf<ConfigError>([] {
               ConfigNode::fromString("a: [1, 2\nb: 3\n", "broken.yaml");
             }).find("broken.yaml"),
             std::string::npos);
-  EXPECT_NE(errorOf([] { ConfigNode::fromString("- 1\n- 2\n", "list.yaml"); }).find("mapping"),
+  EXPECT_NE(test::errorOf<ConfigError>([] {
+              ConfigNode::fromString("- 1\n- 2\n", "list.yaml");
+            }).find("mapping"),
             std::string::npos);
 }
 
@@ -118,5 +119,6 @@ TEST(Config, AcceptsOpenCvYamlHeader) {
   const ConfigNode root = ConfigNode::fromString("%YAML:1.0\nrate_hz: 20\nbad: x\n", "cv.yaml");
   EXPECT_DOUBLE_EQ(root.getDouble("rate_hz"), 20.0);
   // Line numbers still count the header line.
-  EXPECT_NE(errorOf([&] { root.getDouble("bad"); }).find("cv.yaml:3"), std::string::npos);
+  EXPECT_NE(test::errorOf<ConfigError>([&] { root.getDouble("bad"); }).find("cv.yaml:3"),
+            std::string::npos);
 }

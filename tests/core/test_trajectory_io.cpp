@@ -46,12 +46,9 @@ TEST(TrajectoryIo, BadRowsNameTheLine) {
   const auto dir = quadvio::test::scratchDir("tum_bad");
   const auto expectError = [&](const std::string& text, const std::string& needle) {
     quadvio::test::writeFile(dir / "bad.tum", text);
-    try {
-      readTum((dir / "bad.tum").string());
-      ADD_FAILURE() << "no error for: " << text;
-    } catch (const DatasetError& e) {
-      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
-    }
+    const std::string msg =
+        quadvio::test::errorOf<DatasetError>([&] { readTum((dir / "bad.tum").string()); });
+    EXPECT_NE(msg.find(needle), std::string::npos) << "for: " << text << "\n" << msg;
   };
   expectError("1 0 0 0 0 0 0 1\n2 0 0 0 0 0 1\n", "bad.tum:2: expected 8 columns");
   expectError("1 0 0 nan 0 0 0 1\n", "bad.tum:1: column 4");

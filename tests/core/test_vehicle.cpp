@@ -32,12 +32,9 @@ TEST(Vehicle, BadFilesNameTheKey) {
     std::string t = text;
     t.replace(t.find(from), from.size(), to);
     quadvio::test::writeFile(dir / "v.yaml", t);
-    try {
-      loadVehicleParams((dir / "v.yaml").string());
-      ADD_FAILURE() << "no error for " << to;
-    } catch (const ConfigError& e) {
-      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
-    }
+    const std::string msg =
+        quadvio::test::errorOf<ConfigError>([&] { loadVehicleParams((dir / "v.yaml").string()); });
+    EXPECT_NE(msg.find(needle), std::string::npos) << "for " << to << ": " << msg;
   };
   expectError("mass_kg: 1.35", "mass_kg: -1", "'mass_kg'");
   expectError("mass_kg: 1.35", "mas_kg: 1.35", "'mas_kg': unknown key");

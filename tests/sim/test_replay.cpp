@@ -209,10 +209,7 @@ TEST(Replay, TumAndEurocGroundTruthFilesReplayTheSameFlight) {
   EXPECT_LT((a.truth().T_W_B.translation() - b.truth().T_W_B.translation()).norm(), 1e-5);
   // A trajectory file that is neither fails naming the file.
   quadvio::test::writeFile(dir / "bad.tum", "1.0 2.0 three\n");
-  try {
-    readTrajectoryFile((dir / "bad.tum").string());
-    ADD_FAILURE() << "no error";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("bad.tum"), std::string::npos) << e.what();
-  }
+  const std::string msg =
+      quadvio::test::errorOf<Error>([&] { readTrajectoryFile((dir / "bad.tum").string()); });
+  EXPECT_NE(msg.find("bad.tum"), std::string::npos) << msg;
 }

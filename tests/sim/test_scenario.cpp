@@ -65,12 +65,9 @@ TEST(Scenario, BadFilesNameTheKey) {
       t.replace(p, 3, std::string(QUADVIO_SOURCE_DIR) + "/config/");
     }
     quadvio::test::writeFile(dir / "s.yaml", t);
-    try {
-      loadScenario((dir / "s.yaml").string());
-      ADD_FAILURE() << "no error for " << to;
-    } catch (const ConfigError& e) {
-      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
-    }
+    const std::string msg =
+        test::errorOf<ConfigError>([&] { loadScenario((dir / "s.yaml").string()); });
+    EXPECT_NE(msg.find(needle), std::string::npos) << "for " << to << ": " << msg;
   };
   expectError("duration_s: 50", "duration_s: -5", "'duration_s'");
   expectError("{t_s: 18.0,", "{t_s: 5.0,", "setpoints[2].t_s': set-point times must increase");
@@ -97,18 +94,6 @@ std::string replayScenario(const std::string& track, const std::string& extra) {
 }
 
 const std::string kFlatYaw = "attitude: flatness\nyaw: {rule: constant, yaw_deg: 0}\n";
-
-/// The message of the ConfigError or Error `f` throws ("" and a test failure if none).
-template <typename F>
-std::string errorOf(F f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "no error";
-  return "";
-}
 
 // A circle of radius r at angular rate w, with a vertical wave: p, v, a in closed form.
 struct Circle {
@@ -243,7 +228,7 @@ TEST(Scenario, RoadScenariosCarryTheirPlan) {
   std::string bad = text;
   bad.replace(bad.find("settle_s"), 8, "settle_x");
   quadvio::test::writeFile(dir / "bad.yaml", bad);
-  const std::string m = errorOf([&] { loadScenario((dir / "bad.yaml").string()); });
+  const std::string m = test::errorOf<Error>([&] { loadScenario((dir / "bad.yaml").string()); });
   EXPECT_NE(m.find("settle_x"), std::string::npos) << m;
   const SceneOptions dark = readSceneOptions(ConfigNode::fromString(
       "road: {enabled: true, dark_patch: {enabled: true, along_m: [3.0, 4.5]}}", "t.yaml"));
@@ -281,18 +266,19 @@ TEST(Scenario, SceneSectionKeysAreStrict) {
   EXPECT_EQ(scene.boxes().front().name, "a");
   EXPECT_TRUE(scene.landingPad().has_value());
   // Unknown keys, at any depth, name file, line and key.
-  std::string m = errorOf([&] { load("scene:\n  colour: red\n"); });
+  std::string m = test::errorOf<Error>([&] { load("scene:\n  colour: red\n"); });
   EXPECT_NE(m.find("s.yaml:"), std::string::npos) << m;
   EXPECT_NE(m.find("'scene.colour'"), std::string::npos) << m;
-  m = errorOf([&] { load("scene:\n  room: {min_m: [0, 0, 0], size_m: [1, 1, 1]}\n"); });
+  m = test::errorOf<Error>(
+      [&] { load("scene:\n  room: {min_m: [0, 0, 0], size_m: [1, 1, 1]}\n"); });
   EXPECT_NE(m.find("'scene.room.size_m'"), std::string::npos) << m;
-  m = errorOf(
+  m = test::errorOf<Error>(
       [&] { load("scene:\n  boxes:\n    - {name: a, centre_m: [1, 1], size_m: [1, 1]}\n"); });
   EXPECT_NE(m.find("'scene.boxes[0].size_m'"), std::string::npos) << m;
-  m = errorOf([&] { load("scene: no_such_scene.yaml\n"); });
+  m = test::errorOf<Error>([&] { load("scene: no_such_scene.yaml\n"); });
   EXPECT_NE(m.find("no_such_scene.yaml"), std::string::npos) << m;
   // A set-point outside the room.
-  m = errorOf([&] {
+  m = test::errorOf<Error>([&] {
     load("scene:\n  room: {min_m: [-1, -1, 0], max_m: [1, 1, 3]}\n  random_boxes: {count: 0}\n");
   });
   EXPECT_NE(m.find("setpoints[1].position_m"), std::string::npos) << m;
@@ -352,7 +338,7 @@ TEST(ReplayTrack, BadTracksNameFileAndLine) {
   const auto expectError = [&](const std::string& name, const std::string& text,
                                const std::vector<std::string>& needles) {
     quadvio::test::writeFile(dir / name, text);
-    const std::string m = errorOf([&] { readTrack((dir / name).string()); });
+    const std::string m = test::errorOf<Error>([&] { readTrack((dir / name).string()); });
     for (const auto& n : needles) EXPECT_NE(m.find(n), std::string::npos) << m;
   };
   expectError("three.csv", "t,x,y,z\n0,0,0,0\n1,0,0,0\n2,0,0,0\n",
@@ -369,7 +355,7 @@ TEST(ReplayTrack, BadTracksNameFileAndLine) {
   // Through a scenario: the error names the scenario's key and the track's line.
   quadvio::test::writeFile(dir / "back.yaml",
                            replayScenario((dir / "back.csv").string(), kFlatYaw));
-  const std::string m = errorOf([&] { loadScenario((dir / "back.yaml").string()); });
+  const std::string m = test::errorOf<Error>([&] { loadScenario((dir / "back.yaml").string()); });
   EXPECT_NE(m.find("back.yaml:"), std::string::npos) << m;
   EXPECT_NE(m.find("'trajectory'"), std::string::npos) << m;
   EXPECT_NE(m.find("back.csv:4:"), std::string::npos) << m;
@@ -385,7 +371,7 @@ TEST(ReplayTrack, AReplayLeavingItsSceneNamesTheFirstPoseOutside) {
   quadvio::test::writeFile(dir / "long.csv", text);
   quadvio::test::writeFile(dir / "long.yaml",
                            replayScenario((dir / "long.csv").string(), kFlatYaw));
-  const std::string m = errorOf([&] { loadScenario((dir / "long.yaml").string()); });
+  const std::string m = test::errorOf<Error>([&] { loadScenario((dir / "long.yaml").string()); });
   for (const char* n : {"long.yaml", "leaves its scene", "pose 11 ", "long.csv:13", "t = 5.500 s",
                         "default room"}) {
     EXPECT_NE(m.find(n), std::string::npos) << n << " in: " << m;
@@ -464,7 +450,7 @@ TEST(Flatness, PositionsOnlyTrackRecoversRollAndPitch) {
   quadvio::test::writeFile(dir / "t.yaml",
                            replayScenario((dir / "circle.csv").string(),
                                           "T_Btraj_B: [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]\n"));
-  const std::string m = errorOf([&] { loadScenario((dir / "t.yaml").string()); });
+  const std::string m = test::errorOf<Error>([&] { loadScenario((dir / "t.yaml").string()); });
   EXPECT_NE(m.find("'attitude'"), std::string::npos) << m;
   EXPECT_NE(m.find("positions only"), std::string::npos) << m;
 }
@@ -513,7 +499,7 @@ TEST(Flatness, TimeScaleChangesDurationsAndVelocities) {
               1e-3 * v.norm());
     EXPECT_LT((fast.pose(fast.startNs() + fromSeconds(t / 2)).translation() - c.p(t)).norm(), 1e-3);
   }
-  const std::string m = errorOf([&] { spline("time_scale: 2.5\n"); });
+  const std::string m = test::errorOf<Error>([&] { spline("time_scale: 2.5\n"); });
   EXPECT_NE(m.find("'time_scale'"), std::string::npos) << m;
 }
 
@@ -522,7 +508,7 @@ TEST(Flatness, ReplayKeysAreStrict) {
   writeCircle(dir / "circle.csv", 50.0, 5.0);
   const auto error = [&](const std::string& extra) {
     quadvio::test::writeFile(dir / "k.yaml", replayScenario((dir / "circle.csv").string(), extra));
-    return errorOf([&] { loadScenario((dir / "k.yaml").string()); });
+    return test::errorOf<Error>([&] { loadScenario((dir / "k.yaml").string()); });
   };
   EXPECT_NE(error("attitude: flatness\n").find("'yaw'"), std::string::npos);
   EXPECT_NE(error("attitude: flat\nyaw: {rule: constant, yaw_deg: 0}\n").find("'attitude'"),
