@@ -2,14 +2,12 @@
 // inputs of issue 3 (no board, too few views, fronto-parallel views, mismatched counts,
 // unreadable files), each a message naming the images and a non-zero exit, never a signal.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
-#include <array>
-#include <cstdio>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "apps/cli_runner.hpp"
 #include "quadvio/calib/rig_io.hpp"
 #include "test_util.hpp"
 
@@ -18,28 +16,13 @@ using namespace quadvio;
 
 namespace {
 
-struct Result {
-  int exit_code = -1;
-  int signal = 0;
-  std::string output;
-};
+using Result = test::CliResult;
 
 // `quadvio calibrate ARGS`, with the sample board's options unless ARGS give --board or --help.
 Result run(const std::string& args) {
   const bool own =
       args.find("--board") != std::string::npos || args.find("--help") != std::string::npos;
-  const std::string cmd = std::string(QUADVIO_BINARY) + " calibrate " +
-                          (own ? "" : "--board 9x6 --square 0.025 ") + args + " 2>&1";
-  Result r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.output.append(buf.data(), n);
-  const int status = pclose(p);
-  if (WIFEXITED(status)) r.exit_code = WEXITSTATUS(status);
-  if (WIFSIGNALED(status)) r.signal = WTERMSIG(status);
-  return r;
+  return test::runCli("calibrate " + std::string(own ? "" : "--board 9x6 --square 0.025 ") + args);
 }
 
 std::string samples() {
