@@ -77,6 +77,16 @@ struct SensorNoise {
   Vec3 accel_bias_m_s2 = Vec3::Zero();
   double range_m = 0.01;
   double range_invalid_prob = 0.02;
+
+  /// No white noise and no invalid ranges (a bias may still be set).
+  static SensorNoise none() {
+    SensorNoise n;
+    n.vo_m = 0.0;
+    n.accel_m_s2 = 0.0;
+    n.range_m = 0.0;
+    n.range_invalid_prob = 0.0;
+    return n;
+  }
 };
 
 /// One estimate and the truth at its time.

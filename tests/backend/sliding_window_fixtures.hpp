@@ -115,6 +115,15 @@ struct SimSetup {
   sim::Scene scene;
   calib::StereoRig rig;
   sim::SensorSuiteParams sensors;
+
+  /// The feature camera on this scene and rig, with this pixel noise, frame size and seed.
+  sim::FeatureCamera featureCamera(double pixel_noise_px, int max_features,
+                                   std::uint64_t seed) const {
+    sim::FeatureCameraOptions fo;
+    fo.pixel_noise_px = pixel_noise_px;
+    fo.max_features = max_features;
+    return sim::FeatureCamera(scene, rig, fo, seed);
+  }
 };
 
 inline SimSetup makeSimSetup() {

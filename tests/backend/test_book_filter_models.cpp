@@ -37,11 +37,7 @@ TEST(ComplementaryFilter, AccelerometerOffsetBiasesVelocityByOffsetTimesTau) {
   Truth still;
   still.amp.setZero();
   still.attitude_scale = 0.0;  // so that the offset in B is the offset in W
-  SensorNoise noise;
-  noise.vo_m = 0.0;
-  noise.accel_m_s2 = 0.0;
-  noise.range_m = 0.0;
-  noise.range_invalid_prob = 0.0;
+  SensorNoise noise = SensorNoise::none();
   noise.accel_bias_m_s2 = Vec3(0.1, -0.05, 0.0);
   RunOptions ro;
   ro.duration_s = 30.0;
@@ -65,11 +61,7 @@ TEST(ComplementaryFilter, ExactOnNoiseFreeConstantVelocity) {
   ramp.amp = Vec3(100.0, -50.0, 10.0);
   ramp.freq = Vec3(1e-3, 1e-3, 1e-3);  // v = amp freq = (0.1, -0.05, 0.01) m/s, a ~ 0
   ramp.phase.setZero();
-  SensorNoise noise;
-  noise.vo_m = 0.0;
-  noise.accel_m_s2 = 0.0;
-  noise.range_m = 0.0;
-  noise.range_invalid_prob = 0.0;
+  SensorNoise noise = SensorNoise::none();
   RunOptions ro;
   ro.duration_s = 10.0;
   const std::vector<Record> recs = run(*f, ramp, noise, ro, 1);

@@ -185,11 +185,7 @@ TEST_P(BookFilterTracking, NoiseFreeDataLeavesOnlyTheModelError) {
     shipped = std::move(f);
     f = std::move(b);
   }
-  SensorNoise noise;
-  noise.vo_m = 0.0;
-  noise.accel_m_s2 = 0.0;
-  noise.range_m = 0.0;
-  noise.range_invalid_prob = 0.0;
+  SensorNoise noise = SensorNoise::none();
   RunOptions ro;
   ro.duration_s = 60.0;
   const Truth truth;

@@ -49,6 +49,20 @@ Fixture makeFixture(std::uint64_t seed) {
   return f;
 }
 
+// The fixture's states as the factor's Ceres parameter blocks (pose_i, v_i, bias_i, pose_j, v_j).
+struct FactorBlocks {
+  explicit FactorBlocks(const Fixture& f) : v_i(f.v_i), v_j(f.v_j) {
+    poseToBlock(f.T_i, pose_i);
+    poseToBlock(f.T_j, pose_j);
+    biasToBlock(f.b_i, bias_i);
+  }
+  FactorBlocks(const FactorBlocks&) = delete;  // params point into the object
+  FactorBlocks& operator=(const FactorBlocks&) = delete;
+  double pose_i[7], pose_j[7], bias_i[6];
+  Vec3 v_i, v_j;
+  const double* params[5] = {pose_i, v_i.data(), bias_i, pose_j, v_j.data()};
+};
+
 TEST(ImuFactor, AnalyticJacobiansMatchCentralDifferences) {
   for (std::uint64_t seed : {1u, 2u, 3u, 4u, 5u}) {
     const Fixture f = makeFixture(seed);
@@ -101,12 +115,8 @@ TEST(ImuFactor, CeresAdapterMatchesAutoDiffReference) {
     std::unique_ptr<ceres::CostFunction> analytic(ImuFactor::Create(f.pre, S));
     std::unique_ptr<ceres::CostFunction> autodiff(
         quadvio::test::ImuFactorReference::Create(f.pre, S));
-    double pose_i[7], pose_j[7], bias_i[6];
-    poseToBlock(f.T_i, pose_i);
-    poseToBlock(f.T_j, pose_j);
-    biasToBlock(f.b_i, bias_i);
-    Vec3 v_i = f.v_i, v_j = f.v_j;
-    const double* params[5] = {pose_i, v_i.data(), bias_i, pose_j, v_j.data()};
+    const FactorBlocks b(f);
+    const double* const* params = b.params;
     const int sizes[5] = {7, 3, 6, 7, 3};
     Vec9 r_a, r_b;
     std::vector<Eigen::Matrix<double, 9, Eigen::Dynamic, Eigen::RowMajor>> J_a(5), J_b(5);
@@ -145,12 +155,8 @@ TEST(ImuFactor, PassesCeresGradientChecker) {
                                                          nullptr};
   ceres::NumericDiffOptions options;
   ceres::GradientChecker checker(factor.get(), &manifolds, options);
-  double pose_i[7], pose_j[7], bias_i[6];
-  poseToBlock(f.T_i, pose_i);
-  poseToBlock(f.T_j, pose_j);
-  biasToBlock(f.b_i, bias_i);
-  Vec3 v_i = f.v_i, v_j = f.v_j;
-  const double* params[5] = {pose_i, v_i.data(), bias_i, pose_j, v_j.data()};
+  const FactorBlocks b(f);
+  const double* const* params = b.params;
   ceres::GradientChecker::ProbeResults results;
   // Probe's own verdict is per entry without an absolute floor, so an entry of 5e-14 against a
   // numeric -5e-11 (both zero next to entries of 1e3) fails it; compare whole blocks instead.
@@ -167,19 +173,15 @@ TEST(ImuFactor, PassesCeresGradientChecker) {
 // preintegrated prediction, reached from a perturbed start.
 TEST(ImuFactor, SolveRecoversThePrediction) {
   const Fixture f = makeFixture(10);
-  double pose_i[7], pose_j[7], bias_i[6];
-  poseToBlock(f.T_i, pose_i);
-  poseToBlock(f.T_j, pose_j);
-  biasToBlock(f.b_i, bias_i);
-  Vec3 v_i = f.v_i, v_j = f.v_j;
+  FactorBlocks b(f);
   ceres::Problem problem;
-  problem.AddResidualBlock(ImuFactor::Create(f.pre), nullptr, pose_i, v_i.data(), bias_i, pose_j,
-                           v_j.data());
-  problem.SetManifold(pose_i, new PoseManifold);
-  problem.SetManifold(pose_j, new PoseManifold);
-  problem.SetParameterBlockConstant(pose_i);
-  problem.SetParameterBlockConstant(v_i.data());
-  problem.SetParameterBlockConstant(bias_i);
+  problem.AddResidualBlock(ImuFactor::Create(f.pre), nullptr, b.pose_i, b.v_i.data(), b.bias_i,
+                           b.pose_j, b.v_j.data());
+  problem.SetManifold(b.pose_i, new PoseManifold);
+  problem.SetManifold(b.pose_j, new PoseManifold);
+  problem.SetParameterBlockConstant(b.pose_i);
+  problem.SetParameterBlockConstant(b.v_i.data());
+  problem.SetParameterBlockConstant(b.bias_i);
   ceres::Solver::Options options;
   options.max_num_iterations = 20;
   options.function_tolerance = 1e-20;
@@ -188,11 +190,11 @@ TEST(ImuFactor, SolveRecoversThePrediction) {
   ceres::Solver::Summary summary;
   ceres::Solve(options, &problem, &summary);
   const NavState expected = f.pre.predict(f.T_i, f.v_i, f.b_i);
-  const SE3 got = poseFromBlock(pose_j);
+  const SE3 got = poseFromBlock(b.pose_j);
   EXPECT_LT(angularDistance(got.quaternion(), expected.T_W_B.quaternion()), 1e-9)
       << summary.FullReport();
   EXPECT_LT((got.translation() - expected.T_W_B.translation()).norm(), 1e-9);
-  EXPECT_LT((v_j - expected.v_W).norm(), 1e-9);
+  EXPECT_LT((b.v_j - expected.v_W).norm(), 1e-9);
 }
 
 TEST(ImuFactor, RejectsBadInput) {

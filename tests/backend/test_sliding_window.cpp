@@ -58,10 +58,8 @@ RunResult runSim(const SimSetup& setup, const std::vector<StampedPose>& poses,
                  std::function<void(ImuSample*)> imu_fault = {}) {
   const sim::TrajectorySpline spline(poses, 0.05);
   sim::ReplaySimulator replay(spline, setup.sensors, seed);
-  sim::FeatureCameraOptions fo;
-  fo.pixel_noise_px = setup.sensors.camera.pixel_noise_px;
-  fo.max_features = max_features;
-  sim::FeatureCamera camera(setup.scene, setup.rig, fo, seed + 100);
+  sim::FeatureCamera camera =
+      setup.featureCamera(setup.sensors.camera.pixel_noise_px, max_features, seed + 100);
   SlidingWindowEstimator est(options, setup.rig);
   Feeder feeder(&est, &camera);
   feeder.imu_fault = std::move(imu_fault);
@@ -173,34 +171,29 @@ TEST(SlidingWindow, InitialisationFailureSaysWhichCheckFailed) {
       est.addTracks(restFrame(fromMilliseconds(t), px_per_frame * t / 50.0));
     }
   };
+  // Not initialised, and the failure names `check`.
+  auto expectFailure = [&](const std::string& check) {
+    EXPECT_FALSE(est.initialised()) << "expected to fail " << check;
+    EXPECT_NE(est.lastInitialisationFailure().find(check), std::string::npos)
+        << est.lastInitialisationFailure();
+  };
   // 0.2 s of IMU only: too short. Then each phase's frames come after the IMU window of the
   // shipped 0.3 s lies inside that phase.
   imuUntil(200, Vec3::Zero(), 9.81);
   frames(0, 200, 0.0);
-  EXPECT_FALSE(est.initialised());
-  EXPECT_NE(est.lastInitialisationFailure().find("initialisation.window_s"), std::string::npos)
-      << est.lastInitialisationFailure();
+  expectFailure("initialisation.window_s");
   // A constant rotation at 0.3 rad/s (no vibration: a standard-deviation test would pass it).
   imuUntil(1000, Vec3(0, 0, 0.3), 9.81);
   frames(700, 1000, 0.0);
-  EXPECT_FALSE(est.initialised());
-  EXPECT_NE(est.lastInitialisationFailure().find("initialisation.max_mean_rate_rad_s 0.15"),
-            std::string::npos)
-      << est.lastInitialisationFailure();
+  expectFailure("initialisation.max_mean_rate_rad_s 0.15");
   // The mean specific force is not g (accelerating).
   imuUntil(1500, Vec3::Zero(), 8.0);
   frames(1200, 1500, 0.0);
-  EXPECT_FALSE(est.initialised());
-  EXPECT_NE(est.lastInitialisationFailure().find("initialisation.max_gravity_error_m_s2"),
-            std::string::npos)
-      << est.lastInitialisationFailure();
+  expectFailure("initialisation.max_gravity_error_m_s2");
   // The IMU at rest, but the view moves 1 px per frame.
   imuUntil(2000, Vec3::Zero(), 9.81);
   frames(1700, 2000, 1.0);
-  EXPECT_FALSE(est.initialised());
-  EXPECT_NE(est.lastInitialisationFailure().find("initialisation.max_parallax_px"),
-            std::string::npos)
-      << est.lastInitialisationFailure();
+  expectFailure("initialisation.max_parallax_px");
   // At rest, still view: initialises at one of the next frames (retries).
   imuUntil(2400, Vec3::Zero(), 9.81);
   frames(2050, 2400, 0.0);
@@ -438,10 +431,7 @@ TEST(SlidingWindow, WindowHessianHasTheGaugeNullSpace) {
   const auto poses = makeTrajectory(0.6, 4.0, 1.0);
   const sim::TrajectorySpline spline(poses, 0.05);
   sim::ReplaySimulator replay(spline, setup.sensors, 13);
-  sim::FeatureCameraOptions fo;
-  fo.pixel_noise_px = 0.5;
-  fo.max_features = 60;
-  sim::FeatureCamera camera(setup.scene, setup.rig, fo, 113);
+  sim::FeatureCamera camera = setup.featureCamera(0.5, 60, 113);
   SlidingWindowOptions o = shippedOptions();
   o.solver.covariance = false;
   o.standstill.zero_velocity = false;
@@ -478,10 +468,7 @@ TEST(SlidingWindow, CovarianceIsTheNewestBlockOfTheInverseWindowHessian) {
   const auto poses = makeTrajectory(0.6, 3.0, 1.0);
   const sim::TrajectorySpline spline(poses, 0.05);
   sim::ReplaySimulator replay(spline, setup.sensors, 14);
-  sim::FeatureCameraOptions fo;
-  fo.pixel_noise_px = 0.5;
-  fo.max_features = 60;
-  sim::FeatureCamera camera(setup.scene, setup.rig, fo, 114);
+  sim::FeatureCamera camera = setup.featureCamera(0.5, 60, 114);
   SlidingWindowOptions o = shippedOptions();
   o.window.size = 100;  // nothing marginalised: the window Hessian is the problem's
   SlidingWindowEstimator est(o, setup.rig);
@@ -576,10 +563,8 @@ MovingStartRun runMovingStart(const SimSetup& setup, const SlidingWindowOptions&
                               std::uint64_t seed) {
   const sim::TrajectorySpline spline(makeMovingTrajectory(8.0), 0.05);
   sim::ReplaySimulator replay(spline, setup.sensors, seed);
-  sim::FeatureCameraOptions fo;
-  fo.pixel_noise_px = setup.sensors.camera.pixel_noise_px;
-  fo.max_features = 150;
-  sim::FeatureCamera camera(setup.scene, setup.rig, fo, seed + 100);
+  sim::FeatureCamera camera =
+      setup.featureCamera(setup.sensors.camera.pixel_noise_px, 150, seed + 100);
   SlidingWindowEstimator est(o, setup.rig);
   est.setStartGauge(spline.pose(0));
   Feeder feeder(&est, &camera);
@@ -676,10 +661,7 @@ TEST(SlidingWindow, StaticStartStillWinsAtRest) {
   const SimSetup setup = makeSimSetup();
   const sim::TrajectorySpline spline(makeTrajectory(2.0, 3.0, 1.0), 0.05);
   sim::ReplaySimulator replay(spline, setup.sensors, 22);
-  sim::FeatureCameraOptions fo;
-  fo.pixel_noise_px = setup.sensors.camera.pixel_noise_px;
-  fo.max_features = 150;
-  sim::FeatureCamera camera(setup.scene, setup.rig, fo, 122);
+  sim::FeatureCamera camera = setup.featureCamera(setup.sensors.camera.pixel_noise_px, 150, 122);
   SlidingWindowEstimator est(shippedOptions(), setup.rig);
   Feeder feeder(&est, &camera);
   while (!replay.done() && !est.initialised()) replay.step(&feeder);

@@ -75,10 +75,8 @@ FlightErrors fly(const SimSetup& setup, const std::vector<StampedPose>& poses,
   }
   const sim::TrajectorySpline spline(poses, 0.05);
   sim::ReplaySimulator replay(spline, sensors, seed);
-  sim::FeatureCameraOptions fo;
-  fo.pixel_noise_px = setup.sensors.camera.pixel_noise_px;
-  fo.max_features = max_features;
-  sim::FeatureCamera camera(setup.scene, setup.rig, fo, seed + 100);
+  sim::FeatureCamera camera =
+      setup.featureCamera(setup.sensors.camera.pixel_noise_px, max_features, seed + 100);
   SlidingWindowEstimator est(o, setup.rig);
   Feeder feeder(&est, &camera);
   FlightErrors out;

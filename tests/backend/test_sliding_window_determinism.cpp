@@ -54,10 +54,7 @@ std::vector<double> run(const SimSetup& setup, HeapShuffler* shuffler) {
   if (shuffler != nullptr) shuffler->shuffle(3000);
   const sim::TrajectorySpline spline(makeTrajectory(1.0, 5.0, 1.0), 0.05);
   sim::ReplaySimulator replay(spline, setup.sensors, 3);
-  sim::FeatureCameraOptions fo;
-  fo.pixel_noise_px = setup.sensors.camera.pixel_noise_px;
-  fo.max_features = 150;
-  sim::FeatureCamera camera(setup.scene, setup.rig, fo, 103);
+  sim::FeatureCamera camera = setup.featureCamera(setup.sensors.camera.pixel_noise_px, 150, 103);
   SlidingWindowEstimator est(shippedOptions(), setup.rig);
   Feeder feeder(&est, &camera);
   std::vector<double> out;

@@ -33,10 +33,7 @@ GaugeRun runGauge(bool first_estimate_jacobians, bool ranges) {
   const auto poses = makeTrajectory(0.6, 9.6, 1.0);
   const sim::TrajectorySpline spline(poses, 0.05);
   sim::ReplaySimulator replay(spline, setup.sensors, 23);
-  sim::FeatureCameraOptions fo;
-  fo.pixel_noise_px = 0.5;
-  fo.max_features = 60;
-  sim::FeatureCamera camera(setup.scene, setup.rig, fo, 123);
+  sim::FeatureCamera camera = setup.featureCamera(0.5, 60, 123);
   SlidingWindowOptions o = shippedOptions();
   o.window.size = 5;
   o.window.keyframe_max_interval_s = 1e-3;

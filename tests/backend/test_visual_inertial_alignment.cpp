@@ -47,10 +47,7 @@ Streams simulate(const sim::SensorSuiteParams& sensors, double pixel_noise_px, s
   const SimSetup setup = makeSimSetup();
   const sim::TrajectorySpline spline(makeMovingTrajectory(total_s), 0.05);
   sim::ReplaySimulator replay(spline, sensors, seed);
-  sim::FeatureCameraOptions fo;
-  fo.pixel_noise_px = pixel_noise_px;
-  fo.max_features = max_features;
-  sim::FeatureCamera camera(setup.scene, setup.rig, fo, seed + 100);
+  sim::FeatureCamera camera = setup.featureCamera(pixel_noise_px, max_features, seed + 100);
   Collector c(&camera);
   while (!replay.done()) replay.step(&c);
   Streams s;
