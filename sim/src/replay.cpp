@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "ground_truth_record.hpp"
 #include "quadvio/core/error.hpp"
 
 namespace quadvio::sim {
@@ -42,11 +43,7 @@ TrueState ReplaySimulator::stateAt(Timestamp t) const {
 }
 
 GroundTruthRecord ReplaySimulator::groundTruth() const {
-  GroundTruthRecord r;
-  r.state = truth_;
-  r.bias_gyro_rad_s = sensors_.imu().biasGyro();
-  r.bias_accel_m_s2 = sensors_.imu().biasAccel();
-  return r;
+  return detail::groundTruthRecord(truth_, sensors_.imu());
 }
 
 ImuTruth ReplaySimulator::imuTruth(const TrueState& s) const {

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "ground_truth_record.hpp"
 #include "quadvio/core/error.hpp"
 
 namespace quadvio::sim {
@@ -47,11 +48,7 @@ double Simulator::rayDistance(const Vec3& from_W, const Vec3& dir_W, double max_
 }
 
 GroundTruthRecord Simulator::groundTruth() const {
-  GroundTruthRecord r;
-  r.state = truth_;
-  r.bias_gyro_rad_s = sensors_.imu().biasGyro();
-  r.bias_accel_m_s2 = sensors_.imu().biasAccel();
-  return r;
+  return detail::groundTruthRecord(truth_, sensors_.imu());
 }
 
 void Simulator::step(const RotorSpeeds& command, SensorSink* sink) {
