@@ -284,6 +284,14 @@ TEST(RunCli, OfflineRunsAreDeterministic) {
   const std::string a = readFile(dir / "a.tum");
   EXPECT_GT(std::count(a.begin(), a.end(), '\n'), 10);
   EXPECT_EQ(a, readFile(dir / "b.tum"));
+  // Each of the 20 pairs processed, dropped or waiting for the IMU; a pose per processed one.
+  const auto expectEveryPairAccounted = [](const nlohmann::json& stats, const fs::path& tum) {
+    EXPECT_EQ(stats["frames"].get<int>() + stats["frames_dropped"].get<int>() +
+                  stats["frames_waiting_for_imu"].get<int>(),
+              20)
+        << stats.dump(2);
+    EXPECT_EQ(static_cast<int>(readTum(tum.string()).size()), stats["frames"].get<int>());
+  };
   // Paced to the recording's clock: every frame is processed, dropped or waiting for the IMU
   // (how many are dropped depends on the machine, so it is printed, not asserted).
   const CliResult rt =
@@ -291,10 +299,7 @@ TEST(RunCli, OfflineRunsAreDeterministic) {
              (dir / "rt.tum").string() + " --stats " + (dir / "rt.json").string());
   ASSERT_EQ(rt.exit_code, 0) << rt.output;
   const auto j = readJson(dir / "rt.json");
-  EXPECT_EQ(j["frames"].get<int>() + j["frames_dropped"].get<int>() +
-                j["frames_waiting_for_imu"].get<int>(),
-            20);
-  EXPECT_EQ(static_cast<int>(readTum((dir / "rt.tum").string()).size()), j["frames"].get<int>());
+  expectEveryPairAccounted(j, dir / "rt.tum");
   std::printf(
       "[ figures ] --realtime on 20 pairs: %d processed, %d dropped, realtime factor %.2f\n",
       j["frames"].get<int>(), j["frames_dropped"].get<int>(), j["realtime_factor"].get<double>());
@@ -306,10 +311,7 @@ TEST(RunCli, OfflineRunsAreDeterministic) {
   ASSERT_EQ(fast.exit_code, 0) << fast.output;
   const auto f = readJson(dir / "fast.json");
   EXPECT_GT(f["frames_dropped"].get<int>(), 0) << f.dump(2);
-  EXPECT_EQ(f["frames"].get<int>() + f["frames_dropped"].get<int>() +
-                f["frames_waiting_for_imu"].get<int>(),
-            20);
-  EXPECT_EQ(static_cast<int>(readTum((dir / "fast.tum").string()).size()), f["frames"].get<int>());
+  expectEveryPairAccounted(f, dir / "fast.tum");
   std::printf(
       "[ figures ] --realtime --realtime-speed 1000 on 20 pairs: %d processed, %d dropped\n",
       f["frames"].get<int>(), f["frames_dropped"].get<int>());
