@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "backend_test_util.hpp"
@@ -224,6 +225,54 @@ TEST(Initialiser, StaticStartTakesGravityTheGyroBiasTheGaugeAndTheRangeHeight) {
   EXPECT_FALSE(init.tryStart(frame(fromSeconds(1.0), 40.0), moving, imu, {}).has_value());
   EXPECT_NE(init.failure().find("max_parallax_px"), std::string::npos) << init.failure();
   EXPECT_NE(init.failure().find("moving start"), std::string::npos) << init.failure();
+}
+
+// The static start measures the gyro bias as the mean rate over initialisation.window_s; the
+// start prior's gyro-bias sigma is that mean's standard error (not the configured
+// sigma_gyro_bias_rad_s): over 200 independent starts the bias errors divided by it have unit
+// spread, and the sigma is the per-sample noise over the square root of the samples averaged.
+TEST(Initialiser, StaticStartGyroBiasSigmaIsTheStandardErrorOfTheMeanRate) {
+  const SlidingWindowOptions o;
+  const calib::StereoRig rig =
+      calib::loadStereoRig(std::string(QUADVIO_SOURCE_DIR) + "/config/rigs/book_uEye_stereo.yaml");
+  const Vec3 b_g(0.003, -0.002, 0.001);
+  constexpr double kGyroStd = 2.4e-3;  // the book IMU's density at 200 Hz
+  std::deque<FrameTracks> recent;
+  for (int k = 0; k < 20; ++k) recent.push_back(frame(k * fromSeconds(0.05)));
+  const Timestamp t = fromSeconds(1.0);
+  // Samples averaged: those stamped in [t - window_s, t].
+  const double n = std::floor(o.initialisation.window_s / 5e-3 + 1e-9) + 1.0;
+  double sum_z2 = 0.0, sum_ratio = 0.0;
+  int count = 0;
+  for (std::uint64_t seed = 1; seed <= 200; ++seed) {
+    Initialiser init(o, rig);
+    ImuBuffer imu(o.imu.noise, preOptions());
+    for (const auto& s : restImu(0, t, Mat3::Identity(), b_g, kGyroStd, 1e-2, seed)) imu.add(s);
+    const auto s = init.tryStart(frame(t), recent, imu, {});
+    ASSERT_TRUE(s.has_value()) << init.failure();
+    ASSERT_TRUE(s->gyro_bias_sigma_rad_s.has_value());
+    const Eigen::VectorXd sigma = init.startSigmas(*s);
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_DOUBLE_EQ(sigma(9 + i), (*s->gyro_bias_sigma_rad_s)(i));
+      // One draw's sample std of 61 samples: 9 % spread; over all draws the mean ratio.
+      EXPECT_NEAR(sigma(9 + i), kGyroStd / std::sqrt(n), 0.5 * kGyroStd / std::sqrt(n));
+      sum_ratio += sigma(9 + i) / (kGyroStd / std::sqrt(n));
+      const double z = (s->bias.gyro_rad_s(i) - b_g(i)) / sigma(9 + i);
+      sum_z2 += z * z;
+      ++count;
+    }
+    // The accelerometer bias is not measured at rest: the configured sigma stays.
+    EXPECT_DOUBLE_EQ(sigma(12), o.initialisation.sigma_accel_bias_m_s2);
+  }
+  // 600 squared z-scores: their mean is 1 within +-0.12 (2 sigma of chi2(600) / 600 is 0.115).
+  const double mean_z2 = sum_z2 / count;
+  EXPECT_GT(mean_z2, 0.85);
+  EXPECT_LT(mean_z2, 1.2);
+  EXPECT_NEAR(sum_ratio / count, 1.0, 0.03);
+  std::printf(
+      "[initialiser] 200 static starts: mean squared z-score of the gyro bias %.3f, "
+      "sigma / expected %.3f\n",
+      mean_z2, sum_ratio / count);
 }
 
 }  // namespace

@@ -99,14 +99,20 @@ std::optional<StartState> Initialiser::tryStatic(const FrameTracks& f,
   s.bias.gyro_rad_s = g_mean;
   s.bias.accel_m_s2 = Vec3::Zero();
   imu_buffer.raiseNoiseToVibration(t0, t_ns, oi.noise_inflation_ratio);
-  // The mean specific force and its standard error per axis, for the static-gravity factor.
-  Vec3 a_var = Vec3::Zero();
+  // The mean specific force and the mean rate with their standard errors per axis: the
+  // static-gravity factor's, and the start prior's gyro-bias sigma (startSigmas).
+  Vec3 a_var = Vec3::Zero(), g_var = Vec3::Zero();
   for (const auto& m : imu) {
-    if (m.t_ns >= t0 && m.t_ns <= t_ns) a_var += (m.accel_m_s2 - a_mean).cwiseAbs2();
+    if (m.t_ns >= t0 && m.t_ns <= t_ns) {
+      a_var += (m.accel_m_s2 - a_mean).cwiseAbs2();
+      g_var += (m.gyro_rad_s - g_mean).cwiseAbs2();
+    }
   }
   const Vec3 sigma_mean =
       (a_var / std::max(1, n - 1) / n).cwiseSqrt().cwiseMax(Vec3::Constant(1e-4));
   s.gravity = makeStaticGravityResidual(a_mean, sigma_mean, o_.imu.gravity_m_s2);
+  s.gyro_bias_sigma_rad_s =
+      (g_var / std::max(1, n - 1) / n).cwiseSqrt().cwiseMax(Vec3::Constant(1e-6));
   return s;
 }
 
@@ -212,6 +218,13 @@ Eigen::VectorXd Initialiser::startSigmas(const StartState& s) const {
   }
   // A height from the ranges is as good as they are (x, y stay the gauge).
   sigma(2) = std::max(sigma(2), s.height_sigma_m);
+  // The static start measured the gyro bias as the mean rate: its sigma is that mean's standard
+  // error (rotor vibration included), not initialisation.sigma_gyro_bias_rad_s. With the
+  // configured 0.005 rad/s against the book IMU's 3.1e-4 (1.7e-4 rad/s/sqrt(Hz) over 0.3 s) the
+  // window let the first frames pull the bias 5x further off than the start had it and was
+  // under-confident in yaw, then over-confident once the data had pulled it back
+  // (docs/results/yaw_consistency.md).
+  if (!s.moving && s.gyro_bias_sigma_rad_s) sigma.segment<3>(9) = *s.gyro_bias_sigma_rad_s;
   return sigma;
 }
 

@@ -23,6 +23,9 @@ struct StartState {
   std::optional<StaticGravityResidual> gravity;
   /// Standard error of the height measured by the ultrasonic (0: not measured).
   double height_sigma_m = 0.0;
+  /// Standard error per axis of the gyro bias measured as the mean rate at rest (static start;
+  /// empty: not measured, the configured sigma applies).
+  std::optional<Vec3> gyro_bias_sigma_rad_s;
   // The moving start's alignment figures (0 otherwise).
   double moving_gravity_norm_m_s2 = 0.0;
   int moving_min_inliers = 0;
