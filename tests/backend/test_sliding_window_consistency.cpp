@@ -51,13 +51,17 @@ enum class Start {
   // accelerometer bias, initialised at 0, is drawn from N(0, sigma_accel_bias^2); the gauge is
   // given by setStartGauge as the truth's start moved by N(0, sigma_position^2) and
   // N(0, sigma_yaw^2), and no alignment follows. The gyro bias is measured at the start (mean
-  // rate), so its truth stays the configured one.
+  // rate), so its truth stays the configured one: the start error is the mean's, a draw from the
+  // start prior, whose gyro-bias sigma is that mean's standard error (Initialiser::startSigmas).
   kDrawnFromPrior,
 };
 
+// `dump`, if given, gets one line per frame with a covariance: seed, frame, t (s), the yaw error
+// about z_W (rad) and its variance, the gyro bias error about z_B (rad/s) and its variance (the
+// per-seed figures of docs/results/yaw_consistency.md).
 FlightErrors fly(const SimSetup& setup, const std::vector<StampedPose>& poses,
                  const SlidingWindowOptions& o, std::uint64_t seed, int max_features,
-                 Start start = Start::kAligned) {
+                 Start start = Start::kAligned, std::FILE* dump = nullptr) {
   sim::SensorSuiteParams sensors = setup.sensors;
   std::optional<SE3> gauge;
   if (start == Start::kDrawnFromPrior) {
@@ -131,6 +135,12 @@ FlightErrors fly(const SimSetup& setup, const std::vector<StampedPose>& poses,
       const Eigen::Vector2d e_xy = e_W.head<2>();
       out.nees_tilt.push_back(e_xy.dot(P_W.topLeftCorner<2, 2>().ldlt().solve(e_xy)));
       out.nees_yaw.push_back(e_W.z() * e_W.z() / P_W(2, 2));
+      if (dump != nullptr) {
+        const double e_bg = replay.groundTruth().bias_gyro_rad_s.z() - e.bias_gyro_rad_s.z();
+        std::fprintf(dump, "%llu %d %.3f %.6e %.6e %.6e %.6e\n",
+                     static_cast<unsigned long long>(seed), out.frames - 1, toSeconds(e.t_ns),
+                     e_W.z(), P_W(2, 2), e_bg, P(11, 11));
+      }
     }
   }
   out.marginalisations = est.stats().num_marginalisations;
@@ -144,15 +154,21 @@ TEST(SlidingWindowConsistency, AverageNeesOverTwentySeeds) {
   const SlidingWindowOptions o = shippedOptions();
   constexpr int kSeeds = 20;
   std::vector<FlightErrors> runs;
+  std::FILE* dump = std::getenv("SW_DUMP") ? std::fopen(std::getenv("SW_DUMP"), "w") : nullptr;
   for (int s = 0; s < kSeeds; ++s) {
-    runs.push_back(fly(setup, poses, o, 1000 + 7 * s, 100, Start::kDrawnFromPrior));
+    runs.push_back(fly(setup, poses, o, 1000 + 7 * s, 100, Start::kDrawnFromPrior, dump));
   }
+  if (dump != nullptr) std::fclose(dump);
   size_t frames = runs.front().nees_pos.size();
   for (const auto& r : runs) frames = std::min(frames, r.nees_pos.size());
   ASSERT_GT(frames, 50u);
   // The 95 % two-sided bounds of the average over N runs of a d-dof NEES: chi2(d N) / N.
   auto bound = [&](double dof, double z) { return chi2Quantile(dof * kSeeds, z) / kSeeds; };
   const double lo = bound(3.0, -1.959964), hi = bound(3.0, 1.959964);
+  struct Summary {
+    double mean;    // of the per-frame 20-seed averages
+    double inside;  // fraction of the frames whose 20-seed average is inside the 95 % bounds
+  };
   auto summary = [&](const char* what, std::vector<double> FlightErrors::*field, double dof) {
     const double lo_d = bound(dof, -1.959964), hi_d = bound(dof, 1.959964);
     double total = 0.0;
@@ -173,13 +189,14 @@ TEST(SlidingWindowConsistency, AverageNeesOverTwentySeeds) {
         "%.0f %%\n",
         what, kSeeds, frames, mean, dof, kSeeds, lo_d, hi_d, kSeeds,
         100.0 * inside / static_cast<double>(frames));
-    return mean;
+    return Summary{mean, inside / static_cast<double>(frames)};
   };
-  const double pos = summary("position", &FlightErrors::nees_pos, 3.0);
-  const double att = summary("attitude", &FlightErrors::nees_att, 3.0);
-  const double vel = summary("velocity", &FlightErrors::nees_vel, 3.0);
-  const double tilt = summary("attitude tilt", &FlightErrors::nees_tilt, 2.0);
-  const double yaw = summary("attitude yaw", &FlightErrors::nees_yaw, 1.0);
+  const double pos = summary("position", &FlightErrors::nees_pos, 3.0).mean;
+  const double att = summary("attitude", &FlightErrors::nees_att, 3.0).mean;
+  const double vel = summary("velocity", &FlightErrors::nees_vel, 3.0).mean;
+  const double tilt = summary("attitude tilt", &FlightErrors::nees_tilt, 2.0).mean;
+  const Summary yaw_summary = summary("attitude yaw", &FlightErrors::nees_yaw, 1.0);
+  const double yaw = yaw_summary.mean;
   int marg = 0;
   for (const auto& r : runs) marg += r.marginalisations;
   std::printf("[sliding window] %d marginalisations over the 20 runs\n", marg);
@@ -193,6 +210,10 @@ TEST(SlidingWindowConsistency, AverageNeesOverTwentySeeds) {
   EXPECT_LT(tilt, bound(2.0, 1.959964));
   EXPECT_GT(yaw, bound(1.0, -1.959964));
   EXPECT_LT(yaw, bound(1.0, 1.959964));
+  // Yaw frame by frame (issues 15 and 23): 45 % of the frames inside while the static start's
+  // gyro-bias prior was the configured 0.005 rad/s instead of the measured mean rate's standard
+  // error (under-confident mid-flight, over-confident at the end); 100 % measured since.
+  EXPECT_GE(yaw_summary.inside, 0.8);
   EXPECT_GT(vel, lo);
   EXPECT_LT(vel, hi);
   EXPECT_GT(pos, lo);
