@@ -370,19 +370,6 @@ void runLoop(const ClosedLoopOptions& o, Plant& plant, LoopSink& sink, AslWriter
 
 }  // namespace
 
-std::string visionStatusName(VisionStatus s) {
-  switch (s) {
-    case VisionStatus::kOk:
-      return "ok";
-    case VisionStatus::kDegraded:
-      return "degraded";
-    case VisionStatus::kPredicted:
-      return "predicted";
-    default:
-      return "lost";
-  }
-}
-
 std::string frontendConfigPath(const std::string& config_dir, const std::string& frontend_config,
                                const std::string& camera_mode) {
   if (!frontend_config.empty()) return frontend_config;

@@ -143,9 +143,6 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& options);
 /// pad_kf, else the stereo camera's): the default estimate latency (§7.2.4).
 double defaultLatencyS(const sim::Scenario& scenario, const std::string& estimator);
 
-/// "ok", "degraded", "predicted", "lost" (frames.csv's pad_status).
-std::string visionStatusName(VisionStatus status);
-
 /// groundtruth.tum, groundtruth.csv, estimate.tum, frames.csv (per camera frame: truth, estimate,
 /// VO) and stats.json in `dir`.
 void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r);

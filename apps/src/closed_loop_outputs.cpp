@@ -1,24 +1,15 @@
 // The closed loop's output files (docs/sim.md, "Outputs"): ground truth and estimate, frames.csv,
 // stats.json, and the road-following log and figure.
-#include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+
 #include "closed_loop.hpp"
-#include "dataset_runner.hpp"
-#include "estimator_stack.hpp"
+#include "evaluation.hpp"
 #include "plot.hpp"
-#include "quadvio/calib/rig_io.hpp"
-#include "quadvio/control/road_controller.hpp"
-#include "quadvio/core/asl_writer.hpp"
 #include "quadvio/core/error.hpp"
-#include "quadvio/sim/faults.hpp"
-#include "quadvio/sim/feature_camera.hpp"
-#include "quadvio/sim/renderer.hpp"
-#include "quadvio/sim/replay.hpp"
+#include "quadvio/frontend/stereo_vo.hpp"
 
 namespace quadvio::apps {
 
@@ -66,11 +57,8 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
       fr << "," << v->x() << "," << v->y() << "," << v->z();
     if (p.vo) {
       const Vec3 pv = p.vo->T_W_B.translation();
-      fr << ","
-         << (p.vo->status == VoMeasurement::Status::kOk         ? "ok"
-             : p.vo->status == VoMeasurement::Status::kDegraded ? "degraded"
-                                                                : "lost")
-         << "," << pv.x() << "," << pv.y() << "," << pv.z();
+      fr << "," << frontend::toString(p.vo->status) << "," << pv.x() << "," << pv.y() << ","
+         << pv.z();
     } else {
       fr << ",none,,,";
     }
@@ -86,7 +74,7 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
     fr << ",";
     if (p.ultrasonic_z_m) fr << *p.ultrasonic_z_m;
     fr << ",";
-    if (p.pad_status) fr << visionStatusName(*p.pad_status);
+    if (p.pad_status) fr << statusName(*p.pad_status);
     fr << "\n";
   }
   if (!fr) throw Error(dir + "/frames.csv: write failed");
@@ -103,8 +91,7 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
   // reason (at most 50).
   {
     nlohmann::ordered_json counts, changes = nlohmann::json::array();
-    for (const char* k : {"not_initialised", "tracking", "degraded", "lost", "reinitialising"})
-      counts[k] = 0;
+    for (const StateEstimate::Status s : kAllStatuses) counts[toString(s)] = 0;
     std::string last;
     for (const EstimatePair& p : r.estimate_vs_truth) {
       const std::string st = toString(p.estimate.status);
@@ -123,15 +110,13 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
   if (r.crashed) j["crashed_at_s"] = r.crashed_at_s;
   // Estimator timing: the update's wall time per frame, and the sliding window's own parts
   // (thread CPU time per update), median and 99th percentile.
-  const auto [upd_med, upd_p99] = medianAndP99(r.update_ms);
-  j["update_ms"] = {{"median", upd_med}, {"p99", upd_p99}};
+  j["update_ms"] = medianP99Json(r.update_ms);
   if (!r.backend_stage_ms.empty()) {
     nlohmann::ordered_json stages;
     for (const char* k : {"build", "solve", "covariance", "marginalisation", "update"}) {
       const auto it = r.backend_stage_ms.find(k);
       if (it == r.backend_stage_ms.end()) continue;
-      const auto [med, p99] = medianAndP99(it->second);
-      stages[k] = {{"median", med}, {"p99", p99}};
+      stages[k] = medianP99Json(it->second);
     }
     j["backend_stage_ms"] = stages;
   }
@@ -166,10 +151,10 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
       const RoadState& s = row.state;
       const double z = s.K_im_1_px_m > 0 ? s.inv_omega_1_px / s.K_im_1_px_m : 0.0;
       const double f = ob.f_px;
-      rc << row.t_s << "," << (row.engaged ? 1 : 0) << "," << visionStatusName(ob.status) << ","
+      rc << row.t_s << "," << (row.engaged ? 1 : 0) << "," << statusName(ob.status) << ","
          << static_cast<int>(ob.problem) << "," << ob.omega_px << "," << ob.varsigma_px << ","
-         << ob.road_angle_rad * 180 / M_PI << "," << visionStatusName(s.status) << ","
-         << s.inv_omega_1_px << "," << s.inv_omega_rate_1_px_s << "," << s.varsigma_rate_px_s << ","
+         << ob.road_angle_rad * 180 / M_PI << "," << statusName(s.status) << "," << s.inv_omega_1_px
+         << "," << s.inv_omega_rate_1_px_s << "," << s.varsigma_rate_px_s << ","
          << s.forward_flow_px_s << "," << (s.flow_valid ? 1 : 0) << "," << z << ","
          << (f > 0 ? s.varsigma_px * z / f : 0.0) << "," << row.true_camera_z_m << ","
          << row.true_lateral_m << "," << row.true_forward_m_s << ","
@@ -179,9 +164,7 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
     }
     if (!rc) throw Error(dir + "/road.csv: write failed");
   }
-  std::ofstream f(dir + "/stats.json");
-  f << j.dump(2) << "\n";
-  if (!f) throw Error(dir + "/stats.json: write failed");
+  writeJsonFile(dir + "/stats.json", j);
 }
 
 void writeRoadFigure(const std::string& dir, const ClosedLoopResult& r) {

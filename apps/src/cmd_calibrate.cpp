@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "evaluation.hpp"
 #include "quadvio/calib/calibration.hpp"
 #include "quadvio/calib/chessboard.hpp"
 #include "quadvio/calib/rectify.hpp"
@@ -97,13 +98,6 @@ void checkSizes(const std::vector<std::string>& images, const std::vector<BoardD
   }
 }
 
-void writeJson(const std::string& path, const nlohmann::ordered_json& j) {
-  std::ofstream f(path);
-  if (!f) throw Error(path + ": cannot open for writing");
-  f << j.dump(2) << "\n";
-  if (!f) throw Error(path + ": write failed");
-}
-
 nlohmann::ordered_json viewsJson(const std::vector<ViewResult>& views) {
   nlohmann::ordered_json a = nlohmann::ordered_json::array();
   for (const auto& v : views) {
@@ -176,7 +170,7 @@ int runMono(const CalibrateOptions& o, const BoardSpec& board, const Calibration
     j["stereo_rms_px"] = nullptr;
     j["rect_median_abs_dy_px"] = nullptr;
     j["views"] = viewsJson(m.views);
-    writeJson(o.json_path, j);
+    writeJsonFile(o.json_path, j);
   }
   return 0;
 }
@@ -305,7 +299,7 @@ int runStereo(const CalibrateOptions& o, const BoardSpec& board, const Calibrati
     j["right_mono_rms_px"] = st.right.rms_px;
     j["baseline_m"] = rig.baselineM();
     j["views"] = viewsJson(st.views);
-    writeJson(o.json_path, j);
+    writeJsonFile(o.json_path, j);
   }
   return 0;
 }

@@ -24,11 +24,11 @@
 #include "compare_report.hpp"
 #include "config_paths.hpp"
 #include "estimator_stack.hpp"
+#include "evaluation.hpp"
 #include "fault_figures.hpp"
 #include "plot.hpp"
 #include "quadvio/core/constants.hpp"
 #include "quadvio/core/error.hpp"
-#include "quadvio/core/trajectory_eval.hpp"
 #include "quadvio/version.hpp"
 
 namespace quadvio::apps {
@@ -229,11 +229,7 @@ Json runCell(const Setup& s, const std::string& estimator, std::uint64_t seed) {
   const std::vector<control::FlightSample> est_samples =
       estimateFlightSamples(r.estimate_vs_truth, s.scenario);
   for (const auto& [k, x] : bookTableFields(bookTableStats(est_samples, from), "est_")) v[k] = x;
-  // Estimate against truth at the frames, once the estimator reports a state.
-  double sq_p = 0, sq_v = 0, nees = 0, worst = 0;
-  int n = 0, n_nees = 0;
-  bool non_finite = false;
-  std::vector<StampedPose> gt, est;
+  // The time series: every frame once the estimator reports a state, the take-off included.
   std::vector<std::vector<double>> series(seriesColumns().size());
   for (const EstimatePair& p : r.estimate_vs_truth) {
     if (p.estimate.status == StateEstimate::Status::kNotInitialised) continue;
@@ -258,41 +254,14 @@ Json runCell(const Setup& s, const std::string& estimator, std::uint64_t seed) {
                           rpy.z(),
                           s.scenario.setpointAt(t_s).p_W_m.z()};
     for (size_t c = 0; c < series.size(); ++c) series[c].push_back(row[c]);
-    if (p.truth.t_ns < from) continue;
-    const Vec3 dp = pe - pt;
-    if (!dp.allFinite()) {
-      non_finite = true;
-      continue;
-    }
-    sq_p += dp.squaredNorm();
-    sq_v += (p.estimate.v_W_m_s - p.truth.v_W_m_s).squaredNorm();
-    worst = std::max(worst, dp.norm());
-    ++n;
-    if (p.estimate.covariance) {
-      const Mat3 P = p.estimate.covariance->topLeftCorner<3, 3>();
-      nees += dp.dot(P.ldlt().solve(dp));
-      ++n_nees;
-    }
-    gt.push_back({p.truth.t_ns, p.truth.T_W_B});
-    est.push_back({p.estimate.t_ns, p.estimate.T_W_B});
   }
-  v["pos_rmse_m"] = n ? std::sqrt(sq_p / n) : NAN;
-  v["vel_rmse_mps"] = n ? std::sqrt(sq_v / n) : NAN;
-  v["nees_pos"] = n_nees ? nees / n_nees : NAN;
-  v["ate_m"] = NAN;
-  if (gt.size() >= 3) {
-    EvalOptions eo;
-    eo.align = AlignMode::kPosYaw;
-    eo.max_dt_ns = fromMilliseconds(1);
-    eo.rpe_lengths_m = {};
-    try {
-      v["ate_m"] = evaluateTrajectories(gt, est, eo).ate_rmse_m;
-    } catch (const Error&) {
-      // Degenerate trajectory (e.g. no spread): ATE stays NaN, reported as null.
-    }
-  }
-  // A failure: the vehicle crashed, or the estimate diverged (2 m off the truth).
-  const bool failed = non_finite || r.crashed || n == 0 || worst > 2.0;
+  // Estimate against truth at the frames after the settling time.
+  const EstimateErrors err = estimateErrors(r.estimate_vs_truth, from);
+  v["pos_rmse_m"] = err.pos_rmse_m;
+  v["vel_rmse_mps"] = err.vel_rmse_mps;
+  v["nees_pos"] = err.nees_pos;
+  v["ate_m"] = err.ate_m;
+  const bool failed = runFailed(err, r.crashed);
 
   Json j;
   j["quadvio_compare_cell"] = kCellFormat;
@@ -304,10 +273,10 @@ Json runCell(const Setup& s, const std::string& estimator, std::uint64_t seed) {
   j["estimator"] = estimator;
   j["failed"] = failed;
   j["crashed"] = r.crashed;
-  j["max_position_error_m"] = worst;
+  j["max_position_error_m"] = err.max_position_error_m;
   if (!r.fault_intervals.empty()) j["faults"] = faultFiguresJson(computeFaultFigures(r));
   Json f;
-  for (const auto& k : runKeys()) f[k] = number(v[k]);
+  for (const auto& k : runKeys()) f[k] = jsonNumber(v[k]);
   j["figures"] = f;
   j["update_ms"] = r.update_ms;
   // The image frontend's time per frame (tracking, without the book VO, which update_ms charges
@@ -316,7 +285,7 @@ Json runCell(const Setup& s, const std::string& estimator, std::uint64_t seed) {
   Json sj;
   for (size_t c = 0; c < series.size(); ++c) {
     Json col = Json::array();
-    for (double x : series[c]) col.push_back(number(x));
+    for (double x : series[c]) col.push_back(jsonNumber(x));
     sj[seriesColumns()[c]] = std::move(col);
   }
   j["series"] = std::move(sj);
@@ -379,9 +348,7 @@ int run(const Options& o) {
     std::fprintf(stderr, "compare: cell %s seed %llu %s, %s mode\n", s.scenario.name.c_str(),
                  static_cast<unsigned long long>(seed), estimator.c_str(), mode.c_str());
     const Json cell = runCell(s, estimator, seed);
-    std::ofstream f(o.json_path);
-    f << cell.dump() << "\n";
-    if (!f) throw Error(o.json_path + ": cannot write");
+    writeJsonFile(o.json_path, cell, -1);
     std::printf("cell %s seed %llu %s %s: %s, written to %s\n", s.scenario.name.c_str(),
                 static_cast<unsigned long long>(seed), estimator.c_str(), mode.c_str(),
                 cell["failed"].get<bool>() ? "failed" : "ok", o.json_path.c_str());

@@ -13,6 +13,7 @@
 #include "commands.hpp"
 #include "compare_report.hpp"
 #include "config_paths.hpp"
+#include "evaluation.hpp"
 #include "plot.hpp"
 #include "quadvio/core/constants.hpp"
 #include "quadvio/core/error.hpp"
@@ -72,15 +73,6 @@ std::vector<std::pair<std::string, double>> fields(const control::RunMetrics& m,
   return f;
 }
 
-// A run whose estimate went non-finite counts as a failure (the loop never passes one on).
-bool finiteSamples(const ClosedLoopResult& r) {
-  for (const EstimatePair& p : r.estimate_vs_truth) {
-    if (!p.estimate.T_W_B.translation().allFinite() || !p.estimate.v_W_m_s.allFinite())
-      return false;
-  }
-  return true;
-}
-
 // The first table prints the control::metricFields columns (its header below).
 constexpr size_t kTruthFields = 14;
 
@@ -117,7 +109,7 @@ int run(const Options& o) {
                    name.c_str(), static_cast<unsigned long long>(lo.seed));
       ClosedLoopResult r = runClosedLoop(lo);
       if (r.crashed) ++pc.crashes;
-      if (r.crashed || !finiteSamples(r)) {
+      if (r.crashed || !estimatesFinite(r.estimate_vs_truth)) {
         ++pc.failures;
       } else {
         const Timestamp from = fromSeconds(o.settle_s);
@@ -220,9 +212,7 @@ int run(const Options& o) {
       c["crashes"] = results[name].crashes;
       j["controllers"][name] = c;
     }
-    std::ofstream f(o.json_path);
-    f << j.dump(2) << "\n";
-    if (!f) throw Error(o.json_path + ": cannot write");
+    writeJsonFile(o.json_path, j);
   }
   if (!o.report_dir.empty()) {
     std::filesystem::create_directories(o.report_dir);

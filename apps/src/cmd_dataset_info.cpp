@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "evaluation.hpp"
 #include "quadvio/core/asl_dataset.hpp"
 #include "quadvio/core/error.hpp"
 
@@ -104,9 +105,7 @@ int run(const DatasetInfoOptions& o) {
                         {"cam1", ds.cam1Calibration().has_value()},
                         {"imu0", ds.imuCalibration().has_value()}};
     j["problems"] = rep.problems;
-    std::ofstream f(o.json_path);
-    if (!f) throw Error(o.json_path + ": cannot open for writing");
-    f << j.dump(2) << "\n";
+    writeJsonFile(o.json_path, j);
   }
   return 0;
 }

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "evaluation.hpp"
 #include "plot.hpp"
 #include "quadvio/core/error.hpp"
 #include "quadvio/core/trajectory_eval.hpp"
@@ -91,10 +92,7 @@ int run(const EvalCliOptions& o) {
     j["align"] = o.align;
     j["scale"] = r.alignment.scale;
     j["gt_length_m"] = r.gt_length_m;
-    std::ofstream f(o.json_path);
-    if (!f) throw Error(o.json_path + ": cannot open for writing");
-    f << j.dump(2) << "\n";
-    if (!f) throw Error(o.json_path + ": write failed");
+    writeJsonFile(o.json_path, j);
   }
   if (!o.plot_dir.empty()) {
     writePlots(o.plot_dir, r, o.align);

@@ -10,6 +10,7 @@
 #include "commands.hpp"
 #include "config_paths.hpp"
 #include "dataset_runner.hpp"
+#include "evaluation.hpp"
 #include "quadvio/calib/rig_io.hpp"
 #include "quadvio/core/config.hpp"
 #include "quadvio/core/error.hpp"
@@ -31,14 +32,6 @@ struct RunCliOptions {
   double realtime_speed = 1.0;
   bool quiet = false;
 };
-
-nlohmann::ordered_json stageJson(const std::vector<double>& ms) {
-  const auto [med, p99] = medianAndP99(ms);
-  nlohmann::ordered_json j;
-  j["median"] = med;
-  j["p99"] = p99;
-  return j;
-}
 
 // One row per trajectory pose: the time and the upper triangle (row by row) of the covariance's
 // position / rotation (right perturbation, rad) / velocity block, the order of StateEstimate.
@@ -151,11 +144,11 @@ int run(const RunCliOptions& o) {
     j["frames_dropped"] = r.frames_dropped;
     j["wall_s"] = r.wall_s;
     j["realtime_factor"] = rtf;
-    j["frontend_ms"] = stageJson(r.frontend_ms);
-    j["backend_ms"] = stageJson(r.backend_ms);
-    j["decode_ms"] = stageJson(r.decode_ms);
+    j["frontend_ms"] = medianP99Json(r.frontend_ms);
+    j["backend_ms"] = medianP99Json(r.backend_ms);
+    j["decode_ms"] = medianP99Json(r.decode_ms);
     nlohmann::ordered_json stages = nlohmann::ordered_json::object();
-    for (const auto& [name, v] : r.backend_stage_ms) stages[name] = stageJson(v);
+    for (const auto& [name, v] : r.backend_stage_ms) stages[name] = medianP99Json(v);
     j["backend_stage_ms"] = stages;
     j["init_t_s"] = r.init_t_s ? nlohmann::ordered_json(*r.init_t_s) : nlohmann::ordered_json();
     j["status_counts"] = r.status_counts;
@@ -180,10 +173,7 @@ int run(const RunCliOptions& o) {
                     {"rows_out_of_order", rep.rows_out_of_order},
                     {"imu_gaps", rep.imu_gaps.size()},
                     {"problems", rep.problems}};
-    std::ofstream f(o.stats);
-    if (!f) throw Error(o.stats + ": cannot open for writing");
-    f << j.dump(2) << "\n";
-    if (!f) throw Error(o.stats + ": write failed");
+    writeJsonFile(o.stats, j);
   }
   return 0;
 }

@@ -10,6 +10,7 @@
 
 #include "compare_report.hpp"
 #include "estimator_stack.hpp"
+#include "evaluation.hpp"
 #include "fault_figures.hpp"
 #include "quadvio/core/error.hpp"
 
@@ -43,14 +44,6 @@ double percentile(std::vector<double> v, double q) {
   std::sort(v.begin(), v.end());
   const size_t i = static_cast<size_t>(std::min<double>(v.size() - 1, std::floor(q * v.size())));
   return v[i];
-}
-
-// A double as JSON: NaN (a figure that does not exist) is null.
-Json number(double v) {
-  return std::isfinite(v) ? Json(v) : Json(nullptr);
-}
-double fromJson(const Json& j) {
-  return j.is_number() ? j.get<double>() : NAN;
 }
 
 int summarise(std::vector<Json> cells, const std::string& json_path,
@@ -111,7 +104,7 @@ int summarise(std::vector<Json> cells, const std::string& json_path,
       if (failed) continue;
       for (const auto& k : runKeys()) {
         // Cells written before a key existed lack it: that figure is not counted.
-        const double x = c["figures"].contains(k) ? fromJson(c["figures"][k]) : NAN;
+        const double x = c["figures"].contains(k) ? numberFromJson(c["figures"][k]) : NAN;
         if (std::isfinite(x)) {
           sum[k] += x;
           ++cnt[k];
@@ -121,7 +114,7 @@ int summarise(std::vector<Json> cells, const std::string& json_path,
     Json e;
     for (const auto& k : runKeys()) {
       table[n][k] = cnt[k] ? sum[k] / cnt[k] : NAN;
-      e[k] = number(table[n][k]);
+      e[k] = jsonNumber(table[n][k]);
     }
     table[n]["update_ms_median"] = percentile(ms, 0.5);
     table[n]["update_ms_p99"] = percentile(ms, 0.99);
@@ -132,8 +125,8 @@ int summarise(std::vector<Json> cells, const std::string& json_path,
     // (features mode, truth).
     table[n]["frontend_ms_median"] = fe_ms.empty() ? NAN : percentile(fe_ms, 0.5);
     table[n]["frontend_ms_p99"] = fe_ms.empty() ? NAN : percentile(fe_ms, 0.99);
-    e["frontend_ms_median"] = number(table[n]["frontend_ms_median"]);
-    e["frontend_ms_p99"] = number(table[n]["frontend_ms_p99"]);
+    e["frontend_ms_median"] = jsonNumber(table[n]["frontend_ms_median"]);
+    e["frontend_ms_p99"] = jsonNumber(table[n]["frontend_ms_p99"]);
     e["failures"] = failures;
     j["estimators"][n] = e;
   }
@@ -173,28 +166,20 @@ int summarise(std::vector<Json> cells, const std::string& json_path,
     cols.insert(cols.end() - 1,
                 {{"frontend_ms_median", "fe_ms_med"}, {"frontend_ms_p99", "fe_ms_p99"}});
   }
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%-18s", "estimator");
-  t << buf;
-  for (const auto& c : cols) {
-    std::snprintf(buf, sizeof(buf), " %9s", c.second.c_str());
-    t << buf;
-  }
-  t << "\n";
-  for (const auto& n : names) {
-    std::snprintf(buf, sizeof(buf), "%-18s", n.c_str());
-    t << buf;
-    for (const auto& c : cols) {
-      const double v = table[n][c.first];
-      if (std::isfinite(v)) {
-        std::snprintf(buf, sizeof(buf), " %9.4f", v);
-      } else {
-        std::snprintf(buf, sizeof(buf), " %9s", "-");
-      }
-      t << buf;
-    }
-    t << "\n";
-  }
+  // The figures of each column's key, per estimator (`prefix` + key).
+  const auto rowOf = [&table](const std::string& n, const auto& columns,
+                              const std::string& prefix) {
+    std::vector<double> row;
+    for (const auto& c : columns) row.push_back(table[n][prefix + c.first]);
+    return row;
+  };
+  const auto headings = [](const auto& columns) {
+    std::vector<std::string> h;
+    for (const auto& c : columns) h.push_back(c.second);
+    return h;
+  };
+  t << tableRow("estimator", 18, headings(cols), 9);
+  for (const auto& n : names) t << tableRow(n, 18, rowOf(n, cols, ""), 9);
   // Tables 7.1-7.2 side by side: the true flight (truth) and the estimate (est, as the book
   // computed them), Euler-angle means included.
   const std::vector<std::pair<std::string, std::string>> book_cols = {
@@ -205,27 +190,10 @@ int summarise(std::vector<Json> cells, const std::string& json_path,
       {"y_mean_m", "y_mean"},         {"y_std_m", "y_sd"},
       {"ez_mean_m", "ez_mean"},       {"ez_std_m", "ez_sd"}};
   t << "Tables 7.1-7.2: statistics of the true flight (truth) and of the estimate (est)\n";
-  std::snprintf(buf, sizeof(buf), "%-24s", "estimator");
-  t << buf;
-  for (const auto& c : book_cols) {
-    std::snprintf(buf, sizeof(buf), " %10s", c.second.c_str());
-    t << buf;
-  }
-  t << "\n";
+  t << tableRow("estimator", 24, headings(book_cols), 10);
   for (const auto& n : names) {
     for (const char* prefix : {"", "est_"}) {
-      std::snprintf(buf, sizeof(buf), "%-24s", (n + (*prefix ? " est" : " truth")).c_str());
-      t << buf;
-      for (const auto& c : book_cols) {
-        const double v = table[n][prefix + c.first];
-        if (std::isfinite(v)) {
-          std::snprintf(buf, sizeof(buf), " %10.4f", v);
-        } else {
-          std::snprintf(buf, sizeof(buf), " %10s", "-");
-        }
-        t << buf;
-      }
-      t << "\n";
+      t << tableRow(n + (*prefix ? " est" : " truth"), 24, rowOf(n, book_cols, prefix), 10);
     }
   }
   t << faultTable(fault_summary, names);
@@ -236,11 +204,7 @@ int summarise(std::vector<Json> cells, const std::string& json_path,
   }
   std::fputs(t.str().c_str(), stdout);
 
-  if (!json_path.empty()) {
-    std::ofstream f(json_path);
-    f << j.dump(2) << "\n";
-    if (!f) throw Error(json_path + ": cannot write");
-  }
+  if (!json_path.empty()) writeJsonFile(json_path, j);
   if (report_dir.empty()) return 0;
 
   writeCompareReport(report_dir, {cells, names, seeds, table, failed_runs, scenario, controller,

@@ -20,9 +20,6 @@ const std::vector<std::string>& runKeys();
 /// Columns of a cell's time series (one row per camera frame once the estimator reports a state).
 const std::vector<std::string>& seriesColumns();
 double percentile(std::vector<double> v, double q);
-/// A double as JSON: NaN (a figure that does not exist) is null.
-Json number(double v);
-double fromJson(const Json& j);
 
 /// The figures and report of a set of cells: what `compare` prints after its runs and what
 /// `compare-merge` prints from cell files. Estimators in estimatorNames() order, seeds ascending.

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "evaluation.hpp"
 #include "plot.hpp"
 #include "quadvio/core/error.hpp"
 
@@ -12,9 +13,6 @@ namespace quadvio::apps {
 
 namespace {
 using Json = nlohmann::ordered_json;
-double fromJson(const Json& j) {
-  return j.is_number() ? j.get<double>() : NAN;
-}
 }  // namespace
 
 BookTableStats bookTableStats(const std::vector<control::FlightSample>& samples,
@@ -81,7 +79,7 @@ void writeCompareReport(const std::string& report_dir, const CompareSummary& s) 
   // error, velocities estimated vs true, Euler angles; and all estimators overlaid.
   const auto column = [](const Json& c, const std::string& name) {
     std::vector<double> v;
-    for (const Json& x : c["series"][name]) v.push_back(fromJson(x));
+    for (const Json& x : c["series"][name]) v.push_back(numberFromJson(x));
     return v;
   };
   std::vector<Panel> pos(3), vel(3), ang(3);

@@ -9,6 +9,7 @@
 #include <memory>
 #include <thread>
 
+#include "evaluation.hpp"
 #include "quadvio/backend/estimator.hpp"
 #include "quadvio/backend/filters/book_filters.hpp"
 #include "quadvio/backend/sliding_window.hpp"
@@ -134,8 +135,7 @@ DatasetRunResult runDataset(const AslDataset& ds, const calib::StereoRig& rig,
   r.estimator = o.estimator;
   r.frames_total = static_cast<int>(pairs.size());
   r.recording_s = toSeconds(pairs.back().t_ns - pairs.front().t_ns);
-  for (const char* s : {"not_initialised", "tracking", "degraded", "lost", "reinitialising"})
-    r.status_counts[s] = 0;
+  for (const StateEstimate::Status s : kAllStatuses) r.status_counts[toString(s)] = 0;
 
   const auto& imu = ds.imu();
   const auto& ranges = ds.ranges();

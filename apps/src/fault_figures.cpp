@@ -6,22 +6,12 @@
 #include <optional>
 #include <sstream>
 
+#include "evaluation.hpp"
 #include "quadvio/core/error.hpp"
 
 namespace quadvio::apps {
 
 using Json = nlohmann::ordered_json;
-
-namespace {
-
-Json num(double v) {
-  return std::isfinite(v) ? Json(v) : Json(nullptr);
-}
-double val(const Json& j) {
-  return j.is_number() ? j.get<double>() : NAN;
-}
-
-}  // namespace
 
 FaultFigures computeFaultFigures(const ClosedLoopResult& r, const FaultFigureOptions& o) {
   if (r.fault_intervals.empty()) throw Error("computeFaultFigures: the run had no fault");
@@ -85,8 +75,8 @@ Json faultFiguresJson(const FaultFigures& f) {
   Json j;
   j["fault_start_s"] = f.fault_start_s;
   j["fault_end_s"] = f.fault_end_s;
-  j["fault_max_pos_err_m"] = num(f.fault_max_pos_err_m);
-  j["post_fault_pos_err_m"] = num(f.post_fault_pos_err_m);
+  j["fault_max_pos_err_m"] = jsonNumber(f.fault_max_pos_err_m);
+  j["post_fault_pos_err_m"] = jsonNumber(f.post_fault_pos_err_m);
   j["recovery_s"] = f.recovery_s;
   j["pre_fault_max_pos_err_m"] = f.pre_fault_max_pos_err_m;
   j["non_finite_frames"] = f.non_finite_frames;
@@ -120,8 +110,9 @@ Json summariseFaultCells(const std::vector<Json>& cells, const std::vector<std::
       ++runs;
       const Json& f = c["faults"];
       if (c["failed"].get<bool>()) ++failures;
-      const double during = val(f["fault_max_pos_err_m"]), post = val(f["post_fault_pos_err_m"]);
-      const double rec = val(f["recovery_s"]);
+      const double during = numberFromJson(f["fault_max_pos_err_m"]),
+                   post = numberFromJson(f["post_fault_pos_err_m"]);
+      const double rec = numberFromJson(f["recovery_s"]);
       degraded += f["degraded_frames"].get<int>();
       lost += f["lost_frames"].get<int>();
       reinit += f["reinitialising_frames"].get<int>();
@@ -137,10 +128,10 @@ Json summariseFaultCells(const std::vector<Json>& cells, const std::vector<std::
     if (runs == 0) continue;
     Json e;
     e["runs"] = runs;
-    e["fault_max_pos_err_m"] = num(ok ? sum_during / ok : NAN);
-    e["fault_max_pos_err_m_worst"] = num(ok ? worst_during : NAN);
-    e["post_fault_pos_err_m"] = num(ok ? sum_post / ok : NAN);
-    e["post_fault_pos_err_m_worst"] = num(ok ? worst_post : NAN);
+    e["fault_max_pos_err_m"] = jsonNumber(ok ? sum_during / ok : NAN);
+    e["fault_max_pos_err_m_worst"] = jsonNumber(ok ? worst_during : NAN);
+    e["post_fault_pos_err_m"] = jsonNumber(ok ? sum_post / ok : NAN);
+    e["post_fault_pos_err_m_worst"] = jsonNumber(ok ? worst_post : NAN);
     e["recovery_s_worst"] = not_recovered ? Json(nullptr) : Json(worst_recovery);
     e["not_recovered"] = not_recovered;
     e["failures"] = failures;
@@ -171,28 +162,14 @@ std::string faultTable(const Json& summary, const std::vector<std::string>& name
   std::ostringstream t;
   t << "faults: position error against the truth at the frames (m) during the fault and 5 s "
        "after (mean / worst over seeds), recovery below 5 cm (s, worst)\n";
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%-18s", "estimator");
-  t << buf;
-  for (const auto& c : faultColumns()) {
-    std::snprintf(buf, sizeof(buf), " %10s", c.second.c_str());
-    t << buf;
-  }
-  t << "\n";
+  std::vector<std::string> headings;
+  for (const auto& c : faultColumns()) headings.push_back(c.second);
+  t << tableRow("estimator", 18, headings, 10);
   for (const std::string& n : names) {
     if (!summary.contains(n)) continue;
-    std::snprintf(buf, sizeof(buf), "%-18s", n.c_str());
-    t << buf;
-    for (const auto& c : faultColumns()) {
-      const double v = val(summary[n][c.first]);
-      if (std::isfinite(v)) {
-        std::snprintf(buf, sizeof(buf), " %10.4f", v);
-      } else {
-        std::snprintf(buf, sizeof(buf), " %10s", "-");
-      }
-      t << buf;
-    }
-    t << "\n";
+    std::vector<double> row;
+    for (const auto& c : faultColumns()) row.push_back(numberFromJson(summary[n][c.first]));
+    t << tableRow(n, 18, row, 10);
   }
   return t.str();
 }
@@ -209,7 +186,7 @@ std::string faultTableHtml(const Json& summary, const std::vector<std::string>& 
     if (!summary.contains(n)) continue;
     h << "<tr><td class='name'>" << n << "</td>";
     for (const auto& c : faultColumns()) {
-      const double v = val(summary[n][c.first]);
+      const double v = numberFromJson(summary[n][c.first]);
       char buf[32];
       std::snprintf(buf, sizeof(buf), "%.4f", v);
       h << "<td>" << (std::isfinite(v) ? buf : "-") << "</td>";
