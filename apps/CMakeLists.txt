@@ -13,6 +13,7 @@ configure_file(src/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/quadvio/
 
 add_executable(quadvio
   src/main.cpp
+  src/cli.cpp
   src/cmd_dataset_info.cpp
   src/cmd_calibrate.cpp
   src/cmd_sim.cpp

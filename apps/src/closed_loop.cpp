@@ -24,6 +24,17 @@ namespace quadvio::apps {
 
 namespace {
 
+// The exact state at an exposure: what "truth" delivers, and the reference for the others.
+StateEstimate truthAt(const sim::TrueState& s) {
+  StateEstimate truth;
+  truth.t_ns = s.t_ns;
+  truth.T_W_B = s.T_W_B;
+  truth.v_W_m_s = s.v_W_m_s;
+  truth.omega_B_rad_s = s.omega_B_rad_s;
+  truth.status = StateEstimate::Status::kTracking;
+  return truth;
+}
+
 // Routes the simulator's measurements: attitude to the controller, truth-derived estimates
 // (delayed by the latency) at the vision rate, everything to the dataset writer if any.
 class LoopSink : public sim::SensorSink {
@@ -88,23 +99,17 @@ class LoopSink : public sim::SensorSink {
       if (writer_ && renderer_) writer_->writeStereo(renderer_->render(s.t_ns, s.T_W_B));
       return;
     }
-    // The exact state at the exposure: what "truth" delivers, and the reference for the others.
-    StateEstimate truth;
-    truth.t_ns = s.t_ns;
-    truth.T_W_B = s.T_W_B;
-    truth.v_W_m_s = s.v_W_m_s;
-    truth.omega_B_rad_s = s.omega_B_rad_s;
-    truth.status = StateEstimate::Status::kTracking;
+    const StateEstimate truth = truthAt(s);
     if (features_) {
       FrameTracks tracks = features_->observe(s);
       if (faults_) tracks = faults_->tracks(tracks);
       feature_sum_ += static_cast<double>(tracks.features.size());
       stack_->addTracks(tracks, truth);
-    } else if (renderer_ && (writer_ || stack_->name() != "truth")) {
+    } else if (renderer_ && (writer_ || stack_->kind() != EstimatorKind::kTruth)) {
       StereoFrame f = renderer_->render(s.t_ns, s.T_W_B);
       if (faults_) f = faults_->images(f);
       if (writer_) writer_->writeStereo(f);
-      if (stack_->name() != "truth") {
+      if (stack_->kind() != EstimatorKind::kTruth) {
         stack_->addImages(f, truth);
       } else {
         stack_->addTracks(FrameTracks{s.t_ns, {}}, truth);
@@ -125,13 +130,7 @@ class LoopSink : public sim::SensorSink {
     f.rgb = down_->renderRgb(s.T_W_B * T_B_down_, &f.gray);
     if (writer_) writer_->writeCamera("cam2", s.t_ns, f.rgb);
     if (!stack_->usesDownward()) return;
-    StateEstimate truth;
-    truth.t_ns = s.t_ns;
-    truth.T_W_B = s.T_W_B;
-    truth.v_W_m_s = s.v_W_m_s;
-    truth.omega_B_rad_s = s.omega_B_rad_s;
-    truth.status = StateEstimate::Status::kTracking;
-    stack_->addDownward(f, truth);
+    stack_->addDownward(f, truthAt(s));
     collect();
   }
 
@@ -370,19 +369,35 @@ void runLoop(const ClosedLoopOptions& o, Plant& plant, LoopSink& sink, AslWriter
 
 }  // namespace
 
+namespace {
+constexpr std::pair<CameraMode, const char*> kCameraModeNames[] = {
+    {CameraMode::kFeatures, "features"},
+    {CameraMode::kImages, "images"},
+    {CameraMode::kNone, "none"}};
+}  // namespace
+
+std::string cameraModeName(CameraMode mode) {
+  for (const auto& [m, name] : kCameraModeNames) {
+    if (m == mode) return name;
+  }
+  return "none";
+}
+
+CameraMode parseCameraMode(const std::string& name) {
+  for (const auto& [m, n] : kCameraModeNames) {
+    if (name == n) return m;
+  }
+  throw Error("camera mode '" + name + "': expected features, images or none");
+}
+
 std::string frontendConfigPath(const std::string& config_dir, const std::string& frontend_config,
-                               const std::string& camera_mode) {
+                               CameraMode camera_mode) {
   if (!frontend_config.empty()) return frontend_config;
   // Features carry the sensor file's pixel noise (0.5 px), rendered images KLT's ~0.05 px: each
   // mode has its own file (docs/frontend.md, "Settings per input").
-  const std::string file = camera_mode == "images" ? "book_376x240.yaml" : "sim_features.yaml";
+  const std::string file =
+      camera_mode == CameraMode::kImages ? "book_376x240.yaml" : "sim_features.yaml";
   return config_dir + "/frontend/" + file;
-}
-
-frontend::FrontendOptions frontendOptionsFor(const ClosedLoopOptions& o,
-                                             const std::string& camera_mode) {
-  return frontend::FrontendOptions::loadFile(
-      frontendConfigPath(o.config_dir, o.frontend_config, camera_mode));
 }
 
 namespace {
@@ -456,7 +471,8 @@ RoadStats roadStats(const sim::RoadFollowingPlan& plan, double engaged_at_s,
 
 ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   const bool downward = estimatorUsesDownward(o.estimator);
-  if (o.camera_mode == "none" && o.estimator != "truth" && !downward) {
+  if (o.camera_mode == CameraMode::kNone && estimatorKind(o.estimator) != EstimatorKind::kTruth &&
+      !downward) {
     throw Error("estimator '" + o.estimator + "' needs camera data: use features or images mode");
   }
   const auto wall0 = std::chrono::steady_clock::now();
@@ -469,16 +485,14 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   const calib::StereoRig rig = calib::loadStereoRig(sc.sensors.camera.rig_file);
   std::unique_ptr<sim::FeatureCamera> features;
   std::unique_ptr<sim::StereoRenderer> renderer;
-  if (o.camera_mode == "features") {
+  if (o.camera_mode == CameraMode::kFeatures) {
     sim::FeatureCameraOptions fo;
     fo.pixel_noise_px = sc.sensors.camera.pixel_noise_px;
     features = std::make_unique<sim::FeatureCamera>(scene, rig, fo,
                                                     sim::sensorSeed(o.seed, "cam_features"));
-  } else if (o.camera_mode == "images") {
+  } else if (o.camera_mode == CameraMode::kImages) {
     renderer =
         std::make_unique<sim::StereoRenderer>(scene, rig, sim::RenderOptions{}, o.render_threads);
-  } else if (o.camera_mode != "none") {
-    throw Error("camera mode '" + o.camera_mode + "': expected features, images or none");
   }
 
   std::unique_ptr<AslWriter> writer;
@@ -552,7 +566,9 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   if (o.scenario.road_following.enabled && o.estimator != "road") {
     throw Error("scenario '" + o.scenario.name + "' flies the road laws: use --estimator road");
   }
-  EstimatorStack stack(o.estimator, rig, T_W_B0, o.config_dir, frontendOptionsFor(o, o.camera_mode),
+  EstimatorStack stack(o.estimator, rig, T_W_B0, o.config_dir,
+                       frontend::FrontendOptions::loadFile(
+                           frontendConfigPath(o.config_dir, o.frontend_config, o.camera_mode)),
                        down_setup);
   ClosedLoopResult r;
   LoopSink sink(o, writer.get(), features.get(), renderer.get(), &stack, &r.estimate_vs_truth,

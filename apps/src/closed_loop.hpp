@@ -17,6 +17,17 @@
 
 namespace quadvio::apps {
 
+/// How the closed loop simulates the stereo camera.
+enum class CameraMode {
+  kFeatures,  ///< landmark projections with pixel noise
+  kImages,    ///< rendered stereo pairs through the real frontend
+  kNone,      ///< triggers only: enough for the truth estimator
+};
+/// "features", "images", "none" (the --mode values, a cell's camera_mode).
+std::string cameraModeName(CameraMode mode);
+/// Throws quadvio::Error for a name that is none of them.
+CameraMode parseCameraMode(const std::string& name);
+
 struct ClosedLoopOptions {
   sim::Scenario scenario;
   std::uint64_t seed = 1;
@@ -27,9 +38,7 @@ struct ClosedLoopOptions {
   /// Frontend options file (a `frontend:` mapping); empty: config_dir/frontend/sim_features.yaml
   /// in features mode, config_dir/frontend/book_376x240.yaml in images mode.
   std::string frontend_config;
-  /// "features" (landmark projection), "images" (rendering) or "none" (triggers only: enough
-  /// for the truth estimator)
-  std::string camera_mode = "features";
+  CameraMode camera_mode = CameraMode::kFeatures;
   /// Images mode: 2 renders the right image on a second thread (same bytes as 1).
   int render_threads = 1;
   Duration estimate_latency_ns = 0;  ///< estimate reaches the controller this much later
@@ -69,11 +78,7 @@ struct GroundTruthRow {
 /// The frontend options file a closed loop reads: `frontend_config` if given, else the camera
 /// mode's file in config_dir/frontend/.
 std::string frontendConfigPath(const std::string& config_dir, const std::string& frontend_config,
-                               const std::string& camera_mode);
-
-/// The frontend options a closed loop uses (see ClosedLoopOptions::frontend_config).
-frontend::FrontendOptions frontendOptionsFor(const ClosedLoopOptions& o,
-                                             const std::string& camera_mode);
+                               CameraMode camera_mode);
 
 /// Road following (§6.3.5): per downward frame, the detector's observation, the estimator's state
 /// and the truth in the road's frame.

@@ -10,6 +10,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "cli.hpp"
 #include "commands.hpp"
 #include "evaluation.hpp"
 #include "quadvio/calib/calibration.hpp"
@@ -313,35 +314,37 @@ int run(const CalibrateOptions& o) {
   return runStereo(o, board, co, left, expand(o.right, "right"));
 }
 
+void declareOptions(CLI::App& sub, CalibrateOptions& o) {
+  sub.add_option("--left", o.left, "Left (or only) camera images, a quoted glob: 'DIR/left*.jpg'")
+      ->required();
+  sub.add_option("--right", o.right,
+                 "Right camera images, a quoted glob; pairs are formed in sorted order. Omit for "
+                 "a single camera");
+  sub.add_option("--board", o.board, "Inner corners as COLSxROWS, e.g. 9x6")->required();
+  sub.add_option("--square", o.square_m, "Square side (m); it sets the baseline's scale")
+      ->check(CLI::PositiveNumber)
+      ->required();
+  sub.add_option("--out", o.out, "Rig file to write (docs/config.md, \"Rig files\")")->required();
+  sub.add_option("--model", o.model, "Distortion model")
+      ->check(CLI::IsMember({"radtan4", "radtan5"}))
+      ->capture_default_str();
+  sub.add_option("--alpha", o.alpha, "Rectification: 0 only valid pixels, 1 every source pixel")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  sub.add_option("--report", o.report_dir,
+                 "Write PNGs here: rectified pairs with lines every 20 px (or undistorted images) "
+                 "and view_errors.png");
+  sub.add_option("--json", o.json_path, "Also write the figures as JSON to this file");
+}
+
 }  // namespace
 
 Command addCalibrate(CLI::App& app) {
-  auto o = std::make_shared<CalibrateOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "calibrate",
+  return addCommand<CalibrateOptions>(
+      app, "calibrate",
       "Calibrate one camera or a stereo pair from chessboard images (Zhang + Ceres LM, stereo "
-      "(5.24)-(5.25) + joint refinement, Bouguet rectification) and write a rig file");
-  sub->add_option("--left", o->left, "Left (or only) camera images, a quoted glob: 'DIR/left*.jpg'")
-      ->required();
-  sub->add_option("--right", o->right,
-                  "Right camera images, a quoted glob; pairs are formed in sorted order. Omit for "
-                  "a single camera");
-  sub->add_option("--board", o->board, "Inner corners as COLSxROWS, e.g. 9x6")->required();
-  sub->add_option("--square", o->square_m, "Square side (m); it sets the baseline's scale")
-      ->check(CLI::PositiveNumber)
-      ->required();
-  sub->add_option("--out", o->out, "Rig file to write (docs/config.md, \"Rig files\")")->required();
-  sub->add_option("--model", o->model, "Distortion model")
-      ->check(CLI::IsMember({"radtan4", "radtan5"}))
-      ->capture_default_str();
-  sub->add_option("--alpha", o->alpha, "Rectification: 0 only valid pixels, 1 every source pixel")
-      ->check(CLI::Range(0.0, 1.0))
-      ->capture_default_str();
-  sub->add_option("--report", o->report_dir,
-                  "Write PNGs here: rectified pairs with lines every 20 px (or undistorted images) "
-                  "and view_errors.png");
-  sub->add_option("--json", o->json_path, "Also write the figures as JSON to this file");
-  return [o] { return run(*o); };
+      "(5.24)-(5.25) + joint refinement, Bouguet rectification) and write a rig file",
+      declareOptions, run);
 }
 
 }  // namespace quadvio::apps

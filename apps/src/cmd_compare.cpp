@@ -18,6 +18,7 @@
 #include <sstream>
 #include <thread>
 
+#include "cli.hpp"
 #include "closed_loop.hpp"
 #include "commands.hpp"
 #include "compare_cells.hpp"
@@ -41,20 +42,14 @@ struct Options {
   std::string scenario;
   int seeds = 3;
   std::vector<std::string> estimators;
-  std::string controller = "nested_saturation";
+  FlightCliOptions flight;
   int jobs = 1;
   double settle_s = 10.0;
-  double latency_ms = -1.0;
   bool open_loop = false;
-  std::string mode = "features";  // camera simulation: features | images
-  int render_threads = 1;         // images mode: same images with 1 or 2
-  std::string frontend_config;    // empty: the camera mode's file in config/frontend/
-  std::string cell;               // SCENARIO:SEED:ESTIMATOR[:MODE]
-  bool list_cells = false;        // print the cells of the campaign, one --cell argument a line
-  bool mode_given = false;        // --mode on the command line (a cell's own mode must agree)
+  std::string cell;         // SCENARIO:SEED:ESTIMATOR[:MODE]
+  bool list_cells = false;  // print the cells of the campaign, one --cell argument a line
   std::string json_path;
   std::string report_dir;
-  std::string faults_file;  // --faults: appended to the scenario's faults
 };
 
 // 64-bit FNV-1a: a fingerprint of files (not a cryptographic hash: it tells builds and
@@ -134,7 +129,7 @@ struct Setup {
   bool latency_given = false;  // --latency-ms; else one period of each estimator's camera
   double settle_s = 10.0;
   bool open_loop = false;
-  std::string camera_mode = "features";
+  CameraMode camera_mode = CameraMode::kFeatures;
   std::string frontend_config;
   int render_threads = 1;  // not part of the set-up's identity: the images do not depend on it
   Provenance provenance;
@@ -143,8 +138,9 @@ struct Setup {
 Setup makeSetup(const std::string& scenario, const std::string& mode, const Options& o) {
   Setup s;
   s.scenario = sim::loadScenario(resolveConfig("scenarios", scenario));
-  if (!o.faults_file.empty()) {
-    for (const sim::Fault& f : sim::loadFaultFile(o.faults_file)) s.scenario.faults.push_back(f);
+  if (!o.flight.faults_file.empty()) {
+    for (const sim::Fault& f : sim::loadFaultFile(o.flight.faults_file))
+      s.scenario.faults.push_back(f);
   }
   if (o.open_loop && s.scenario.kind != "replay") {
     throw Error("--open-loop needs a replay scenario (kind: replay), e.g. replay_v1_02; '" +
@@ -153,18 +149,20 @@ Setup makeSetup(const std::string& scenario, const std::string& mode, const Opti
   if (!o.open_loop && s.scenario.kind == "replay") {
     throw Error("scenario '" + s.scenario.name + "' is a replay: pass --open-loop");
   }
-  const std::string controller_file = resolveConfig("controllers", o.controller);
+  const std::string controller_file = resolveConfig("controllers", o.flight.controller);
   s.controller = control::loadFlightControllerConfig(controller_file);
-  s.latency_s = o.latency_ms >= 0 ? o.latency_ms * 1e-3 : 1.0 / s.scenario.sensors.camera.rate_hz;
-  s.latency_given = o.latency_ms >= 0;
+  s.latency_s = o.flight.latency_ms >= 0 ? o.flight.latency_ms * 1e-3
+                                         : 1.0 / s.scenario.sensors.camera.rate_hz;
+  s.latency_given = o.flight.latency_ms >= 0;
   s.settle_s = o.settle_s;
   s.open_loop = o.open_loop;
-  s.camera_mode = mode;
-  s.frontend_config = o.frontend_config;
-  s.render_threads = o.render_threads;
+  s.camera_mode = parseCameraMode(mode);
+  s.frontend_config = o.flight.frontend_config;
+  s.render_threads = o.flight.render_threads;
   s.provenance =
       makeProvenance(s.scenario, controller_file,
-                     frontendConfigPath(configDir(), o.frontend_config, mode), o.faults_file);
+                     frontendConfigPath(configDir(), o.flight.frontend_config, s.camera_mode),
+                     o.flight.faults_file);
   return s;
 }
 
@@ -175,7 +173,7 @@ Json setupJson(const Setup& s) {
   j["latency_s"] = s.latency_s;
   j["settle_s"] = s.settle_s;
   j["open_loop"] = s.open_loop;
-  j["camera_mode"] = s.camera_mode;
+  j["camera_mode"] = cameraModeName(s.camera_mode);
   j["frontend_config"] = s.frontend_config;
   if (!s.scenario.faults.empty()) {
     Json f = Json::array();
@@ -236,23 +234,11 @@ Json runCell(const Setup& s, const std::string& estimator, std::uint64_t seed) {
     const Vec3 pe = p.estimate.T_W_B.translation(), pt = p.truth.T_W_B.translation();
     const Vec3 rpy = rollPitchYawFromRotation(p.truth.T_W_B.rotationMatrix()) * 180.0 / M_PI;
     const double t_s = toSeconds(p.truth.t_ns);
-    const double row[] = {t_s,
-                          pe.x(),
-                          pe.y(),
-                          pe.z(),
-                          p.estimate.v_W_m_s.x(),
-                          p.estimate.v_W_m_s.y(),
-                          p.estimate.v_W_m_s.z(),
-                          pt.x(),
-                          pt.y(),
-                          pt.z(),
-                          p.truth.v_W_m_s.x(),
-                          p.truth.v_W_m_s.y(),
-                          p.truth.v_W_m_s.z(),
-                          rpy.x(),
-                          rpy.y(),
-                          rpy.z(),
-                          s.scenario.setpointAt(t_s).p_W_m.z()};
+    // In seriesColumns() order: t, estimate p and v, true p and v, true Euler angles, set-point z.
+    std::vector<double> row = {t_s};
+    for (const Vec3& x : {pe, p.estimate.v_W_m_s, pt, p.truth.v_W_m_s, rpy})
+      row.insert(row.end(), x.data(), x.data() + 3);
+    row.push_back(s.scenario.setpointAt(t_s).p_W_m.z());
     for (size_t c = 0; c < series.size(); ++c) series[c].push_back(row[c]);
   }
   // Estimate against truth at the frames after the settling time.
@@ -329,18 +315,19 @@ std::vector<std::string> campaignCells(const Options& o, const Setup& s,
   for (int k = 0; k < o.seeds; ++k)
     for (const auto& n : names)
       cells.push_back(o.scenario + ":" + std::to_string(s.scenario.seed + k) + ":" + n + ":" +
-                      s.camera_mode);
+                      cameraModeName(s.camera_mode));
   return cells;
 }
 
 int run(const Options& o) {
   if (o.list_cells && !o.cell.empty()) throw Error("--list-cells and --cell: choose one");
   if (!o.cell.empty()) {
-    std::string scenario, estimator, mode = o.mode;
+    std::string scenario, estimator, mode = o.flight.mode;
     std::uint64_t seed = 0;
     parseCell(o.cell, &scenario, &seed, &estimator, &mode);
-    if (mode != o.mode && o.mode_given) {
-      throw Error("--cell '" + o.cell + "' is a " + mode + "-mode cell but --mode is " + o.mode);
+    if (mode != o.flight.mode && o.flight.mode_option->count() > 0) {
+      throw Error("--cell '" + o.cell + "' is a " + mode + "-mode cell but --mode is " +
+                  o.flight.mode);
     }
     checkEstimatorName(estimator);
     if (o.json_path.empty()) throw Error("--cell needs --json FILE (the cell's result)");
@@ -355,7 +342,7 @@ int run(const Options& o) {
     return 0;
   }
   if (o.scenario.empty()) throw Error("compare needs --scenario (or --cell)");
-  const Setup s = makeSetup(o.scenario, o.mode, o);
+  const Setup s = makeSetup(o.scenario, o.flight.mode, o);
   std::vector<std::string> names = o.estimators;
   if (names.empty()) {
     // full_batch: on request (slow); the downward estimators only where there is a pad.
@@ -409,65 +396,35 @@ int run(const Options& o) {
   return summarise(std::move(results), o.json_path, o.report_dir);
 }
 
-}  // namespace
-
-Command addCompare(CLI::App& app) {
-  auto o = std::make_shared<Options>();
-  CLI::App* sub = app.add_subcommand(
-      "compare",
-      "Fly a scenario once per estimator and seed on identical sensor noise (closed loop), or "
-      "replay a recorded motion (--open-loop), and print the analogues of Tables 7.1-7.2 plus "
-      "errors against ground truth, update times and failures. --cell runs one cell for "
-      "compare-merge (docs/campaigns.md)");
-  CLI::Option* scenario = sub->add_option("--scenario", o->scenario,
-                                          "Scenario file or shipped name (hover, square, ...)");
+void declareOptions(CLI::App& sub, Options& o) {
+  CLI::Option* scenario = sub.add_option("--scenario", o.scenario,
+                                         "Scenario file or shipped name (hover, square, ...)");
   CLI::Option* seeds =
-      sub->add_option("--seeds", o->seeds,
-                      "Noise seeds (runs per estimator): the scenario's seed and the next ones")
+      sub.add_option("--seeds", o.seeds,
+                     "Noise seeds (runs per estimator): the scenario's seed and the next ones")
           ->check(CLI::Range(1, 1000))
           ->capture_default_str();
   CLI::Option* estimators =
-      sub->add_option(
-             "--estimators", o->estimators,
+      sub.add_option(
+             "--estimators", o.estimators,
              "Comma-separated list (default: every available one but vo and full_batch, and "
              "pad, pad_kf only where the scene has a landing pad; see docs/estimators.md)")
           ->delimiter(',');
-  sub->add_option("--controller", o->controller,
-                  "Position controller (book §7.2.4: nested_saturation)")
-      ->capture_default_str();
   CLI::Option* jobs =
-      sub->add_option("--jobs", o->jobs, "Runs in parallel threads (results do not depend on it)")
+      sub.add_option("--jobs", o.jobs, "Runs in parallel threads (results do not depend on it)")
           ->check(CLI::Range(1, 64))
           ->capture_default_str();
-  sub->add_option("--settle", o->settle_s, "Seconds of take-off left out of the figures")
+  addFlightOptions(sub, o.flight);
+  sub.add_option("--settle", o.settle_s, "Seconds of take-off left out of the figures")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
-  sub->add_option("--frontend-config", o->frontend_config,
-                  "Frontend options file: the book VO's, and in images mode the tracker's "
-                  "(default: config/frontend/sim_features.yaml in features mode, "
-                  "book_376x240.yaml in images mode)")
-      ->check(CLI::ExistingFile);
-  sub->add_option("--latency-ms", o->latency_ms,
-                  "Delay of each estimate before the controller sees it (default: one camera "
-                  "period)");
-  sub->add_flag("--open-loop", o->open_loop,
-                "Replay a recorded trajectory (scenario kind replay): every estimator sees the "
-                "very same data");
-  CLI::Option* mode =
-      sub->add_option("--mode", o->mode,
-                      "Camera simulation: features (landmark projections with pixel noise) or "
-                      "images (rendered stereo pairs through the real frontend and book VO)")
-          ->check(CLI::IsMember({"features", "images"}))
-          ->capture_default_str();
-  sub->add_option("--render-threads", o->render_threads,
-                  "Images mode: 2 renders the right camera on a second thread (same images and "
-                  "figures; use with --jobs 1 on two free cores)")
-      ->check(CLI::Range(1, 2))
-      ->capture_default_str();
+  sub.add_flag("--open-loop", o.open_loop,
+               "Replay a recorded trajectory (scenario kind replay): every estimator sees the "
+               "very same data");
   CLI::Option* report =
-      sub->add_option("--report", o->report_dir, "Write PNG figures and index.html here");
-  sub->add_option(
-         "--cell", o->cell,
+      sub.add_option("--report", o.report_dir, "Write PNG figures and index.html here");
+  sub.add_option(
+         "--cell", o.cell,
          "Run one cell SCENARIO:SEED:ESTIMATOR[:MODE] (SEED = the noise seed, MODE features or "
          "images, default --mode; e.g. hover:2:kalman:images) and write it to --json for "
          "`quadvio compare-merge`")
@@ -476,18 +433,22 @@ Command addCompare(CLI::App& app) {
       ->excludes(estimators)
       ->excludes(jobs)
       ->excludes(report);
-  sub->add_option("--json", o->json_path, "Write the figures as JSON (with --cell: the cell)");
-  sub->add_option("--faults", o->faults_file,
-                  "Sensor faults file (config/faults/*.yaml) added to the scenario's: the fault "
-                  "figures join the table, JSON and report (docs/reliability.md)")
-      ->check(CLI::ExistingFile);
-  sub->add_flag("--list-cells", o->list_cells,
-                "Print the campaign's cells (from --scenario, --seeds, --estimators, --mode), one "
-                "exact --cell argument a line, and run nothing (scripts/campaign)");
-  return [o, mode] {
-    o->mode_given = mode->count() > 0;
-    return run(*o);
-  };
+  sub.add_option("--json", o.json_path, "Write the figures as JSON (with --cell: the cell)");
+  sub.add_flag("--list-cells", o.list_cells,
+               "Print the campaign's cells (from --scenario, --seeds, --estimators, --mode), one "
+               "exact --cell argument a line, and run nothing (scripts/campaign)");
+}
+
+}  // namespace
+
+Command addCompare(CLI::App& app) {
+  return addCommand<Options>(
+      app, "compare",
+      "Fly a scenario once per estimator and seed on identical sensor noise (closed loop), or "
+      "replay a recorded motion (--open-loop), and print the analogues of Tables 7.1-7.2 plus "
+      "errors against ground truth, update times and failures. --cell runs one cell for "
+      "compare-merge (docs/campaigns.md)",
+      declareOptions, run);
 }
 
 }  // namespace quadvio::apps

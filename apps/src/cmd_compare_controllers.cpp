@@ -9,10 +9,12 @@
 #include <map>
 #include <nlohmann/json.hpp>
 
+#include "cli.hpp"
 #include "closed_loop.hpp"
 #include "commands.hpp"
 #include "compare_report.hpp"
 #include "config_paths.hpp"
+#include "estimator_stack.hpp"
 #include "evaluation.hpp"
 #include "plot.hpp"
 #include "quadvio/core/constants.hpp"
@@ -98,7 +100,8 @@ int run(const Options& o) {
     lo.controller = control::loadFlightControllerConfig(resolveConfig("controllers", name));
     lo.estimator = o.estimator;
     lo.config_dir = configDir();
-    lo.camera_mode = o.estimator == "truth" ? "none" : "features";
+    lo.camera_mode = estimatorKind(o.estimator) == EstimatorKind::kTruth ? CameraMode::kNone
+                                                                         : CameraMode::kFeatures;
     lo.estimate_latency_ns = fromSeconds(defaultLatencyS(scenario, o.estimator));
     PerController pc;
     std::vector<double> sums;
@@ -269,32 +272,34 @@ int run(const Options& o) {
   return 0;
 }
 
+void declareOptions(CLI::App& sub, Options& o) {
+  sub.add_option("--scenario", o.scenario, "Scenario file or shipped name (e.g. hover)")
+      ->required();
+  sub.add_option("--seeds", o.seeds, "Number of noise seeds per controller")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
+  sub.add_option(
+         "--estimator", o.estimator,
+         "State source for the controllers (truth; pad or pad_kf on the pad scenarios, §6.2.4)")
+      ->capture_default_str();
+  sub.add_option("--controllers", o.controllers, "Subset of controllers to compare")
+      ->delimiter(',');
+  sub.add_option("--settle", o.settle_s, "Seconds of take-off transient left out of the figures")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub.add_option("--json", o.json_path, "Write the table as JSON");
+  sub.add_option("--report", o.report_dir, "Write PNG figures (positions, Euler angles) here");
+}
+
 }  // namespace
 
 Command addCompareControllers(CLI::App& app) {
-  auto o = std::make_shared<Options>();
-  CLI::App* sub = app.add_subcommand(
-      "compare-controllers",
+  return addCommand<Options>(
+      app, "compare-controllers",
       "Fly a scenario with each of the book's position controllers over several seeds and print "
       "the analogues of Tables 6.1-6.3 (means, standard deviations, Euler-angle MSE) plus control "
-      "effort");
-  sub->add_option("--scenario", o->scenario, "Scenario file or shipped name (e.g. hover)")
-      ->required();
-  sub->add_option("--seeds", o->seeds, "Number of noise seeds per controller")
-      ->check(CLI::Range(1, 1000))
-      ->capture_default_str();
-  sub->add_option(
-         "--estimator", o->estimator,
-         "State source for the controllers (truth; pad or pad_kf on the pad scenarios, §6.2.4)")
-      ->capture_default_str();
-  sub->add_option("--controllers", o->controllers, "Subset of controllers to compare")
-      ->delimiter(',');
-  sub->add_option("--settle", o->settle_s, "Seconds of take-off transient left out of the figures")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  sub->add_option("--json", o->json_path, "Write the table as JSON");
-  sub->add_option("--report", o->report_dir, "Write PNG figures (positions, Euler angles) here");
-  return [o] { return run(*o); };
+      "effort",
+      declareOptions, run);
 }
 
 }  // namespace quadvio::apps

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "cli.hpp"
 #include "commands.hpp"
 #include "compare_cells.hpp"
 #include "quadvio/core/error.hpp"
@@ -119,20 +120,22 @@ int merge(const MergeOptions& o) {
   return summarise(std::move(cells), o.json_path, o.report_dir);
 }
 
+void declareOptions(CLI::App& sub, MergeOptions& o) {
+  sub.add_option("cells", o.cells, "Cell JSON files (every estimator for every seed)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  sub.add_option("--json", o.json_path, "Write the merged figures as JSON");
+  sub.add_option("--report", o.report_dir, "Write PNG figures and index.html here");
+}
+
 }  // namespace
 
 Command addCompareMerge(CLI::App& app) {
-  auto o = std::make_shared<MergeOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "compare-merge",
+  return addCommand<MergeOptions>(
+      app, "compare-merge",
       "Merge cell files of `quadvio compare --cell` into the table, JSON and report one "
-      "`quadvio compare` run over the same seeds and estimators gives (docs/campaigns.md)");
-  sub->add_option("cells", o->cells, "Cell JSON files (every estimator for every seed)")
-      ->required()
-      ->check(CLI::ExistingFile);
-  sub->add_option("--json", o->json_path, "Write the merged figures as JSON");
-  sub->add_option("--report", o->report_dir, "Write PNG figures and index.html here");
-  return [o] { return merge(*o); };
+      "`quadvio compare` run over the same seeds and estimators gives (docs/campaigns.md)",
+      declareOptions, merge);
 }
 
 }  // namespace quadvio::apps

@@ -4,6 +4,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "cli.hpp"
 #include "commands.hpp"
 #include "evaluation.hpp"
 #include "quadvio/core/asl_dataset.hpp"
@@ -110,24 +111,26 @@ int run(const DatasetInfoOptions& o) {
   return 0;
 }
 
+void declareOptions(CLI::App& sub, DatasetInfoOptions& o) {
+  sub.add_option("dir", o.dir, "Dataset folder (the one holding mav0/, or mav0/ itself)")
+      ->required();
+  sub.add_option("--json", o.json_path, "Also write the summary as JSON to this file");
+  sub.add_flag("--no-decode", o.no_decode,
+               "Check PNG headers only instead of decoding every image");
+  sub.add_flag("--strict", o.strict, "Treat every skipped record as an error");
+  sub.add_option("--stereo-tolerance-ms", o.stereo_tolerance_ms,
+                 "Max time between left and right image of a pair")
+      ->check(CLI::PositiveNumber);
+}
+
 }  // namespace
 
 Command addDatasetInfo(CLI::App& app) {
-  auto o = std::make_shared<DatasetInfoOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "dataset-info",
+  return addCommand<DatasetInfoOptions>(
+      app, "dataset-info",
       "Describe an EuRoC/ASL dataset folder: sensors, counts, rates, time span, gaps, "
-      "calibration and every problem found while validating it");
-  sub->add_option("dir", o->dir, "Dataset folder (the one holding mav0/, or mav0/ itself)")
-      ->required();
-  sub->add_option("--json", o->json_path, "Also write the summary as JSON to this file");
-  sub->add_flag("--no-decode", o->no_decode,
-                "Check PNG headers only instead of decoding every image");
-  sub->add_flag("--strict", o->strict, "Treat every skipped record as an error");
-  sub->add_option("--stereo-tolerance-ms", o->stereo_tolerance_ms,
-                  "Max time between left and right image of a pair")
-      ->check(CLI::PositiveNumber);
-  return [o] { return run(*o); };
+      "calibration and every problem found while validating it",
+      declareOptions, run);
 }
 
 }  // namespace quadvio::apps

@@ -6,6 +6,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "cli.hpp"
 #include "commands.hpp"
 #include "evaluation.hpp"
 #include "plot.hpp"
@@ -102,35 +103,37 @@ int run(const EvalCliOptions& o) {
   return 0;
 }
 
+void declareOptions(CLI::App& sub, EvalCliOptions& o) {
+  sub.add_option("--gt", o.gt_path,
+                 "Ground truth: TUM file, EuRoC ground-truth CSV, or an ASL folder holding one")
+      ->required();
+  sub.add_option("--est", o.est_path, "Estimate: TUM file (or EuRoC CSV)")->required();
+  sub.add_option("--align", o.align,
+                 "se3 (rotation + translation), sim3 (+ scale), posyaw (yaw + translation, for "
+                 "VIO), none")
+      ->check(CLI::IsMember({"se3", "sim3", "posyaw", "none"}))
+      ->capture_default_str();
+  sub.add_option("--max-dt", o.max_dt_s, "Max time difference of an associated pair [s]")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  sub.add_option("--rpe-lengths", o.rpe_lengths_m,
+                 "Sub-trajectory lengths [m] for relative errors (default: 10,20,30,40,50 % of "
+                 "the ground truth's length)")
+      ->delimiter(',')
+      ->check(CLI::PositiveNumber);
+  sub.add_option("--json", o.json_path, "Write the figures as JSON to this file");
+  sub.add_option("--plot", o.plot_dir,
+                 "Write top_view.png and error_over_time.png into this folder");
+}
+
 }  // namespace
 
 Command addEval(CLI::App& app) {
-  auto o = std::make_shared<EvalCliOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "eval",
+  return addCommand<EvalCliOptions>(
+      app, "eval",
       "Compare an estimated trajectory with ground truth: association by time, alignment, ATE "
-      "(translation and rotation) and relative errors over sub-trajectories (docs/evaluation.md)");
-  sub->add_option("--gt", o->gt_path,
-                  "Ground truth: TUM file, EuRoC ground-truth CSV, or an ASL folder holding one")
-      ->required();
-  sub->add_option("--est", o->est_path, "Estimate: TUM file (or EuRoC CSV)")->required();
-  sub->add_option("--align", o->align,
-                  "se3 (rotation + translation), sim3 (+ scale), posyaw (yaw + translation, for "
-                  "VIO), none")
-      ->check(CLI::IsMember({"se3", "sim3", "posyaw", "none"}))
-      ->capture_default_str();
-  sub->add_option("--max-dt", o->max_dt_s, "Max time difference of an associated pair [s]")
-      ->check(CLI::PositiveNumber)
-      ->capture_default_str();
-  sub->add_option("--rpe-lengths", o->rpe_lengths_m,
-                  "Sub-trajectory lengths [m] for relative errors (default: 10,20,30,40,50 % of "
-                  "the ground truth's length)")
-      ->delimiter(',')
-      ->check(CLI::PositiveNumber);
-  sub->add_option("--json", o->json_path, "Write the figures as JSON to this file");
-  sub->add_option("--plot", o->plot_dir,
-                  "Write top_view.png and error_over_time.png into this folder");
-  return [o] { return run(*o); };
+      "(translation and rotation) and relative errors over sub-trajectories (docs/evaluation.md)",
+      declareOptions, run);
 }
 
 }  // namespace quadvio::apps

@@ -7,6 +7,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "cli.hpp"
 #include "commands.hpp"
 #include "config_paths.hpp"
 #include "dataset_runner.hpp"
@@ -178,45 +179,45 @@ int run(const RunCliOptions& o) {
   return 0;
 }
 
-}  // namespace
-
-Command addRun(CLI::App& app) {
-  auto o = std::make_shared<RunCliOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "run",
-      "Run the stereo frontend and an estimator on a recorded EuRoC/ASL dataset (real or saved by "
-      "quadvio sim) offline and deterministically; write the body trajectory as TUM");
-  sub->add_option("--dataset", o->dataset, "ASL folder (holding mav0/, or mav0/ itself)")
-      ->required();
-  sub->add_option("--rig", o->rig,
-                  "Stereo rig file (default: imported from the dataset's cam0/cam1 sensor.yaml)");
+void declareOptions(CLI::App& sub, RunCliOptions& o) {
+  sub.add_option("--dataset", o.dataset, "ASL folder (holding mav0/, or mav0/ itself)")->required();
+  sub.add_option("--rig", o.rig,
+                 "Stereo rig file (default: imported from the dataset's cam0/cam1 sensor.yaml)");
   std::string names;
   for (const auto& n : runEstimatorNames()) names += (names.empty() ? "" : ", ") + n;
-  sub->add_option("--estimator", o->estimator,
-                  "One of " + names + " (default: " + defaultRunEstimator() + ")");
-  sub->add_option("--config", o->config,
-                  "Estimator configuration file (default: the shipped estimators/<name>.yaml; its "
-                  "`estimator:` key picks the estimator when --estimator is absent)");
-  sub->add_option("--frontend-config", o->frontend_config,
-                  "YAML file with a `frontend:` mapping (docs/frontend.md); default options if "
-                  "absent");
-  sub->add_option("--out", o->out, "Trajectory output, TUM (t x y z qx qy qz qw, T_W_B)")
-      ->required();
-  sub->add_option("--stats", o->stats, "Write run statistics as JSON to this file");
-  sub->add_option("--covariance", o->covariance,
-                  "Write each pose's 9x9 position/rotation/velocity covariance (upper triangle) "
-                  "as CSV to this file; without it the sliding window skips computing it");
+  sub.add_option("--estimator", o.estimator,
+                 "One of " + names + " (default: " + defaultRunEstimator() + ")");
+  sub.add_option("--config", o.config,
+                 "Estimator configuration file (default: the shipped estimators/<name>.yaml; its "
+                 "`estimator:` key picks the estimator when --estimator is absent)");
+  sub.add_option("--frontend-config", o.frontend_config,
+                 "YAML file with a `frontend:` mapping (docs/frontend.md); default options if "
+                 "absent");
+  sub.add_option("--out", o.out, "Trajectory output, TUM (t x y z qx qy qz qw, T_W_B)")->required();
+  sub.add_option("--stats", o.stats, "Write run statistics as JSON to this file");
+  sub.add_option("--covariance", o.covariance,
+                 "Write each pose's 9x9 position/rotation/velocity covariance (upper triangle) "
+                 "as CSV to this file; without it the sliding window skips computing it");
   CLI::Option* rt =
-      sub->add_flag("--realtime", o->realtime,
-                    "Pace the input to the recording's clock and drop (and count) frames that "
-                    "cannot be processed in time");
-  sub->add_option("--realtime-speed", o->realtime_speed,
-                  "With --realtime: play the recording this many times faster than it was recorded")
+      sub.add_flag("--realtime", o.realtime,
+                   "Pace the input to the recording's clock and drop (and count) frames that "
+                   "cannot be processed in time");
+  sub.add_option("--realtime-speed", o.realtime_speed,
+                 "With --realtime: play the recording this many times faster than it was recorded")
       ->needs(rt)
       ->check(CLI::Range(0.01, 10000.0))
       ->capture_default_str();
-  sub->add_flag("-q,--quiet", o->quiet, "No progress line");
-  return [o] { return run(*o); };
+  sub.add_flag("-q,--quiet", o.quiet, "No progress line");
+}
+
+}  // namespace
+
+Command addRun(CLI::App& app) {
+  return addCommand<RunCliOptions>(
+      app, "run",
+      "Run the stereo frontend and an estimator on a recorded EuRoC/ASL dataset (real or saved by "
+      "quadvio sim) offline and deterministically; write the body trajectory as TUM",
+      declareOptions, run);
 }
 
 }  // namespace quadvio::apps

@@ -2,6 +2,7 @@
 #include <cstdio>
 #include <iostream>
 
+#include "cli.hpp"
 #include "closed_loop.hpp"
 #include "commands.hpp"
 #include "config_paths.hpp"
@@ -16,40 +17,37 @@ namespace {
 
 struct SimOptions {
   std::string scenario;
-  std::string controller = "nested_saturation";
+  FlightCliOptions flight;
   std::string estimator = "truth";
-  std::string mode = "features";
   long long seed = -1;
   double duration_s = 0.0;
-  double latency_ms = -1.0;
   std::string out_dir;
   std::string save_dataset;
-  std::string frontend_config;
   bool down_camera = false;
-  std::string faults_file;
-  int render_threads = 1;
   bool quiet = false;
 };
 
 int run(const SimOptions& o) {
   ClosedLoopOptions lo;
   lo.scenario = sim::loadScenario(resolveConfig("scenarios", o.scenario));
-  lo.controller = control::loadFlightControllerConfig(resolveConfig("controllers", o.controller));
+  lo.controller =
+      control::loadFlightControllerConfig(resolveConfig("controllers", o.flight.controller));
   lo.estimator = o.estimator;
   lo.config_dir = configDir();
   lo.seed = o.seed >= 0 ? static_cast<std::uint64_t>(o.seed) : lo.scenario.seed;
   lo.duration_s = o.duration_s;
   // Default latency: one vision period (the book's finding, §7.2.4).
-  const double latency_s =
-      o.latency_ms >= 0 ? o.latency_ms * 1e-3 : defaultLatencyS(lo.scenario, o.estimator);
+  const double latency_s = o.flight.latency_ms >= 0 ? o.flight.latency_ms * 1e-3
+                                                    : defaultLatencyS(lo.scenario, o.estimator);
   lo.estimate_latency_ns = fromSeconds(latency_s);
   lo.save_dataset_dir = o.save_dataset;
-  lo.camera_mode = o.mode;
-  lo.frontend_config = o.frontend_config;
-  lo.render_threads = o.render_threads;
+  lo.camera_mode = parseCameraMode(o.flight.mode);
+  lo.frontend_config = o.flight.frontend_config;
+  lo.render_threads = o.flight.render_threads;
   if (o.down_camera) lo.scenario.sensors.down_camera.enabled = true;
-  if (!o.faults_file.empty()) {
-    for (const sim::Fault& f : sim::loadFaultFile(o.faults_file)) lo.scenario.faults.push_back(f);
+  if (!o.flight.faults_file.empty()) {
+    for (const sim::Fault& f : sim::loadFaultFile(o.flight.faults_file))
+      lo.scenario.faults.push_back(f);
   }
   for (const sim::Fault& f : lo.scenario.faults) std::cerr << "sim: fault " << f.describe() << "\n";
   if (!o.quiet) {
@@ -71,7 +69,7 @@ int run(const SimOptions& o) {
   std::printf(
       "simulated %.1f s in %.2f s wall (%.0fx real time), %d camera frames%s%s\n", r.sim_s,
       r.wall_s, r.wall_s > 0 ? r.sim_s / r.wall_s : 0.0, r.camera_frames,
-      o.mode == "features"
+      lo.camera_mode == CameraMode::kFeatures
           ? (", " + std::to_string(static_cast<int>(r.mean_features)) + " features each").c_str()
           : "",
       r.crashed ? ", CRASHED" : "");
@@ -134,62 +132,43 @@ int run(const SimOptions& o) {
   return r.crashed ? 4 : 0;
 }
 
-}  // namespace
-
-Command addSim(CLI::App& app) {
-  auto o = std::make_shared<SimOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "sim",
-      "Fly one closed-loop scenario in the Bullet-simulated world (vehicle, IMU, attitude "
-      "sensor, ultrasonic altimeter, stereo camera triggers) and log ground truth");
-  sub->add_option(
-         "--scenario", o->scenario,
+void declareOptions(CLI::App& sub, SimOptions& o) {
+  sub.add_option(
+         "--scenario", o.scenario,
          "Scenario file, or the name of a shipped one (hover, square, altitude_sweep, "
          "takeoff_land, hall_loop, motor_mismatch, motor_mismatch_esc, tilt_vo, replay_v1_02, "
          "replay_v1_02_flatness, pad_hover, pad_offset, road_hover, road_follow)")
       ->required();
-  sub->add_option("--controller", o->controller,
-                  "Position controller: pd, nested_saturation, backstepping, sliding_mode, or a "
-                  "controller YAML file")
+  sub.add_option("--estimator", o.estimator,
+                 "State source for the controller: truth, vo, kalman, luenberger, complementary, "
+                 "their book variants kalman_book, luenberger_book, complementary_book, "
+                 "sliding_window, full_batch, pad, pad_kf (the landing pad on the downward "
+                 "camera, chapter 6: pad scenarios), road (the road on the downward camera, §6.3: "
+                 "road_hover, road_follow)")
       ->capture_default_str();
-  sub->add_option("--estimator", o->estimator,
-                  "State source for the controller: truth, vo, kalman, luenberger, complementary, "
-                  "their book variants kalman_book, luenberger_book, complementary_book, "
-                  "sliding_window, full_batch, pad, pad_kf (the landing pad on the downward "
-                  "camera, chapter 6: pad scenarios), road (the road on the downward camera, §6.3: "
-                  "road_hover, road_follow)")
-      ->capture_default_str();
-  sub->add_option("--mode", o->mode, "Camera simulation: features or images")
-      ->check(CLI::IsMember({"features", "images"}))
-      ->capture_default_str();
-  sub->add_option("--seed", o->seed, "Noise seed (default: the scenario's)");
-  sub->add_option("--duration", o->duration_s, "Seconds to simulate (default: the scenario's)")
+  addFlightOptions(sub, o.flight);
+  sub.add_option("--seed", o.seed, "Noise seed (default: the scenario's)");
+  sub.add_option("--duration", o.duration_s, "Seconds to simulate (default: the scenario's)")
       ->check(CLI::PositiveNumber);
-  sub->add_option("--latency-ms", o->latency_ms,
-                  "Delay before an estimate reaches the controller (default: one camera period)");
-  sub->add_option("--out", o->out_dir,
-                  "Write groundtruth.tum, groundtruth.csv, estimate.tum and stats.json here");
-  sub->add_option("--save-dataset", o->save_dataset,
-                  "Also write the sensor streams as an EuRoC/ASL folder (must not exist or be "
-                  "empty)");
-  sub->add_option("--frontend-config", o->frontend_config,
-                  "Frontend options file (default: config/frontend/sim_features.yaml in features "
-                  "mode, book_376x240.yaml in images mode)")
-      ->check(CLI::ExistingFile);
-  sub->add_flag("--down-camera", o->down_camera,
-                "Also render the downward camera (640x480, K of (5.19)) into the saved dataset "
-                "as cam2");
-  sub->add_option("--render-threads", o->render_threads,
-                  "Images mode: 2 renders the right camera on a second thread (same images, "
-                  "about twice the rendering speed on two free cores)")
-      ->check(CLI::Range(1, 2))
-      ->capture_default_str();
-  sub->add_option("--faults", o->faults_file,
-                  "Sensor faults file (config/faults/*.yaml) added to the scenario's `faults:` "
-                  "(docs/sim.md, Faults)")
-      ->check(CLI::ExistingFile);
-  sub->add_flag("-q,--quiet", o->quiet, "No progress line");
-  return [o] { return run(*o); };
+  sub.add_option("--out", o.out_dir,
+                 "Write groundtruth.tum, groundtruth.csv, estimate.tum and stats.json here");
+  sub.add_option("--save-dataset", o.save_dataset,
+                 "Also write the sensor streams as an EuRoC/ASL folder (must not exist or be "
+                 "empty)");
+  sub.add_flag("--down-camera", o.down_camera,
+               "Also render the downward camera (640x480, K of (5.19)) into the saved dataset "
+               "as cam2");
+  sub.add_flag("-q,--quiet", o.quiet, "No progress line");
+}
+
+}  // namespace
+
+Command addSim(CLI::App& app) {
+  return addCommand<SimOptions>(
+      app, "sim",
+      "Fly one closed-loop scenario in the Bullet-simulated world (vehicle, IMU, attitude "
+      "sensor, ultrasonic altimeter, stereo camera triggers) and log ground truth",
+      declareOptions, run);
 }
 
 }  // namespace quadvio::apps

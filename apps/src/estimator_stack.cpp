@@ -29,6 +29,12 @@ std::vector<std::string> estimatorNames() {
   return n;
 }
 
+EstimatorKind estimatorKind(const std::string& name) {
+  if (name == "truth") return EstimatorKind::kTruth;
+  if (name == "vo") return EstimatorKind::kVo;
+  return EstimatorKind::kBackend;
+}
+
 bool estimatorUsesDownward(const std::string& name) {
   return name == "pad" || name == "pad_kf" || name == "road";
 }
@@ -37,7 +43,11 @@ EstimatorStack::EstimatorStack(const std::string& name, const calib::StereoRig& 
                                const SE3& T_W_B0, const std::string& config_dir,
                                const frontend::FrontendOptions& frontend,
                                const std::optional<DownwardSetup>& downward)
-    : name_(name), rig_(rig), T_W_B0_(T_W_B0), frontend_options_(frontend) {
+    : name_(name),
+      kind_(estimatorKind(name)),
+      rig_(rig),
+      T_W_B0_(T_W_B0),
+      frontend_options_(frontend) {
   const auto names = estimatorNames();
   if (std::find(names.begin(), names.end(), name) == names.end()) {
     std::string list;
@@ -88,7 +98,7 @@ EstimatorStack::EstimatorStack(const std::string& name, const calib::StereoRig& 
     downward_tracker_ = std::make_unique<frontend::LandingPadTracker>(
         downward->camera, downward->T_B_C,
         frontend::LandingPadTrackerOptions::loadFile(downward->tracker_config));
-  } else if (name != "truth" && name != "vo") {
+  } else if (kind_ == EstimatorKind::kBackend) {
     estimator_ = backend::loadBookFilter(config_dir + "/estimators/" + name + ".yaml");
   }
 }
@@ -107,84 +117,55 @@ void EstimatorStack::release() {
     // Estimators may do their work in any call (the sliding window optimises once the IMU
     // covers a frame): the time of every call is charged to the next frame's update.
     const auto t0 = std::chrono::steady_clock::now();
-    switch (it.kind) {
-      case 0:
-        if (downward_tracker_ || road_detector_) down_imu_.push_back(it.imu);
-        if (estimator_) estimator_->addImu(it.imu);
-        pending_ms_ += msSince(t0);
-        recordBackendStages();
-        break;
-      case 1:
-        last_attitude_ = it.attitude;
-        if (road_detector_) {
-          // The road's flow removes the rotation with the attitude sensor's rates: the
-          // autopilot's bias-corrected ones (the raw gyro's bias shows as a flow bias, f b).
-          ImuSample rate;
-          rate.t_ns = it.attitude.t_ns;
-          rate.gyro_rad_s = it.attitude.omega_B_rad_s;
-          down_att_.push_back(rate);
-        }
-        if (estimator_) estimator_->addAttitude(it.attitude);
-        pending_ms_ += msSince(t0);
-        break;
-      case 2:
-        if (estimator_) estimator_->addRange(it.range);
-        pending_ms_ += msSince(t0);
-        break;
-      case 3:
-        ready_.push_back(onTracks(it.tracks, it.truth));
-        break;
-      case 4:
-        ready_.push_back(onImages(it.images, it.truth));
-        break;
-      default:
-        ready_.push_back(onDownward(it.downward, it.truth));
-        break;
+    if (const auto* imu = std::get_if<ImuSample>(&it)) {
+      if (downward_tracker_ || road_detector_) down_imu_.push_back(*imu);
+      if (estimator_) estimator_->addImu(*imu);
+      pending_ms_ += msSince(t0);
+      recordBackendStages();
+    } else if (const auto* att = std::get_if<AttitudeSample>(&it)) {
+      last_attitude_ = *att;
+      if (road_detector_) {
+        // The road's flow removes the rotation with the attitude sensor's rates: the
+        // autopilot's bias-corrected ones (the raw gyro's bias shows as a flow bias, f b).
+        ImuSample rate;
+        rate.t_ns = att->t_ns;
+        rate.gyro_rad_s = att->omega_B_rad_s;
+        down_att_.push_back(rate);
+      }
+      if (estimator_) estimator_->addAttitude(*att);
+      pending_ms_ += msSince(t0);
+    } else if (const auto* range = std::get_if<RangeSample>(&it)) {
+      if (estimator_) estimator_->addRange(*range);
+      pending_ms_ += msSince(t0);
+    } else if (const auto* f = std::get_if<WithTruth<FrameTracks>>(&it)) {
+      ready_.push_back(onTracks(f->frame, f->truth));
+    } else if (const auto* f = std::get_if<WithTruth<StereoFrame>>(&it)) {
+      ready_.push_back(onImages(f->frame, f->truth));
+    } else if (const auto* f = std::get_if<WithTruth<DownwardFrame>>(&it)) {
+      ready_.push_back(onDownward(f->frame, f->truth));
     }
   }
 }
 
 void EstimatorStack::addImu(const ImuSample& s) {
   // A point sample at t (sim/sensors.hpp) arrives after everything stamped at or before t.
-  Item it;
-  it.kind = 0;
-  it.imu = s;
   horizon_ns_ = std::max(horizon_ns_, s.t_ns + 1);
-  push(s.t_ns, std::move(it));
+  push(s.t_ns, s);
 }
 void EstimatorStack::addAttitude(const AttitudeSample& s) {
-  Item it;
-  it.kind = 1;
-  it.attitude = s;
-  push(s.t_ns, std::move(it));
+  push(s.t_ns, s);
 }
 void EstimatorStack::addRange(const RangeSample& r) {
-  Item it;
-  it.kind = 2;
-  it.range = r;
-  push(r.t_ns, std::move(it));
+  push(r.t_ns, r);
 }
 void EstimatorStack::addTracks(const FrameTracks& tracks, const StateEstimate& truth) {
-  Item it;
-  it.kind = 3;
-  it.tracks = tracks;
-  it.truth = truth;
-  push(tracks.t_ns, std::move(it));
+  push(tracks.t_ns, WithTruth<FrameTracks>{tracks, truth});
 }
 void EstimatorStack::addImages(const StereoFrame& frame, const StateEstimate& truth) {
-  Item it;
-  it.kind = 4;
-  it.images = frame;
-  it.truth = truth;
-  push(frame.t_ns, std::move(it));
+  push(frame.t_ns, WithTruth<StereoFrame>{frame, truth});
 }
-
 void EstimatorStack::addDownward(const DownwardFrame& frame, const StateEstimate& truth) {
-  Item it;
-  it.kind = 5;
-  it.downward = frame;
-  it.truth = truth;
-  push(frame.t_ns, std::move(it));
+  push(frame.t_ns, WithTruth<DownwardFrame>{frame, truth});
 }
 
 void EstimatorStack::recordBackendStages() {
@@ -211,9 +192,9 @@ FrameEstimate EstimatorStack::afterVo(const FrameTracks& tracks, const VoMeasure
                                       const StateEstimate& truth, double vo_ms) {
   const auto t0 = std::chrono::steady_clock::now();
   StateEstimate e;
-  if (name_ == "truth") {
+  if (kind_ == EstimatorKind::kTruth) {
     e = truth;
-  } else if (name_ == "vo") {
+  } else if (kind_ == EstimatorKind::kVo) {
     e.t_ns = vo.t_ns;
     e.T_W_B = vo.T_W_B;
     if (last_vo_ && vo.t_ns > last_vo_->t_ns) {
@@ -236,12 +217,12 @@ FrameEstimate EstimatorStack::afterVo(const FrameTracks& tracks, const VoMeasure
   update_ms_.push_back(vo_cost_ms + msSince(t0) + pending_ms_);
   pending_ms_ = 0.0;
   FrameEstimate f{e, truth, std::nullopt, std::nullopt, std::nullopt, std::nullopt};
-  if (name_ != "truth") f.vo = vo;
+  if (kind_ != EstimatorKind::kTruth) f.vo = vo;
   return f;
 }
 
 FrameEstimate EstimatorStack::onTracks(const FrameTracks& tracks, const StateEstimate& truth) {
-  if (name_ == "truth") return afterVo(tracks, VoMeasurement{}, truth, 0.0);
+  if (kind_ == EstimatorKind::kTruth) return afterVo(tracks, VoMeasurement{}, truth, 0.0);
   if (!vo_) vo_ = std::make_unique<frontend::StereoVo>(rig_, frontend_options_.vo, T_W_B0_);
   const auto t0 = std::chrono::steady_clock::now();
   const frontend::StereoVoResult r = vo_->process(tracks);
@@ -257,7 +238,7 @@ FrameEstimate EstimatorStack::onImages(const StereoFrame& frame, const StateEsti
   const double total = msSince(t0);
   const double vo_ms = out.timing.vo_ms;
   frontend_ms_.push_back(total - vo_ms);
-  if (name_ == "truth") return afterVo(out.tracks, out.vo.measurement, truth, 0.0);
+  if (kind_ == EstimatorKind::kTruth) return afterVo(out.tracks, out.vo.measurement, truth, 0.0);
   return afterVo(out.tracks, out.vo.measurement, truth, vo_ms);
 }
 

@@ -15,6 +15,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include "quadvio/backend/estimator.hpp"
@@ -60,6 +61,11 @@ struct FrameEstimate {
   std::optional<RoadObservation> road_observation;
 };
 
+/// What an estimator name (estimatorNames()) stands for: the exact state at each frame, the book
+/// VO alone, or an estimator of the backend.
+enum class EstimatorKind { kTruth, kVo, kBackend };
+EstimatorKind estimatorKind(const std::string& name);
+
 class EstimatorStack {
  public:
   /// `config_dir` holds estimators/<name>.yaml. `T_W_B0`: the body pose at the first frame (the
@@ -72,6 +78,7 @@ class EstimatorStack {
   ~EstimatorStack();
 
   const std::string& name() const { return name_; }
+  EstimatorKind kind() const { return kind_; }
   /// The estimator runs on the downward camera: give it addDownward() frames, not stereo ones.
   bool usesDownward() const { return downward_tracker_ != nullptr || road_detector_ != nullptr; }
   // Measurements arrive as the sensors deliver them; an IMU sample (a point sample at its stamp,
@@ -108,16 +115,14 @@ class EstimatorStack {
   FrameEstimate onImages(const StereoFrame& frame, const StateEstimate& truth);
   FrameEstimate onDownward(const DownwardFrame& frame, const StateEstimate& truth);
   FrameEstimate onRoad(const DownwardFrame& frame, const StateEstimate& truth);
-  struct Item {
-    int kind = 0;  // 0 imu, 1 attitude, 2 range, 3 tracks, 4 images, 5 downward
-    ImuSample imu;
-    AttitudeSample attitude;
-    RangeSample range;
-    FrameTracks tracks;
-    StereoFrame images;
-    DownwardFrame downward;
+  /// A camera frame waiting in the queue, with the truth at its exposure.
+  template <typename Frame>
+  struct WithTruth {
+    Frame frame;
     StateEstimate truth;
   };
+  using Item = std::variant<ImuSample, AttitudeSample, RangeSample, WithTruth<FrameTracks>,
+                            WithTruth<StereoFrame>, WithTruth<DownwardFrame>>;
   void push(Timestamp t, Item item);
   void release();
   void recordBackendStages();  // after any estimator call: the window's update, if it ran one
@@ -127,6 +132,7 @@ class EstimatorStack {
   std::vector<FrameEstimate> ready_;
 
   std::string name_;
+  EstimatorKind kind_;
   std::unique_ptr<backend::Estimator> estimator_;                  // null for truth and vo
   std::unique_ptr<frontend::StereoVo> vo_;                         // feature mode
   std::unique_ptr<frontend::StereoFrontend> frontend_;             // image mode
