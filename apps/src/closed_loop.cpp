@@ -5,10 +5,8 @@
 #include <cmath>
 #include <deque>
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "dataset_runner.hpp"
 #include "estimator_stack.hpp"
 #include "plot.hpp"
 #include "quadvio/calib/rig_io.hpp"

@@ -1,6 +1,5 @@
 // quadvio dataset-info: what an ASL folder holds and what is wrong with it.
 #include <cstdio>
-#include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
 

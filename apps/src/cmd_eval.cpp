@@ -2,8 +2,6 @@
 // (docs/evaluation.md). The maths is core's trajectory_eval; this file reads, prints and plots.
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
-#include <iostream>
 #include <nlohmann/json.hpp>
 
 #include "cli.hpp"

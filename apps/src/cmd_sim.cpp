@@ -6,7 +6,7 @@
 #include "closed_loop.hpp"
 #include "commands.hpp"
 #include "config_paths.hpp"
-#include "dataset_runner.hpp"
+#include "evaluation.hpp"
 #include "fault_figures.hpp"
 #include "quadvio/core/constants.hpp"
 #include "quadvio/core/error.hpp"

@@ -108,15 +108,6 @@ std::string defaultRunEstimator() {
   return runEstimatorNames().front();
 }
 
-std::pair<double, double> medianAndP99(std::vector<double> v) {
-  if (v.empty()) return {0.0, 0.0};
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  const double med = n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-  const size_t rank = static_cast<size_t>(std::ceil(0.99 * static_cast<double>(n)));
-  return {med, v[std::max<size_t>(rank, 1) - 1]};
-}
-
 DatasetRunResult runDataset(const AslDataset& ds, const calib::StereoRig& rig,
                             const DatasetRunOptions& o) {
   const auto& pairs = ds.stereoPairs();

@@ -81,7 +81,4 @@ struct DatasetRunResult {
 DatasetRunResult runDataset(const AslDataset& ds, const calib::StereoRig& rig,
                             const DatasetRunOptions& options);
 
-/// Median and 99th percentile (nearest rank) of `v`; zeros when empty.
-std::pair<double, double> medianAndP99(std::vector<double> v);
-
 }  // namespace quadvio::apps

@@ -6,7 +6,6 @@
 #include <fstream>
 
 #include "closed_loop.hpp"
-#include "dataset_runner.hpp"
 #include "quadvio/core/error.hpp"
 #include "quadvio/core/trajectory_eval.hpp"
 
@@ -86,6 +85,15 @@ nlohmann::ordered_json jsonNumber(double v) {
 
 double numberFromJson(const nlohmann::ordered_json& j) {
   return j.is_number() ? j.get<double>() : NAN;
+}
+
+std::pair<double, double> medianAndP99(std::vector<double> v) {
+  if (v.empty()) return {0.0, 0.0};
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  const double med = n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+  const size_t rank = static_cast<size_t>(std::ceil(0.99 * static_cast<double>(n)));
+  return {med, v[std::max<size_t>(rank, 1) - 1]};
 }
 
 nlohmann::ordered_json medianP99Json(const std::vector<double>& ms) {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "quadvio/core/downward.hpp"
@@ -58,6 +59,8 @@ nlohmann::ordered_json jsonNumber(double v);
 /// A JSON number as a double; null (or anything else) is NaN.
 double numberFromJson(const nlohmann::ordered_json& j);
 
+/// Median and 99th percentile (nearest rank) of `v`; zeros when empty.
+std::pair<double, double> medianAndP99(std::vector<double> v);
 /// {"median": ..., "p99": ...} of per-call times (medianAndP99).
 nlohmann::ordered_json medianP99Json(const std::vector<double>& ms);
 
