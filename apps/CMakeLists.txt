@@ -13,6 +13,7 @@ configure_file(src/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/quadvio/
 
 add_executable(quadvio
   src/main.cpp
+  src/cli.cpp
   src/cmd_dataset_info.cpp
   src/cmd_calibrate.cpp
   src/cmd_sim.cpp
@@ -29,6 +30,7 @@ add_executable(quadvio
   src/closed_loop_outputs.cpp
   src/fault_figures.cpp
   src/estimator_stack.cpp
+  src/evaluation.cpp
   src/config_paths.cpp)
 target_include_directories(quadvio PRIVATE src ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_compile_definitions(quadvio PRIVATE

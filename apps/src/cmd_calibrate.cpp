@@ -6,11 +6,12 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "cli.hpp"
 #include "commands.hpp"
+#include "evaluation.hpp"
 #include "quadvio/calib/calibration.hpp"
 #include "quadvio/calib/chessboard.hpp"
 #include "quadvio/calib/rectify.hpp"
@@ -97,13 +98,6 @@ void checkSizes(const std::vector<std::string>& images, const std::vector<BoardD
   }
 }
 
-void writeJson(const std::string& path, const nlohmann::ordered_json& j) {
-  std::ofstream f(path);
-  if (!f) throw Error(path + ": cannot open for writing");
-  f << j.dump(2) << "\n";
-  if (!f) throw Error(path + ": write failed");
-}
-
 nlohmann::ordered_json viewsJson(const std::vector<ViewResult>& views) {
   nlohmann::ordered_json a = nlohmann::ordered_json::array();
   for (const auto& v : views) {
@@ -176,7 +170,7 @@ int runMono(const CalibrateOptions& o, const BoardSpec& board, const Calibration
     j["stereo_rms_px"] = nullptr;
     j["rect_median_abs_dy_px"] = nullptr;
     j["views"] = viewsJson(m.views);
-    writeJson(o.json_path, j);
+    writeJsonFile(o.json_path, j);
   }
   return 0;
 }
@@ -305,7 +299,7 @@ int runStereo(const CalibrateOptions& o, const BoardSpec& board, const Calibrati
     j["right_mono_rms_px"] = st.right.rms_px;
     j["baseline_m"] = rig.baselineM();
     j["views"] = viewsJson(st.views);
-    writeJson(o.json_path, j);
+    writeJsonFile(o.json_path, j);
   }
   return 0;
 }
@@ -319,35 +313,37 @@ int run(const CalibrateOptions& o) {
   return runStereo(o, board, co, left, expand(o.right, "right"));
 }
 
+void declareOptions(CLI::App& sub, CalibrateOptions& o) {
+  sub.add_option("--left", o.left, "Left (or only) camera images, a quoted glob: 'DIR/left*.jpg'")
+      ->required();
+  sub.add_option("--right", o.right,
+                 "Right camera images, a quoted glob; pairs are formed in sorted order. Omit for "
+                 "a single camera");
+  sub.add_option("--board", o.board, "Inner corners as COLSxROWS, e.g. 9x6")->required();
+  sub.add_option("--square", o.square_m, "Square side (m); it sets the baseline's scale")
+      ->check(CLI::PositiveNumber)
+      ->required();
+  sub.add_option("--out", o.out, "Rig file to write (docs/config.md, \"Rig files\")")->required();
+  sub.add_option("--model", o.model, "Distortion model")
+      ->check(CLI::IsMember({"radtan4", "radtan5"}))
+      ->capture_default_str();
+  sub.add_option("--alpha", o.alpha, "Rectification: 0 only valid pixels, 1 every source pixel")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  sub.add_option("--report", o.report_dir,
+                 "Write PNGs here: rectified pairs with lines every 20 px (or undistorted images) "
+                 "and view_errors.png");
+  sub.add_option("--json", o.json_path, "Also write the figures as JSON to this file");
+}
+
 }  // namespace
 
 Command addCalibrate(CLI::App& app) {
-  auto o = std::make_shared<CalibrateOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "calibrate",
+  return addCommand<CalibrateOptions>(
+      app, "calibrate",
       "Calibrate one camera or a stereo pair from chessboard images (Zhang + Ceres LM, stereo "
-      "(5.24)-(5.25) + joint refinement, Bouguet rectification) and write a rig file");
-  sub->add_option("--left", o->left, "Left (or only) camera images, a quoted glob: 'DIR/left*.jpg'")
-      ->required();
-  sub->add_option("--right", o->right,
-                  "Right camera images, a quoted glob; pairs are formed in sorted order. Omit for "
-                  "a single camera");
-  sub->add_option("--board", o->board, "Inner corners as COLSxROWS, e.g. 9x6")->required();
-  sub->add_option("--square", o->square_m, "Square side (m); it sets the baseline's scale")
-      ->check(CLI::PositiveNumber)
-      ->required();
-  sub->add_option("--out", o->out, "Rig file to write (docs/config.md, \"Rig files\")")->required();
-  sub->add_option("--model", o->model, "Distortion model")
-      ->check(CLI::IsMember({"radtan4", "radtan5"}))
-      ->capture_default_str();
-  sub->add_option("--alpha", o->alpha, "Rectification: 0 only valid pixels, 1 every source pixel")
-      ->check(CLI::Range(0.0, 1.0))
-      ->capture_default_str();
-  sub->add_option("--report", o->report_dir,
-                  "Write PNGs here: rectified pairs with lines every 20 px (or undistorted images) "
-                  "and view_errors.png");
-  sub->add_option("--json", o->json_path, "Also write the figures as JSON to this file");
-  return [o] { return run(*o); };
+      "(5.24)-(5.25) + joint refinement, Bouguet rectification) and write a rig file",
+      declareOptions, run);
 }
 
 }  // namespace quadvio::apps

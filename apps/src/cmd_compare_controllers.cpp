@@ -4,15 +4,16 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
-#include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
 
+#include "cli.hpp"
 #include "closed_loop.hpp"
 #include "commands.hpp"
 #include "compare_report.hpp"
 #include "config_paths.hpp"
+#include "estimator_stack.hpp"
+#include "evaluation.hpp"
 #include "plot.hpp"
 #include "quadvio/core/constants.hpp"
 #include "quadvio/core/error.hpp"
@@ -72,15 +73,6 @@ std::vector<std::pair<std::string, double>> fields(const control::RunMetrics& m,
   return f;
 }
 
-// A run whose estimate went non-finite counts as a failure (the loop never passes one on).
-bool finiteSamples(const ClosedLoopResult& r) {
-  for (const EstimatePair& p : r.estimate_vs_truth) {
-    if (!p.estimate.T_W_B.translation().allFinite() || !p.estimate.v_W_m_s.allFinite())
-      return false;
-  }
-  return true;
-}
-
 // The first table prints the control::metricFields columns (its header below).
 constexpr size_t kTruthFields = 14;
 
@@ -106,7 +98,8 @@ int run(const Options& o) {
     lo.controller = control::loadFlightControllerConfig(resolveConfig("controllers", name));
     lo.estimator = o.estimator;
     lo.config_dir = configDir();
-    lo.camera_mode = o.estimator == "truth" ? "none" : "features";
+    lo.camera_mode = estimatorKind(o.estimator) == EstimatorKind::kTruth ? CameraMode::kNone
+                                                                         : CameraMode::kFeatures;
     lo.estimate_latency_ns = fromSeconds(defaultLatencyS(scenario, o.estimator));
     PerController pc;
     std::vector<double> sums;
@@ -117,7 +110,7 @@ int run(const Options& o) {
                    name.c_str(), static_cast<unsigned long long>(lo.seed));
       ClosedLoopResult r = runClosedLoop(lo);
       if (r.crashed) ++pc.crashes;
-      if (r.crashed || !finiteSamples(r)) {
+      if (r.crashed || !estimatesFinite(r.estimate_vs_truth)) {
         ++pc.failures;
       } else {
         const Timestamp from = fromSeconds(o.settle_s);
@@ -220,9 +213,7 @@ int run(const Options& o) {
       c["crashes"] = results[name].crashes;
       j["controllers"][name] = c;
     }
-    std::ofstream f(o.json_path);
-    f << j.dump(2) << "\n";
-    if (!f) throw Error(o.json_path + ": cannot write");
+    writeJsonFile(o.json_path, j);
   }
   if (!o.report_dir.empty()) {
     std::filesystem::create_directories(o.report_dir);
@@ -279,32 +270,34 @@ int run(const Options& o) {
   return 0;
 }
 
+void declareOptions(CLI::App& sub, Options& o) {
+  sub.add_option("--scenario", o.scenario, "Scenario file or shipped name (e.g. hover)")
+      ->required();
+  sub.add_option("--seeds", o.seeds, "Number of noise seeds per controller")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
+  sub.add_option(
+         "--estimator", o.estimator,
+         "State source for the controllers (truth; pad or pad_kf on the pad scenarios, §6.2.4)")
+      ->capture_default_str();
+  sub.add_option("--controllers", o.controllers, "Subset of controllers to compare")
+      ->delimiter(',');
+  sub.add_option("--settle", o.settle_s, "Seconds of take-off transient left out of the figures")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub.add_option("--json", o.json_path, "Write the table as JSON");
+  sub.add_option("--report", o.report_dir, "Write PNG figures (positions, Euler angles) here");
+}
+
 }  // namespace
 
 Command addCompareControllers(CLI::App& app) {
-  auto o = std::make_shared<Options>();
-  CLI::App* sub = app.add_subcommand(
-      "compare-controllers",
+  return addCommand<Options>(
+      app, "compare-controllers",
       "Fly a scenario with each of the book's position controllers over several seeds and print "
       "the analogues of Tables 6.1-6.3 (means, standard deviations, Euler-angle MSE) plus control "
-      "effort");
-  sub->add_option("--scenario", o->scenario, "Scenario file or shipped name (e.g. hover)")
-      ->required();
-  sub->add_option("--seeds", o->seeds, "Number of noise seeds per controller")
-      ->check(CLI::Range(1, 1000))
-      ->capture_default_str();
-  sub->add_option(
-         "--estimator", o->estimator,
-         "State source for the controllers (truth; pad or pad_kf on the pad scenarios, §6.2.4)")
-      ->capture_default_str();
-  sub->add_option("--controllers", o->controllers, "Subset of controllers to compare")
-      ->delimiter(',');
-  sub->add_option("--settle", o->settle_s, "Seconds of take-off transient left out of the figures")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  sub->add_option("--json", o->json_path, "Write the table as JSON");
-  sub->add_option("--report", o->report_dir, "Write PNG figures (positions, Euler angles) here");
-  return [o] { return run(*o); };
+      "effort",
+      declareOptions, run);
 }
 
 }  // namespace quadvio::apps

@@ -7,9 +7,11 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "cli.hpp"
 #include "commands.hpp"
 #include "config_paths.hpp"
 #include "dataset_runner.hpp"
+#include "evaluation.hpp"
 #include "quadvio/calib/rig_io.hpp"
 #include "quadvio/core/config.hpp"
 #include "quadvio/core/error.hpp"
@@ -31,14 +33,6 @@ struct RunCliOptions {
   double realtime_speed = 1.0;
   bool quiet = false;
 };
-
-nlohmann::ordered_json stageJson(const std::vector<double>& ms) {
-  const auto [med, p99] = medianAndP99(ms);
-  nlohmann::ordered_json j;
-  j["median"] = med;
-  j["p99"] = p99;
-  return j;
-}
 
 // One row per trajectory pose: the time and the upper triangle (row by row) of the covariance's
 // position / rotation (right perturbation, rad) / velocity block, the order of StateEstimate.
@@ -151,11 +145,11 @@ int run(const RunCliOptions& o) {
     j["frames_dropped"] = r.frames_dropped;
     j["wall_s"] = r.wall_s;
     j["realtime_factor"] = rtf;
-    j["frontend_ms"] = stageJson(r.frontend_ms);
-    j["backend_ms"] = stageJson(r.backend_ms);
-    j["decode_ms"] = stageJson(r.decode_ms);
+    j["frontend_ms"] = medianP99Json(r.frontend_ms);
+    j["backend_ms"] = medianP99Json(r.backend_ms);
+    j["decode_ms"] = medianP99Json(r.decode_ms);
     nlohmann::ordered_json stages = nlohmann::ordered_json::object();
-    for (const auto& [name, v] : r.backend_stage_ms) stages[name] = stageJson(v);
+    for (const auto& [name, v] : r.backend_stage_ms) stages[name] = medianP99Json(v);
     j["backend_stage_ms"] = stages;
     j["init_t_s"] = r.init_t_s ? nlohmann::ordered_json(*r.init_t_s) : nlohmann::ordered_json();
     j["status_counts"] = r.status_counts;
@@ -180,53 +174,50 @@ int run(const RunCliOptions& o) {
                     {"rows_out_of_order", rep.rows_out_of_order},
                     {"imu_gaps", rep.imu_gaps.size()},
                     {"problems", rep.problems}};
-    std::ofstream f(o.stats);
-    if (!f) throw Error(o.stats + ": cannot open for writing");
-    f << j.dump(2) << "\n";
-    if (!f) throw Error(o.stats + ": write failed");
+    writeJsonFile(o.stats, j);
   }
   return 0;
+}
+
+void declareOptions(CLI::App& sub, RunCliOptions& o) {
+  sub.add_option("--dataset", o.dataset, "ASL folder (holding mav0/, or mav0/ itself)")->required();
+  sub.add_option("--rig", o.rig,
+                 "Stereo rig file (default: imported from the dataset's cam0/cam1 sensor.yaml)");
+  std::string names;
+  for (const auto& n : runEstimatorNames()) names += (names.empty() ? "" : ", ") + n;
+  sub.add_option("--estimator", o.estimator,
+                 "One of " + names + " (default: " + defaultRunEstimator() + ")");
+  sub.add_option("--config", o.config,
+                 "Estimator configuration file (default: the shipped estimators/<name>.yaml; its "
+                 "`estimator:` key picks the estimator when --estimator is absent)");
+  sub.add_option("--frontend-config", o.frontend_config,
+                 "YAML file with a `frontend:` mapping (docs/frontend.md); default options if "
+                 "absent");
+  sub.add_option("--out", o.out, "Trajectory output, TUM (t x y z qx qy qz qw, T_W_B)")->required();
+  sub.add_option("--stats", o.stats, "Write run statistics as JSON to this file");
+  sub.add_option("--covariance", o.covariance,
+                 "Write each pose's 9x9 position/rotation/velocity covariance (upper triangle) "
+                 "as CSV to this file; without it the sliding window skips computing it");
+  CLI::Option* rt =
+      sub.add_flag("--realtime", o.realtime,
+                   "Pace the input to the recording's clock and drop (and count) frames that "
+                   "cannot be processed in time");
+  sub.add_option("--realtime-speed", o.realtime_speed,
+                 "With --realtime: play the recording this many times faster than it was recorded")
+      ->needs(rt)
+      ->check(CLI::Range(0.01, 10000.0))
+      ->capture_default_str();
+  sub.add_flag("-q,--quiet", o.quiet, "No progress line");
 }
 
 }  // namespace
 
 Command addRun(CLI::App& app) {
-  auto o = std::make_shared<RunCliOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "run",
+  return addCommand<RunCliOptions>(
+      app, "run",
       "Run the stereo frontend and an estimator on a recorded EuRoC/ASL dataset (real or saved by "
-      "quadvio sim) offline and deterministically; write the body trajectory as TUM");
-  sub->add_option("--dataset", o->dataset, "ASL folder (holding mav0/, or mav0/ itself)")
-      ->required();
-  sub->add_option("--rig", o->rig,
-                  "Stereo rig file (default: imported from the dataset's cam0/cam1 sensor.yaml)");
-  std::string names;
-  for (const auto& n : runEstimatorNames()) names += (names.empty() ? "" : ", ") + n;
-  sub->add_option("--estimator", o->estimator,
-                  "One of " + names + " (default: " + defaultRunEstimator() + ")");
-  sub->add_option("--config", o->config,
-                  "Estimator configuration file (default: the shipped estimators/<name>.yaml; its "
-                  "`estimator:` key picks the estimator when --estimator is absent)");
-  sub->add_option("--frontend-config", o->frontend_config,
-                  "YAML file with a `frontend:` mapping (docs/frontend.md); default options if "
-                  "absent");
-  sub->add_option("--out", o->out, "Trajectory output, TUM (t x y z qx qy qz qw, T_W_B)")
-      ->required();
-  sub->add_option("--stats", o->stats, "Write run statistics as JSON to this file");
-  sub->add_option("--covariance", o->covariance,
-                  "Write each pose's 9x9 position/rotation/velocity covariance (upper triangle) "
-                  "as CSV to this file; without it the sliding window skips computing it");
-  CLI::Option* rt =
-      sub->add_flag("--realtime", o->realtime,
-                    "Pace the input to the recording's clock and drop (and count) frames that "
-                    "cannot be processed in time");
-  sub->add_option("--realtime-speed", o->realtime_speed,
-                  "With --realtime: play the recording this many times faster than it was recorded")
-      ->needs(rt)
-      ->check(CLI::Range(0.01, 10000.0))
-      ->capture_default_str();
-  sub->add_flag("-q,--quiet", o->quiet, "No progress line");
-  return [o] { return run(*o); };
+      "quadvio sim) offline and deterministically; write the body trajectory as TUM",
+      declareOptions, run);
 }
 
 }  // namespace quadvio::apps

@@ -9,6 +9,7 @@
 #include <memory>
 #include <thread>
 
+#include "evaluation.hpp"
 #include "quadvio/backend/estimator.hpp"
 #include "quadvio/backend/filters/book_filters.hpp"
 #include "quadvio/backend/sliding_window.hpp"
@@ -107,15 +108,6 @@ std::string defaultRunEstimator() {
   return runEstimatorNames().front();
 }
 
-std::pair<double, double> medianAndP99(std::vector<double> v) {
-  if (v.empty()) return {0.0, 0.0};
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  const double med = n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-  const size_t rank = static_cast<size_t>(std::ceil(0.99 * static_cast<double>(n)));
-  return {med, v[std::max<size_t>(rank, 1) - 1]};
-}
-
 DatasetRunResult runDataset(const AslDataset& ds, const calib::StereoRig& rig,
                             const DatasetRunOptions& o) {
   const auto& pairs = ds.stereoPairs();
@@ -134,8 +126,7 @@ DatasetRunResult runDataset(const AslDataset& ds, const calib::StereoRig& rig,
   r.estimator = o.estimator;
   r.frames_total = static_cast<int>(pairs.size());
   r.recording_s = toSeconds(pairs.back().t_ns - pairs.front().t_ns);
-  for (const char* s : {"not_initialised", "tracking", "degraded", "lost", "reinitialising"})
-    r.status_counts[s] = 0;
+  for (const StateEstimate::Status s : kAllStatuses) r.status_counts[toString(s)] = 0;
 
   const auto& imu = ds.imu();
   const auto& ranges = ds.ranges();
