@@ -282,6 +282,7 @@ InformationSystem eliminateLeading(const InformationSystem& s, int m, double rel
     throw Error("eliminateLeading: cannot eliminate " + std::to_string(m) + " of " +
                 std::to_string(n) + " variables");
   }
+  if (m == 0) return s;  // nothing to eliminate (the eigen-solver would see an empty block)
   const int k = n - m;
   const Eigen::MatrixXd Hmm_inv = pseudoInverse<Eigen::MatrixXd>(
       0.5 * (s.H.topLeftCorner(m, m) + s.H.topLeftCorner(m, m).transpose()), rel_eps);

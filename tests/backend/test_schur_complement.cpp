@@ -201,6 +201,8 @@ TEST(SchurComplement, MarginalOfARandomSpdSystemIsTheInversesBlock) {
   // Eliminating everything leaves an empty system; more than all is an error.
   InformationSystem s{randomSpd(rng, 5), Eigen::VectorXd::Zero(5)};
   EXPECT_EQ(eliminateLeading(s, 5).H.size(), 0);
+  // Eliminating nothing returns the system itself (it crashed on the empty block before).
+  EXPECT_EQ(eliminateLeading(s, 0).H, s.H);
   EXPECT_THROW(eliminateLeading(s, 6), Error);
   EXPECT_THROW(eliminateLeading(s, -1), Error);
 }

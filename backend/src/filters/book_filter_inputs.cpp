@@ -226,22 +226,26 @@ void BookFilterBase::addVo(const VoMeasurement& vo) {
   onVo(vo.t_ns, p, after_loss);
 }
 
-StateEstimate BookFilterBase::estimate() const {
+StateEstimate attitudeSensorEstimate(Timestamp t_ns, const std::optional<AttitudeSample>& a,
+                                     double max_age_s) {
   StateEstimate e;
-  e.t_ns = last_t_ns_.value_or(0);
+  e.t_ns = t_ns;
   Quat q = Quat::Identity();
-  if (attitude_) {
-    // Attitude of the attitude sensor, carried to t_ns (held if older than the limit).
-    q = attitudeAt(e.t_ns).value_or(attitude_->q_W_B);
-    e.omega_B_rad_s = attitude_->omega_B_rad_s;
+  if (a) {
+    q = attitudeCarriedTo(a, t_ns, max_age_s).value_or(a->q_W_B);
+    e.omega_B_rad_s = a->omega_B_rad_s;
   }
-  if (!initialised()) {
-    e.T_W_B = SE3(q, Vec3::Zero());
-    e.status = StateEstimate::Status::kNotInitialised;
-    return e;
-  }
+  e.T_W_B = SE3(q, Vec3::Zero());
+  e.status = StateEstimate::Status::kNotInitialised;
+  return e;
+}
+
+StateEstimate BookFilterBase::estimate() const {
+  StateEstimate e =
+      attitudeSensorEstimate(last_t_ns_.value_or(0), attitude_, inputs_.attitude_max_age_s);
+  if (!initialised()) return e;
   const FilterOutput out = outputAt(e.t_ns);
-  e.T_W_B = SE3(q, out.p_W_m);
+  e.T_W_B = SE3(e.T_W_B.quaternion(), out.p_W_m);
   e.v_W_m_s = out.v_W_m_s;
   e.covariance = out.covariance;
   const double since_vo_s = toSeconds(e.t_ns - last_vo_ns_.value_or(e.t_ns));

@@ -187,12 +187,8 @@ void PadEstimator::addRange(const RangeSample& r) {
   }
   // Outliers: gated against the current altitude, unless a run of consistent heights says the
   // estimate is what is off (the book filters' rule).
-  const bool consistent =
-      last_height_m_ && std::abs(*z - *last_height_m_) <= us.relock_consistency_m;
-  consistent_run_ = consistent ? consistent_run_ + 1 : 1;
-  last_height_m_ = *z;
-  if (z_t_ns_ && us.max_innovation_m > 0.0 && std::abs(*z - currentZ()) > us.max_innovation_m &&
-      (us.relock_after_samples == 0 || consistent_run_ < us.relock_after_samples)) {
+  if (range_gate_.check(*z, z_t_ns_ ? std::optional<double>(currentZ()) : std::nullopt, us) ==
+      RangeHeightGate::Verdict::kRejected) {
     ++diag_.range_rejected;
     return;
   }
@@ -316,18 +312,10 @@ std::optional<Eigen::Matrix2d> PadEstimator::axisCovariance(int axis) const {
 }
 
 StateEstimate PadEstimator::estimate() const {
-  StateEstimate e;
-  e.t_ns = last_t_ns_.value_or(0);
-  Quat q = Quat::Identity();
-  if (attitude_) {
-    q = attitudeAt(e.t_ns).value_or(attitude_->q_W_B);
-    e.omega_B_rad_s = attitude_->omega_B_rad_s;
-  }
-  if (!initialised()) {
-    e.T_W_B = SE3(q, Vec3::Zero());
-    e.status = StateEstimate::Status::kNotInitialised;
-    return e;
-  }
+  StateEstimate e =
+      attitudeSensorEstimate(last_t_ns_.value_or(0), attitude_, options_.attitude_max_age_s);
+  if (!initialised()) return e;
+  const Quat q = e.T_W_B.quaternion();
   Vec3 p(pad_xy_.x(), pad_xy_.y(), z_m_);
   Vec3 v = Vec3::Zero();
   const bool flow_fresh = flow_t_ns_ && toSeconds(e.t_ns - *flow_t_ns_) <= options_.flow_max_age_s;

@@ -67,6 +67,12 @@ class RangeHeightGate {
 /// and the pad estimator.
 std::optional<Quat> attitudeCarriedTo(const std::optional<AttitudeSample>& a, Timestamp t_ns,
                                       double max_age_s);
+/// The start of the StateEstimate of an estimator whose attitude is the attitude sensor's (the book
+/// filters, the pad estimator): at t_ns, the reading carried there (held when older than
+/// max_age_s), its body rates, the position at W's origin; status kNotInitialised (the caller
+/// fills in position, velocity and status once it is initialised).
+StateEstimate attitudeSensorEstimate(Timestamp t_ns, const std::optional<AttitudeSample>& a,
+                                     double max_age_s);
 /// A reading an estimator can use: finite, with a quaternion not far from unit length.
 bool usableAttitude(const AttitudeSample& a);
 

@@ -155,8 +155,7 @@ class PadEstimator final : public Estimator {
   Vec3 flow_v_W_ = Vec3::Zero();
   std::deque<std::pair<Timestamp, double>> heights_;  // direct: recent altitudes, for v_z
   // Ultrasonic gate: a run of mutually consistent heights wins over the gate.
-  std::optional<double> last_height_m_;
-  int consistent_run_ = 0;
+  RangeHeightGate range_gate_;  ///< the book filters' outlier rule
   // Kalman mode.
   std::array<PadAxisState, 3> axes_;  // (p, v, b_a) of each axis of W
   std::optional<Timestamp> imu_t_ns_;
