@@ -8,6 +8,10 @@
 #include <utility>
 #include <vector>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "quadvio/core/image_io.hpp"
 
 namespace quadvio {
@@ -66,6 +70,160 @@ void twoRows(const unsigned char* s0, const unsigned char* s1, const unsigned ch
   d1[w - 1] = static_cast<unsigned char>((s1[w - 1] + predict<F1>(a1, d0[w - 1], c1)) & 0xff);
 }
 
+#if defined(__SSE2__)
+// 8G rows at once on a diagonal wavefront, one row per 16-bit SSE2 lane (G registers of eight):
+// at step x lane l unfilters pixel x - l of row l. Its upper byte is lane l-1's output one step
+// before and its upper-left byte the upper byte of one step before, so the serial Sub, Average
+// and Paeth chains of 8G rows advance together, the G registers' chains independent within a
+// step; each lane picks its row's filter by mask. The skewed input and output go through 8x8
+// transposes of padded copies, so edge pixels need no special case: a lane not yet started is
+// held at zero (the left bytes of pixel 0), a lane past its row's end writes only padding.
+template <int G>
+class WavefrontRows {
+ public:
+  static constexpr size_t kRows = 8 * G;
+
+  explicit WavefrontRows(size_t w)
+      : w_(w), stride_(w + 2 * kPad), in_(kRows * stride_, 0), out_(kRows * stride_, 0) {}
+
+  void run(const unsigned char* raw, size_t raw_stride, const unsigned char* up, unsigned char* out,
+           size_t out_stride) {
+    bool all_paeth = true;
+    for (size_t l = 0; l < kRows; ++l) all_paeth = all_paeth && raw[l * raw_stride] == 4;
+    if (all_paeth) {
+      runAs<true>(raw, raw_stride, up, out, out_stride);
+    } else {
+      runAs<false>(raw, raw_stride, up, out, out_stride);
+    }
+  }
+
+ private:
+  // kPaeth: every row is Paeth (EuRoC's images mostly), so no per-lane filter selection.
+  template <bool kPaeth>
+  void runAs(const unsigned char* raw, size_t raw_stride, const unsigned char* up,
+             unsigned char* out, size_t out_stride) {
+    alignas(16) std::int16_t mask[G][5][8];
+    for (size_t l = 0; l < kRows; ++l) {
+      const unsigned char f = raw[l * raw_stride];
+      for (int k = 0; k < 5; ++k) mask[l / 8][k][l % 8] = f == k ? -1 : 0;
+      std::memcpy(&in_[l * stride_ + kPad], raw + l * raw_stride + 1, w_);
+    }
+    __m128i m[G][5];
+    for (int g = 0; g < G; ++g) {
+      for (int k = 1; k < 5; ++k) m[g][k] = load(mask[g][k]);
+    }
+    const __m128i zero = _mm_setzero_si128(), low = _mm_set1_epi16(0xff);
+    __m128i a[G], b_prev[G];
+    for (int g = 0; g < G; ++g) a[g] = b_prev[g] = zero;
+    const size_t steps = w_ + kRows - 1;
+    for (size_t x0 = 0; x0 < steps; x0 += 8) {
+      __m128i s[G][8], res[G][8];
+      for (int g = 0; g < G; ++g) transposeIn(g, x0, s[g]);
+      for (size_t k = 0; k < 8; ++k) {
+        const size_t x = x0 + k;
+        __m128i b[G];  // from the previous step's outputs, before any is updated
+        b[0] = _mm_insert_epi16(_mm_slli_si128(a[0], 2), x < w_ ? up[x] : 0, 0);
+        for (int g = 1; g < G; ++g)
+          b[g] = _mm_or_si128(_mm_slli_si128(a[g], 2), _mm_srli_si128(a[g - 1], 14));
+        for (int g = 0; g < G; ++g) {
+          const __m128i c = b_prev[g];
+          // Paeth (PNG spec 9.4) on 16-bit lanes; |v| as max(v, -v).
+          const __m128i pa = absEpi16(_mm_sub_epi16(b[g], c), zero);
+          const __m128i pb = absEpi16(_mm_sub_epi16(a[g], c), zero);
+          const __m128i pc =
+              absEpi16(_mm_sub_epi16(_mm_add_epi16(a[g], b[g]), _mm_add_epi16(c, c)), zero);
+          const __m128i take_c = _mm_cmpgt_epi16(pb, pc);
+          const __m128i bc = _mm_or_si128(_mm_and_si128(take_c, c), _mm_andnot_si128(take_c, b[g]));
+          const __m128i not_a = _mm_cmpgt_epi16(pa, _mm_min_epi16(pb, pc));
+          const __m128i paeth =
+              _mm_or_si128(_mm_and_si128(not_a, bc), _mm_andnot_si128(not_a, a[g]));
+          const __m128i avg = _mm_srli_epi16(_mm_add_epi16(a[g], b[g]), 1);
+          const __m128i pred =
+              kPaeth
+                  ? paeth
+                  : _mm_or_si128(
+                        _mm_or_si128(_mm_and_si128(m[g][4], paeth), _mm_and_si128(m[g][3], avg)),
+                        _mm_or_si128(_mm_and_si128(m[g][1], a[g]), _mm_and_si128(m[g][2], b[g])));
+          __m128i n = _mm_and_si128(_mm_add_epi16(s[g][k], pred), low);
+          __m128i bg = b[g];
+          if (x < kRows) {  // lanes l > x have not started
+            const __m128i on = started(g, x);
+            n = _mm_and_si128(n, on);
+            bg = _mm_and_si128(bg, on);
+          }
+          res[g][k] = n;
+          a[g] = n;
+          b_prev[g] = bg;
+        }
+      }
+      for (int g = 0; g < G; ++g) transposeOut(g, x0, res[g]);
+    }
+    for (size_t l = 0; l < kRows; ++l)
+      std::memcpy(out + l * out_stride, &out_[l * stride_ + kPad], w_);
+  }
+
+  static constexpr size_t kPad = kRows + 16;  // the skewed loads and stores stay inside
+
+  static __m128i load(const std::int16_t* p) {
+    return _mm_load_si128(reinterpret_cast<const __m128i*>(p));
+  }
+  static __m128i absEpi16(__m128i v, __m128i zero) {
+    return _mm_max_epi16(v, _mm_sub_epi16(zero, v));
+  }
+  // Register g's lanes l = 8g + j <= x all ones, the others zero.
+  static __m128i started(int g, size_t x) {
+    alignas(16) std::int16_t m[8];
+    for (size_t j = 0; j < 8; ++j) m[j] = 8 * static_cast<size_t>(g) + j <= x ? -1 : 0;
+    return load(m);
+  }
+
+  void transposeIn(int g, size_t x0, __m128i s[8]) const {
+    __m128i r[8];
+    for (size_t j = 0; j < 8; ++j) {
+      const size_t l = 8 * static_cast<size_t>(g) + j;  // row l from pixel x0 - l
+      r[j] = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(&in_[l * stride_ + kPad + x0 - l]));
+    }
+    const __m128i t0 = _mm_unpacklo_epi8(r[0], r[1]), t1 = _mm_unpacklo_epi8(r[2], r[3]);
+    const __m128i t2 = _mm_unpacklo_epi8(r[4], r[5]), t3 = _mm_unpacklo_epi8(r[6], r[7]);
+    const __m128i u0 = _mm_unpacklo_epi16(t0, t1), u1 = _mm_unpackhi_epi16(t0, t1);
+    const __m128i u2 = _mm_unpacklo_epi16(t2, t3), u3 = _mm_unpackhi_epi16(t2, t3);
+    const __m128i v[4] = {_mm_unpacklo_epi32(u0, u2), _mm_unpackhi_epi32(u0, u2),
+                          _mm_unpacklo_epi32(u1, u3), _mm_unpackhi_epi32(u1, u3)};
+    const __m128i zero = _mm_setzero_si128();
+    for (size_t k = 0; k < 4; ++k) {  // v[k] holds steps 2k and 2k+1
+      s[2 * k] = _mm_unpacklo_epi8(v[k], zero);
+      s[2 * k + 1] = _mm_unpackhi_epi8(v[k], zero);
+    }
+  }
+
+  void transposeOut(int g, size_t x0, const __m128i res[8]) {
+    // 8x8 transpose of 16-bit lanes: row j of the result = lane j over the eight steps.
+    const __m128i a0 = _mm_unpacklo_epi16(res[0], res[1]), a1 = _mm_unpackhi_epi16(res[0], res[1]);
+    const __m128i a2 = _mm_unpacklo_epi16(res[2], res[3]), a3 = _mm_unpackhi_epi16(res[2], res[3]);
+    const __m128i a4 = _mm_unpacklo_epi16(res[4], res[5]), a5 = _mm_unpackhi_epi16(res[4], res[5]);
+    const __m128i a6 = _mm_unpacklo_epi16(res[6], res[7]), a7 = _mm_unpackhi_epi16(res[6], res[7]);
+    const __m128i b0 = _mm_unpacklo_epi32(a0, a2), b1 = _mm_unpackhi_epi32(a0, a2);
+    const __m128i b2 = _mm_unpacklo_epi32(a1, a3), b3 = _mm_unpackhi_epi32(a1, a3);
+    const __m128i b4 = _mm_unpacklo_epi32(a4, a6), b5 = _mm_unpackhi_epi32(a4, a6);
+    const __m128i b6 = _mm_unpacklo_epi32(a5, a7), b7 = _mm_unpackhi_epi32(a5, a7);
+    const __m128i rows[8] = {_mm_unpacklo_epi64(b0, b4), _mm_unpackhi_epi64(b0, b4),
+                             _mm_unpacklo_epi64(b1, b5), _mm_unpackhi_epi64(b1, b5),
+                             _mm_unpacklo_epi64(b2, b6), _mm_unpackhi_epi64(b2, b6),
+                             _mm_unpacklo_epi64(b3, b7), _mm_unpackhi_epi64(b3, b7)};
+    for (size_t j = 0; j < 8; ++j) {
+      // Lane l runs l steps behind: its bytes are pixels x0 - l .. x0 - l + 7 (before pixel 0
+      // and past the row's end, padding).
+      const size_t l = 8 * static_cast<size_t>(g) + j;
+      _mm_storel_epi64(reinterpret_cast<__m128i*>(&out_[l * stride_ + kPad + x0 - l]),
+                       _mm_packus_epi16(rows[j], rows[j]));
+    }
+  }
+
+  size_t w_, stride_;
+  std::vector<unsigned char> in_, out_;
+};
+#endif
+
 using OneRow = void (*)(const unsigned char*, const unsigned char*, unsigned char*, size_t);
 using TwoRows = void (*)(const unsigned char*, const unsigned char*, const unsigned char*,
                          unsigned char*, unsigned char*, size_t);
@@ -92,6 +250,17 @@ bool unfilterPngGray8(const unsigned char* raw, size_t w, size_t h, unsigned cha
   const std::vector<unsigned char> zero_row(w, 0);  // the row above the first
   const unsigned char* zero = zero_row.data();
   size_t r = 0;
+#if defined(__SSE2__)
+  if (h >= 8) {
+    using Wide = WavefrontRows<3>;  // 24 rows: three chains fill the core best (2 and 4 are slower)
+    Wide wide(w);
+    for (; r + Wide::kRows <= h; r += Wide::kRows)
+      wide.run(raw + r * stride, stride, r == 0 ? zero : out + (r - 1) * w, out + r * w, w);
+    WavefrontRows<1> eight(w);
+    for (; r + WavefrontRows<1>::kRows <= h; r += WavefrontRows<1>::kRows)
+      eight.run(raw + r * stride, stride, r == 0 ? zero : out + (r - 1) * w, out + r * w, w);
+  }
+#endif
   for (; r + 1 < h; r += 2) {
     const unsigned char* up = r == 0 ? zero : out + (r - 1) * w;
     kTwo[raw[r * stride]][raw[(r + 1) * stride]](raw + r * stride + 1, raw + (r + 1) * stride + 1,

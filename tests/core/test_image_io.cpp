@@ -178,17 +178,24 @@ TEST(ImageIo, UnfilterMatchesTheSpecsFormulas) {
     return out;
   };
   std::mt19937 rng(11);
-  for (size_t w : {1u, 2u, 3u, 17u, 752u}) {
-    for (size_t h : {1u, 2u, 3u, 50u}) {
-      std::vector<unsigned char> raw(h * (w + 1));
-      for (auto& v : raw) v = static_cast<unsigned char>(rng() % 256);
-      for (size_t r = 0; r < h; ++r) {  // 50 rows: all 25 (even row, odd row) filter pairs
-        const size_t k = r / 2;
-        raw[r * (w + 1)] = static_cast<unsigned char>(r % 2 == 0 ? k / 5 % 5 : k % 5);
+  // Heights around the 24- and 8-row wavefronts and the two-row tail; widths below, at and
+  // above the 8-pixel transposes.
+  for (size_t w : {1u, 2u, 3u, 7u, 8u, 9u, 17u, 752u}) {
+    for (size_t h : {1u, 2u, 3u, 8u, 9u, 23u, 24u, 25u, 33u, 50u, 71u}) {
+      for (const int filters : {0, 1, 2}) {  // pairs as below, random, all Paeth
+        std::vector<unsigned char> raw(h * (w + 1));
+        for (auto& v : raw) v = static_cast<unsigned char>(rng() % 256);
+        for (size_t r = 0; r < h; ++r) {  // 50 rows: all 25 (even row, odd row) filter pairs
+          const size_t k = r / 2;
+          raw[r * (w + 1)] =
+              static_cast<unsigned char>(filters == 2   ? 4
+                                         : filters == 1 ? rng() % 5
+                                                        : (r % 2 == 0 ? k / 5 % 5 : k % 5));
+        }
+        std::vector<unsigned char> out(w * h, 0);
+        ASSERT_TRUE(unfilterPngGray8(raw.data(), w, h, out.data()));
+        EXPECT_EQ(out, reference(raw, w, h)) << w << "x" << h << " filters " << filters;
       }
-      std::vector<unsigned char> out(w * h, 0);
-      ASSERT_TRUE(unfilterPngGray8(raw.data(), w, h, out.data()));
-      EXPECT_EQ(out, reference(raw, w, h)) << w << "x" << h;
     }
   }
   std::vector<unsigned char> bad = {5, 1, 2};
