@@ -31,6 +31,7 @@ struct RunCliOptions {
   std::string covariance;
   bool realtime = false;
   double realtime_speed = 1.0;
+  int threads = 1;
   bool quiet = false;
 };
 
@@ -86,6 +87,7 @@ int run(const RunCliOptions& o) {
     ro.frontend = frontend::FrontendOptions::loadFile(o.frontend_config);
   ro.realtime = o.realtime;
   ro.realtime_speed = o.realtime_speed;
+  ro.threads = o.threads;
   ro.covariance = !o.covariance.empty();
   if (!o.quiet) {
     ro.progress = [](size_t done, size_t total, double t_s) {
@@ -143,6 +145,7 @@ int run(const RunCliOptions& o) {
     nlohmann::ordered_json j;
     j["frames"] = r.frames;
     j["frames_dropped"] = r.frames_dropped;
+    j["threads"] = o.threads;
     j["wall_s"] = r.wall_s;
     j["realtime_factor"] = rtf;
     j["frontend_ms"] = medianP99Json(r.frontend_ms);
@@ -206,6 +209,13 @@ void declareOptions(CLI::App& sub, RunCliOptions& o) {
                  "With --realtime: play the recording this many times faster than it was recorded")
       ->needs(rt)
       ->check(CLI::Range(0.01, 10000.0))
+      ->capture_default_str();
+  sub.add_option("--threads", o.threads,
+                 "Pipeline threads: 1 runs everything in one thread; 2 runs the frontend in a "
+                 "thread of its own beside decoding and the estimator; 3 decodes, tracks and "
+                 "estimates each in its own thread. The output is the same for every count; "
+                 "--realtime needs 1")
+      ->check(CLI::Range(1, 3))
       ->capture_default_str();
   sub.add_flag("-q,--quiet", o.quiet, "No progress line");
 }

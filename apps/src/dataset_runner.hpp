@@ -1,6 +1,7 @@
 #pragma once
 // quadvio run's engine: a recorded ASL dataset through the stereo frontend and one estimator,
-// offline, synchronously and deterministically (docs/evaluation.md). Per stereo pair, in order:
+// offline and deterministically (docs/evaluation.md), in one thread or as a pipeline whose
+// stages each handle the frames in order (DatasetRunOptions::threads). Per stereo pair, in order:
 // the IMU and range samples up to the pair's time (time order, IMU first on ties), then the
 // frontend on the pair, then the pair's FrameTracks and VoMeasurement; the body pose is read with
 // estimate() after every frame once the estimator is initialised.
@@ -42,6 +43,11 @@ struct DatasetRunOptions {
   /// does not compute it (its `solver.covariance` is overridden by this), ~0.6 ms per frame on
   /// euroc_v1_01_micro; nothing else run writes uses it.
   bool covariance = false;
+  /// Pipeline threads (1 to 3): 1 runs everything in the caller's thread; 2 tracks the frames
+  /// (the frontend) in a thread of its own while the caller's reads ahead and estimates; 3
+  /// reads, tracks and estimates each in its own. Every stage handles the frames in order, so the
+  /// output is the same for every count. --realtime needs 1.
+  int threads = 1;
   /// Called after every frame: frames handled so far, total frames, recording time [s].
   std::function<void(size_t, size_t, double)> progress;
 };

@@ -321,6 +321,59 @@ TEST(RunCli, OfflineRunsAreDeterministic) {
   EXPECT_EQ(bad.signal, 0);
 }
 
+TEST(RunCli, PipelineThreadsGiveTheSameOutput) {
+  // issue 22: --threads 2 and 3 run the stages side by side, each in frame order, so trajectory,
+  // covariances and every non-timing statistic equal the one-thread run's, with a frame that
+  // does not decode and the frames waiting for the IMU at the start included.
+  QUADVIO_REQUIRE_DATA(microDataset());
+  const fs::path ds = smallCopy("threads", 40);
+  {
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(ds / "mav0/cam0/data"))
+      names.push_back(e.path().filename().string());
+    std::sort(names.begin(), names.end());
+    ASSERT_GT(names.size(), 20u);
+    const fs::path img = ds / "mav0/cam0/data" / names[20];
+    writeFile(img, readFile(img).substr(0, 3000));  // header intact, pixels cut
+  }
+  const fs::path dir = scratchDir("threads_out");
+  nlohmann::json first_stats;
+  std::string first_tum, first_cov;
+  for (const int threads : {1, 2, 3}) {
+    SCOPED_TRACE(threads);
+    const std::string n = std::to_string(threads);
+    const CliResult r =
+        runCli("run -q --dataset " + ds.string() + " --threads " + n + " --out " +
+               (dir / (n + ".tum")).string() + " --covariance " + (dir / (n + ".csv")).string() +
+               " --stats " + (dir / (n + ".json")).string());
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    nlohmann::json j = readJson(dir / (n + ".json"));
+    EXPECT_EQ(j["threads"], threads);
+    EXPECT_EQ(j["frames_unreadable"], 1) << j.dump(2);
+    EXPECT_GT(j["poses"].get<int>(), 20) << j.dump(2);
+    // Timings differ from run to run; everything else must not.
+    for (const char* k : {"wall_s", "realtime_factor", "frontend_ms", "backend_ms", "decode_ms",
+                          "backend_stage_ms", "threads"})
+      j.erase(k);
+    const std::string tum = readFile(dir / (n + ".tum")), cov = readFile(dir / (n + ".csv"));
+    if (threads == 1) {
+      first_stats = j;
+      first_tum = tum;
+      first_cov = cov;
+      continue;
+    }
+    EXPECT_EQ(tum, first_tum);
+    EXPECT_EQ(cov, first_cov);
+    EXPECT_EQ(j, first_stats) << j.dump(2) << "\n" << first_stats.dump(2);
+  }
+  // Realtime pacing drops frames by the wall clock: one thread only.
+  const CliResult rt = runCli("run -q --realtime --threads 2 --dataset " + ds.string() + " --out " +
+                              (dir / "rt.tum").string());
+  EXPECT_NE(rt.exit_code, 0);
+  EXPECT_EQ(rt.signal, 0);
+  EXPECT_NE(rt.output.find("--realtime"), std::string::npos) << rt.output;
+}
+
 TEST(RunCli, BadDatasetsEndInAMessageOrACountedDegradation) {
   QUADVIO_REQUIRE_DATA(microDataset());
   const fs::path out = scratchDir("out");
