@@ -101,6 +101,10 @@ nlohmann::ordered_json medianP99Json(const std::vector<double>& ms) {
   nlohmann::ordered_json j;
   j["median"] = med;
   j["p99"] = p99;
+  // The mean is what a realtime factor divides: a few slow frames (re-detection) move it.
+  double sum = 0.0;
+  for (const double v : ms) sum += v;
+  j["mean"] = ms.empty() ? 0.0 : sum / static_cast<double>(ms.size());
   return j;
 }
 

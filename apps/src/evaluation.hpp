@@ -61,7 +61,7 @@ double numberFromJson(const nlohmann::ordered_json& j);
 
 /// Median and 99th percentile (nearest rank) of `v`; zeros when empty.
 std::pair<double, double> medianAndP99(std::vector<double> v);
-/// {"median": ..., "p99": ...} of per-call times (medianAndP99).
+/// {"median": ..., "p99": ..., "mean": ...} of per-call times (medianAndP99; mean 0 when empty).
 nlohmann::ordered_json medianP99Json(const std::vector<double>& ms);
 
 /// `j.dump(indent)` and a newline into `path` (indent -1: one line). Throws quadvio::Error naming

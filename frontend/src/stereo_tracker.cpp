@@ -12,11 +12,12 @@
 namespace quadvio::frontend {
 
 TrackerOptions TrackerOptions::fromConfig(const ConfigNode& n) {
-  n.requireOnlyKeys(
-      {"detector", "min_tracked", "lk_window_px", "lk_pyramid_levels", "lk_backward_pyramid_levels",
-       "lk_stereo_prior_levels", "temporal_retry_below", "stereo_retry_every", "lk_max_iterations",
-       "lk_epsilon_px", "lk_min_eigen_threshold", "forward_backward_px", "epipolar_threshold_px",
-       "stereo_photometric_normalisation", "min_features_usable", "max_bridged_frames"});
+  n.requireOnlyKeys({"detector", "min_tracked", "lk_window_px", "lk_pyramid_levels",
+                     "lk_backward_pyramid_levels", "lk_stereo_prior_levels", "lk_predicted_levels",
+                     "temporal_retry_below", "stereo_retry_every", "lk_max_iterations",
+                     "lk_epsilon_px", "lk_min_eigen_threshold", "forward_backward_px",
+                     "epipolar_threshold_px", "stereo_photometric_normalisation",
+                     "min_features_usable", "max_bridged_frames"});
   const TrackerOptions d;
   TrackerOptions o;
   if (n.has("detector")) o.detector = DetectorOptions::fromConfig(n.child("detector"));
@@ -28,6 +29,8 @@ TrackerOptions TrackerOptions::fromConfig(const ConfigNode& n) {
       "lk_backward_pyramid_levels", d.lk_backward_pyramid_levels, 0, o.lk_pyramid_levels));
   o.lk_stereo_prior_levels = static_cast<int>(
       n.getIntOr("lk_stereo_prior_levels", d.lk_stereo_prior_levels, 0, o.lk_pyramid_levels));
+  o.lk_predicted_levels = static_cast<int>(
+      n.getIntOr("lk_predicted_levels", d.lk_predicted_levels, 0, o.lk_pyramid_levels));
   o.temporal_retry_below = n.getDoubleOr("temporal_retry_below", d.temporal_retry_below, 0.0, 1.0);
   o.stereo_retry_every =
       static_cast<int>(n.getIntOr("stereo_retry_every", d.stereo_retry_every, 1, 1000));
@@ -54,6 +57,7 @@ std::ostream& operator<<(std::ostream& os, const TrackerOptions& o) {
             << "\n  lk_pyramid_levels: " << o.lk_pyramid_levels
             << "\n  lk_backward_pyramid_levels: " << o.lk_backward_pyramid_levels
             << "\n  lk_stereo_prior_levels: " << o.lk_stereo_prior_levels
+            << "\n  lk_predicted_levels: " << o.lk_predicted_levels
             << "\n  temporal_retry_below: " << o.temporal_retry_below
             << "\n  stereo_retry_every: " << o.stereo_retry_every
             << "\n  lk_max_iterations: " << o.lk_max_iterations
@@ -155,7 +159,17 @@ cv::Point2f StereoTracker::stereoGuess(const cv::Point2f& left) const {
   return cv::Point2f(static_cast<float>(px.x()), static_cast<float>(px.y()));
 }
 
-void StereoTracker::trackTemporal(std::vector<Track>* out) {
+cv::Point2f StereoTracker::rotated(const cv::Point2f& left, const Mat3& R_Ccur_Cprev) const {
+  const auto b = rig_.cam0.unproject(Eigen::Vector2d(left.x, left.y));
+  if (!b) return left;
+  const Vec3 c = R_Ccur_Cprev * *b;
+  if (c.z() <= 0.0) return left;
+  const Eigen::Vector2d px = rig_.cam0.project(c);
+  if (!px.allFinite()) return left;
+  return cv::Point2f(static_cast<float>(px.x()), static_cast<float>(px.y()));
+}
+
+void StereoTracker::trackTemporal(std::vector<Track>* out, const std::optional<Quat>& q_Bprev_B) {
   out->clear();
   if (!have_prev_ || prev_tracks_.empty()) return;
   p0_.clear();
@@ -169,15 +183,15 @@ void StereoTracker::trackTemporal(std::vector<Track>* out) {
   // (starting at the origin: a right answer converges at once, so no coarse levels are needed).
   // good[i]: 0 LK failed or left the image, 1 failed the round trip, 2 kept.
   std::vector<uchar> good;
-  auto track = [&](const std::vector<size_t>& idx, bool use_initial) {
+  auto track = [&](const std::vector<size_t>& idx, bool use_initial, int levels) {
     std::vector<cv::Point2f> from(idx.size()), to(idx.size()), back(idx.size());
     for (size_t j = 0; j < idx.size(); ++j) {
       from[j] = p0_[idx[j]];
       to[j] = p1_[idx[j]];
     }
-    cv::calcOpticalFlowPyrLK(
-        prev_pyramid_, pyramid_, from, to, st_fwd_, err_, win, options_.lk_pyramid_levels, crit,
-        use_initial ? cv::OPTFLOW_USE_INITIAL_FLOW : 0, options_.lk_min_eigen_threshold);
+    cv::calcOpticalFlowPyrLK(prev_pyramid_, pyramid_, from, to, st_fwd_, err_, win, levels, crit,
+                             use_initial ? cv::OPTFLOW_USE_INITIAL_FLOW : 0,
+                             options_.lk_min_eigen_threshold);
     back = from;
     cv::calcOpticalFlowPyrLK(pyramid_, prev_pyramid_, to, back, st_bwd_, err_, win,
                              options_.lk_backward_pyramid_levels, crit,
@@ -197,7 +211,29 @@ void StereoTracker::trackTemporal(std::vector<Track>* out) {
   for (size_t i = 0; i < all.size(); ++i) all[i] = i;
   good.assign(p0_.size(), 0);
   p1_ = p0_;
-  const size_t kept = track(all, false);
+  size_t kept = 0;
+  // The gyro's rotation is since the previous call: with bridged (unusable) frames between, the
+  // previous pyramid is older than that.
+  if (q_Bprev_B && bridged_ == 0 && options_.lk_predicted_levels < options_.lk_pyramid_levels) {
+    // (5.43)'s rotational flow, for the whole rotation between the frames: a bearing f in the
+    // previous camera is R_Ccur_Cprev f in the current one.
+    const Mat3 R_B_C = rig_.T_B_C0.rotationMatrix();
+    const Mat3 R_Ccur_Cprev = R_B_C.transpose() * q_Bprev_B->conjugate().toRotationMatrix() * R_B_C;
+    for (size_t i = 0; i < p0_.size(); ++i) p1_[i] = rotated(p0_[i], R_Ccur_Cprev);
+    const std::vector<cv::Point2f> predicted = p1_;
+    kept = track(all, true, options_.lk_predicted_levels);
+    std::vector<size_t> lost;
+    for (size_t i = 0; i < all.size(); ++i) {
+      if (good[i] == 2) continue;
+      lost.push_back(i);
+      p1_[i] = predicted[i];
+    }
+    if (!lost.empty()) kept += track(lost, true, options_.lk_pyramid_levels);
+    stats_.temporal_predicted = static_cast<int>(all.size());
+    stats_.temporal_predicted_retried = static_cast<int>(lost.size());
+  } else {
+    kept = track(all, false, options_.lk_pyramid_levels);
+  }
   if (static_cast<double>(kept) < options_.temporal_retry_below * static_cast<double>(all.size())) {
     // Most tracks lost at once: the image moved further than the pyramid reaches, or LK settled
     // on the wrong minimum (a quad-rotor tilting hard). Second chance for the lost ones: start
@@ -217,7 +253,7 @@ void StereoTracker::trackTemporal(std::vector<Track>* out) {
         lost.push_back(i);
         p1_[i] = p0_[i] + s;
       }
-      track(lost, true);
+      track(lost, true, options_.lk_pyramid_levels);
       stats_.temporal_retried = static_cast<int>(lost.size());
     }
   }
@@ -382,7 +418,7 @@ FrameTracks StereoTracker::process(const StereoFrame& frame) {
     auto t0 = std::chrono::steady_clock::now();
     const cv::Size win(options_.lk_window_px, options_.lk_window_px);
     cv::buildOpticalFlowPyramid(left, pyramid_, win, options_.lk_pyramid_levels, true);
-    trackTemporal(&tracks);
+    trackTemporal(&tracks, frame.q_Bprev_B);
     stats_.tracked = static_cast<int>(tracks.size());
     timing_.temporal_track_ms = elapsedMs(t0);
     if (static_cast<int>(tracks.size()) < options_.min_tracked) {

@@ -201,6 +201,7 @@ TEST(FrontendConfig, LoadsPrintsAndRejects) {
       "      max_corners_per_quadrant: 75\n"
       "      max_features_per_quadrant: 0\n"
       "    lk_stereo_prior_levels: 2\n"
+      "    lk_predicted_levels: 2\n"
       "    temporal_retry_below: 0.25\n"
       "  vo:\n"
       "    ransac_seed: 7\n"
@@ -217,6 +218,7 @@ TEST(FrontendConfig, LoadsPrintsAndRejects) {
   EXPECT_EQ(o.vo.reference_mode, "previous_frame");
   EXPECT_EQ(o.tracker.detector.max_features_per_quadrant, 0);
   EXPECT_EQ(o.tracker.lk_stereo_prior_levels, 2);
+  EXPECT_EQ(o.tracker.lk_predicted_levels, 2);
   EXPECT_DOUBLE_EQ(o.tracker.temporal_retry_below, 0.25);
   EXPECT_EQ(o.vo.weighting, "none");
   EXPECT_EQ(o.vo.refinement, "none");
@@ -251,6 +253,7 @@ TEST(FrontendConfig, LoadsPrintsAndRejects) {
   EXPECT_THROW(load("vo:\n  reference_mode: sometimes\n"), ConfigError);
   EXPECT_THROW(load("vo:\n  weighting: some\n"), ConfigError);
   EXPECT_THROW(load("vo:\n  refinement: lm\n"), ConfigError);
+  EXPECT_THROW(load("tracker:\n  lk_pyramid_levels: 2\n  lk_predicted_levels: 3\n"), ConfigError);
   EXPECT_THROW(load("tracker:\n  lk_pyramid_levels: 2\n  lk_stereo_prior_levels: 3\n"),
                ConfigError);
   EXPECT_THROW(load("vo:\n  min_depth_m: 5\n  max_depth_m: 1\n"), ConfigError);

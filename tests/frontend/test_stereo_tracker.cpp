@@ -163,3 +163,111 @@ TEST(StereoFrontendEuroc, KeyframeReferenceAndTheBooksLiteralVo) {
   EXPECT_LT(book.drift_deg, 0.5);
   EXPECT_EQ(book.vo_lost, 0);
 }
+
+namespace {
+
+// Two left frames of a pure camera rotation (a real EuRoC image warped by K R K^-1 on a pinhole
+// rig without distortion), and the body rotation the gyro would give for it.
+struct TurnPair {
+  calib::StereoRig rig;
+  StereoFrame first, second;
+  cv::Matx33d H;  // maps a pixel of the first frame to the second
+  Quat q_Bprev_B;
+};
+
+TurnPair turnPair(const AslDataset& ds, double yaw_deg) {
+  TurnPair p;
+  p.rig = test::eurocRig(ds);
+  calib::PinholeRadtan& c = p.rig.cam0;
+  c.k1 = c.k2 = c.p1 = c.p2 = c.k3 = 0.0;
+  const Mat3 R_Ccur_Cprev = Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Vec3::UnitY()).matrix();
+  Mat3 K;
+  K << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1;
+  const Mat3 H = K * R_Ccur_Cprev * K.inverse();
+  for (int r = 0; r < 3; ++r)
+    for (int k = 0; k < 3; ++k) p.H(r, k) = H(r, k);
+  const StereoFrame f = ds.loadStereoFrame(0);
+  const cv::Mat left = wrapGrayImage(f.left);
+  cv::Mat warped;
+  cv::warpPerspective(left, warped, cv::Mat(p.H), left.size(), cv::INTER_LINEAR);
+  p.first.t_ns = f.t_ns;
+  p.first.left = f.left;
+  p.second.t_ns = f.t_ns + 50'000'000;
+  p.second.left = test::grayFromMat(warped);
+  // The camera turned by R_Ccur_Cprev: the body by R_Bprev_Bcur = R_B_C R_Cprev_Ccur R_B_C^T.
+  const Mat3 R_B_C = p.rig.T_B_C0.rotationMatrix();
+  p.q_Bprev_B = Quat(R_B_C * R_Ccur_Cprev.transpose() * R_B_C.transpose());
+  return p;
+}
+
+struct TurnResult {
+  TrackerStats stats;
+  size_t first_features = 0;
+  double max_error_px = 0.0;  // of the surviving tracks against H
+  int correct = 0;            // surviving tracks within 1 px of H's answer
+};
+
+TurnResult trackTurn(const TurnPair& p, const TrackerOptions& o, std::optional<Quat> prior) {
+  StereoTracker tracker(p.rig, o);
+  const FrameTracks a = tracker.process(p.first);
+  StereoFrame second = p.second;
+  second.q_Bprev_B = prior;
+  const FrameTracks b = tracker.process(second);
+  TurnResult r;
+  r.stats = tracker.lastStats();
+  r.first_features = a.features.size();
+  std::map<std::uint64_t, Eigen::Vector2d> before;
+  for (const auto& f : a.features) before[f.id] = f.left_px;
+  for (const auto& f : b.features) {
+    const auto it = before.find(f.id);
+    if (it == before.end()) continue;  // detected in the second frame
+    const cv::Vec3d h = p.H * cv::Vec3d(it->second.x(), it->second.y(), 1.0);
+    const Eigen::Vector2d expected(h[0] / h[2], h[1] / h[2]);
+    const double e = (f.left_px - expected).norm();
+    r.max_error_px = std::max(r.max_error_px, e);
+    r.correct += e < 1.0 ? 1 : 0;
+  }
+  return r;
+}
+
+}  // namespace
+
+TEST(StereoTrackerGyroPrior, ARotationPriorTracksAFastTurnOnOneLevelAndABadOneFallsBack) {
+  // issue 22: with the gyro's rotation the temporal LK starts where the turn moved each feature
+  // and needs lk_predicted_levels only. A 4 deg turn moves the features by ~32 px, beyond the
+  // reach of the full-resolution level alone (0 levels above it here, to make that plain).
+  const std::string dir = test::microDataset();
+  QUADVIO_REQUIRE_DATA(dir);
+  const AslDataset ds = AslDataset::open(dir);
+  const TurnPair p = turnPair(ds, 4.0);
+  TrackerOptions o;  // features detected in the second frame are left out by their ids
+  o.lk_predicted_levels = 0;
+
+  const TurnResult good = trackTurn(p, o, p.q_Bprev_B);
+  const int n = static_cast<int>(good.first_features);
+  ASSERT_GT(n, 100);
+  EXPECT_EQ(good.stats.temporal_predicted, n);
+  EXPECT_LT(good.stats.temporal_predicted_retried, n / 10)
+      << "the prior should leave almost nothing for the full pyramid";
+  EXPECT_GE(good.correct, static_cast<int>(0.9 * n));
+  EXPECT_LT(good.max_error_px, 0.5);
+
+  // No prior: the whole pyramid from the old positions, as without a gyro. It loses tracks and
+  // keeps some wrong ones (the forward-backward check starts at the origin).
+  const TurnResult none = trackTurn(p, o, std::nullopt);
+  EXPECT_EQ(none.stats.temporal_predicted, 0);
+  EXPECT_LT(none.correct, good.correct);
+
+  // A prior that says "no turn": every feature fails on one level and is tracked again on the
+  // whole pyramid from the same start: as good as no prior.
+  const TurnResult bad = trackTurn(p, o, Quat::Identity());
+  EXPECT_GT(bad.stats.temporal_predicted_retried, static_cast<int>(0.8 * n));
+  EXPECT_GE(bad.correct, none.correct - n / 20);
+  std::printf(
+      "[ figures ] 4 deg turn, %d features: within 1 px %d with the gyro prior (%d retried on "
+      "the pyramid), %d with a wrong prior (%d retried), %d without; max error %.3f / %.3f / "
+      "%.3f px\n",
+      n, good.correct, good.stats.temporal_predicted_retried, bad.correct,
+      bad.stats.temporal_predicted_retried, none.correct, good.max_error_px, bad.max_error_px,
+      none.max_error_px);
+}

@@ -34,6 +34,10 @@ struct StereoFrame {
   Timestamp t_ns = 0;
   GrayImage left;
   GrayImage right;
+  /// Optional: the body's rotation since the previous frame given to the same frontend,
+  /// integrated from the gyro by the caller (maps this frame's body vectors into the previous
+  /// frame's body frame). The tracker starts its temporal search where it moves the features.
+  std::optional<Quat> q_Bprev_B;
 };
 
 /// Ultrasonic altimeter reading: distance along the sensor's axis (frame U's +z).

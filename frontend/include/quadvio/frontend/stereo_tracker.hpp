@@ -34,6 +34,12 @@ struct TrackerOptions {
   /// so the coarse levels (which cost as much as the fine one) are not needed. New features start
   /// from the point-at-infinity guess and use lk_pyramid_levels.
   int lk_stereo_prior_levels = 1;
+  /// Levels of the temporal LK when the frame carries the gyro's rotation since the previous
+  /// frame (StereoFrame::q_Bprev_B): each feature starts where that rotation moves it, so only
+  /// the flow of the translation is left, a few pixels between frames, and the coarse levels
+  /// (which cost as much as the fine one) are not needed. The tracks this loses are tracked again
+  /// from the same start on lk_pyramid_levels. Set it to lk_pyramid_levels to keep every level.
+  int lk_predicted_levels = 1;
   /// When fewer than this fraction of the temporal tracks succeed (the image moved further than
   /// the pyramid reaches), the failed ones are tracked again from the global shift between the
   /// two images (phase correlation on a coarse pyramid level). 0 = never.
@@ -83,6 +89,10 @@ struct TrackerStats {
   int rejected_forward_backward = 0;  ///< temporal + stereo
   int rejected_epipolar = 0;
   int temporal_retried = 0;  ///< temporal tracks tried again from the global shift
+  /// Temporal tracks started from the gyro's rotation (lk_predicted_levels), and those of them
+  /// tracked again on every level.
+  int temporal_predicted = 0;
+  int temporal_predicted_retried = 0;
   bool detection_ran = false;
   int bridged_frames = 0;  ///< consecutive unusable frames before this one
 };
@@ -126,7 +136,9 @@ class StereoTracker {
     int age;
     int stereo_misses;  // consecutive frames without a right match
   };
-  void trackTemporal(std::vector<Track>* tracks);
+  void trackTemporal(std::vector<Track>* tracks, const std::optional<Quat>& q_Bprev_B);
+  // Where the gyro's rotation since the previous frame moves a previous left feature.
+  cv::Point2f rotated(const cv::Point2f& left, const Mat3& R_Ccur_Cprev) const;
   void detectNew(const cv::Mat& left, std::vector<Track>* tracks);
   void matchStereo(const cv::Mat& right, std::vector<Track>* tracks);
   cv::Point2f stereoGuess(const cv::Point2f& left) const;
