@@ -35,21 +35,26 @@ bool anyRangedAxis(const double x[6], const ImuGateOptions& o, Beyond beyond) {
 
 }  // namespace
 
-ImuGateOptions ImuGateOptions::fromConfig(const ConfigNode& n) {
+ImuGateOptions ImuGateOptions::fromConfig(const ConfigNode& n, const ImuGateOptions& d) {
   n.requireOnlyKeys({"enabled", "past_samples", "max_spike_samples", "threshold_mad",
                      "min_gyro_jump_rad_s", "min_accel_jump_m_s2", "gyro_range_rad_s",
                      "accel_range_m_s2", "saturation_margin"});
   ImuGateOptions o;
-  o.enabled = n.getBool("enabled");
-  o.past_samples = static_cast<int>(n.getInt("past_samples", 3, 1000));
-  o.max_spike_samples = static_cast<int>(n.getInt("max_spike_samples", 1, 100));
-  o.threshold_mad = n.getDouble("threshold_mad", 1e-3, 1e6);
-  o.min_gyro_jump_rad_s = n.getDouble("min_gyro_jump_rad_s", 0.0, 1e6);
-  o.min_accel_jump_m_s2 = n.getDouble("min_accel_jump_m_s2", 0.0, 1e6);
-  o.gyro_range_rad_s = n.getDouble("gyro_range_rad_s", 0.0, 1e6);
-  o.accel_range_m_s2 = n.getDouble("accel_range_m_s2", 0.0, 1e6);
-  o.saturation_margin = n.getDouble("saturation_margin", 0.0, 0.5);
+  o.enabled = n.getBoolOr("enabled", d.enabled);
+  o.past_samples = static_cast<int>(n.getIntOr("past_samples", d.past_samples, 3, 1000));
+  o.max_spike_samples =
+      static_cast<int>(n.getIntOr("max_spike_samples", d.max_spike_samples, 1, 100));
+  o.threshold_mad = n.getDoubleOr("threshold_mad", d.threshold_mad, 1e-3, 1e6);
+  o.min_gyro_jump_rad_s = n.getDoubleOr("min_gyro_jump_rad_s", d.min_gyro_jump_rad_s, 0.0, 1e6);
+  o.min_accel_jump_m_s2 = n.getDoubleOr("min_accel_jump_m_s2", d.min_accel_jump_m_s2, 0.0, 1e6);
+  o.gyro_range_rad_s = n.getDoubleOr("gyro_range_rad_s", d.gyro_range_rad_s, 0.0, 1e6);
+  o.accel_range_m_s2 = n.getDoubleOr("accel_range_m_s2", d.accel_range_m_s2, 0.0, 1e6);
+  o.saturation_margin = n.getDoubleOr("saturation_margin", d.saturation_margin, 0.0, 0.5);
   return o;
+}
+
+ImuGateOptions ImuGateOptions::fromConfig(const ConfigNode& n) {
+  return fromConfig(n, ImuGateOptions{});
 }
 
 std::string ImuGateOptions::describe() const {

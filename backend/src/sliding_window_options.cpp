@@ -13,11 +13,18 @@ namespace {
 
 constexpr double kDegToRad = M_PI / 180.0;
 
-RobustLoss lossFrom(const ConfigNode& n, const std::string& key) {
+RobustLoss lossFrom(const ConfigNode& n, const std::string& key, RobustLoss fallback) {
+  if (!n.has(key)) return fallback;
   const std::string v = n.getChoice(key, {"none", "huber", "cauchy"});
   if (v == "huber") return RobustLoss::kHuber;
   if (v == "cauchy") return RobustLoss::kCauchy;
   return RobustLoss::kNone;
+}
+
+// An angle written in degrees and kept in radians; an omitted key keeps `fallback_rad` exactly.
+double radiansOr(const ConfigNode& n, const std::string& key_deg, double fallback_rad,
+                 double min_deg, double max_deg) {
+  return n.has(key_deg) ? n.getDouble(key_deg, min_deg, max_deg) * kDegToRad : fallback_rad;
 }
 
 const char* lossName(RobustLoss l) {
@@ -37,96 +44,127 @@ const char* lossName(RobustLoss l) {
 SlidingWindowOptions SlidingWindowOptions::fromConfig(const ConfigNode& node) {
   node.requireOnlyKeys({"window", "imu", "imu_gate", "health", "vision", "ultrasonic", "standstill",
                         "initialisation", "solver"});
+  const SlidingWindowOptions d;
   SlidingWindowOptions o;
   {
-    const auto n = node.child("window");
+    const auto n = node.childOrEmpty("window");
     n.requireOnlyKeys({"size", "keyframe_min_parallax_px", "keyframe_min_tracks",
                        "keyframe_max_interval_s", "max_landmarks", "full_batch",
                        "first_estimate_jacobians"});
-    o.window.size = static_cast<int>(n.getInt("size", 2, 200));
-    o.window.keyframe_min_parallax_px = n.getDouble("keyframe_min_parallax_px", 0.0, 1000.0);
-    o.window.keyframe_min_tracks = static_cast<int>(n.getInt("keyframe_min_tracks", 0, 100000));
-    o.window.keyframe_max_interval_s = n.getDouble("keyframe_max_interval_s", 0.01, 100.0);
-    o.window.max_landmarks = static_cast<int>(n.getInt("max_landmarks", 0, 100000));
-    o.window.full_batch = n.getBool("full_batch");
-    o.window.first_estimate_jacobians = n.getBool("first_estimate_jacobians");
+    o.window.size = static_cast<int>(n.getIntOr("size", d.window.size, 2, 200));
+    o.window.keyframe_min_parallax_px =
+        n.getDoubleOr("keyframe_min_parallax_px", d.window.keyframe_min_parallax_px, 0.0, 1000.0);
+    o.window.keyframe_min_tracks = static_cast<int>(
+        n.getIntOr("keyframe_min_tracks", d.window.keyframe_min_tracks, 0, 100000));
+    o.window.keyframe_max_interval_s =
+        n.getDoubleOr("keyframe_max_interval_s", d.window.keyframe_max_interval_s, 0.01, 100.0);
+    o.window.max_landmarks =
+        static_cast<int>(n.getIntOr("max_landmarks", d.window.max_landmarks, 0, 100000));
+    o.window.full_batch = n.getBoolOr("full_batch", d.window.full_batch);
+    o.window.first_estimate_jacobians =
+        n.getBoolOr("first_estimate_jacobians", d.window.first_estimate_jacobians);
   }
   {
-    const auto n = node.child("imu");
+    const auto n = node.childOrEmpty("imu");
     n.requireOnlyKeys({"gyroscope_noise_density", "gyroscope_random_walk",
                        "accelerometer_noise_density", "accelerometer_random_walk", "gravity_m_s2",
                        "integration"});
-    o.imu.noise.gyro_noise_density = n.getDouble("gyroscope_noise_density", 1e-12, 1.0);
-    o.imu.noise.gyro_random_walk = n.getDouble("gyroscope_random_walk", 1e-12, 1.0);
-    o.imu.noise.accel_noise_density = n.getDouble("accelerometer_noise_density", 1e-12, 10.0);
-    o.imu.noise.accel_random_walk = n.getDouble("accelerometer_random_walk", 1e-12, 10.0);
-    o.imu.gravity_m_s2 = n.getDouble("gravity_m_s2", 9.0, 10.5);
-    o.imu.integration = n.getChoice("integration", {"midpoint", "euler"}) == "euler"
-                            ? ImuIntegrationMethod::kEuler
-                            : ImuIntegrationMethod::kMidpoint;
+    o.imu.noise.gyro_noise_density =
+        n.getDoubleOr("gyroscope_noise_density", d.imu.noise.gyro_noise_density, 1e-12, 1.0);
+    o.imu.noise.gyro_random_walk =
+        n.getDoubleOr("gyroscope_random_walk", d.imu.noise.gyro_random_walk, 1e-12, 1.0);
+    o.imu.noise.accel_noise_density =
+        n.getDoubleOr("accelerometer_noise_density", d.imu.noise.accel_noise_density, 1e-12, 10.0);
+    o.imu.noise.accel_random_walk =
+        n.getDoubleOr("accelerometer_random_walk", d.imu.noise.accel_random_walk, 1e-12, 10.0);
+    o.imu.gravity_m_s2 = n.getDoubleOr("gravity_m_s2", d.imu.gravity_m_s2, 9.0, 10.5);
+    if (n.has("integration")) {
+      o.imu.integration = n.getChoice("integration", {"midpoint", "euler"}) == "euler"
+                              ? ImuIntegrationMethod::kEuler
+                              : ImuIntegrationMethod::kMidpoint;
+    }
   }
-  o.imu_gate = ImuGateOptions::fromConfig(node.child("imu_gate"));
+  o.imu_gate = ImuGateOptions::fromConfig(node.childOrEmpty("imu_gate"), d.imu_gate);
   {
-    const auto n = node.child("health");
+    const auto n = node.childOrEmpty("health");
     n.requireOnlyKeys({"min_tracks", "max_imu_only_s", "recent_fault_s"});
-    o.health.min_tracks = static_cast<int>(n.getInt("min_tracks", 0, 100000));
-    o.health.max_imu_only_s = n.getDouble("max_imu_only_s", 0.01, 1e4);
-    o.health.recent_fault_s = n.getDouble("recent_fault_s", 0.0, 1e4);
+    o.health.min_tracks =
+        static_cast<int>(n.getIntOr("min_tracks", d.health.min_tracks, 0, 100000));
+    o.health.max_imu_only_s = n.getDoubleOr("max_imu_only_s", d.health.max_imu_only_s, 0.01, 1e4);
+    o.health.recent_fault_s = n.getDoubleOr("recent_fault_s", d.health.recent_fault_s, 0.0, 1e4);
   }
   {
-    const auto n = node.child("vision");
+    const auto n = node.childOrEmpty("vision");
     n.requireOnlyKeys({"pixel_sigma_px", "loss", "loss_scale_sigma", "min_depth_m", "max_depth_m",
                        "max_reprojection_error_px"});
-    o.vision.pixel_sigma_px = n.getDouble("pixel_sigma_px", 1e-3, 100.0);
-    o.vision.loss = lossFrom(n, "loss");
-    o.vision.loss_scale_sigma = n.getDouble("loss_scale_sigma", 1e-3, 100.0);
-    o.vision.min_depth_m = n.getDouble("min_depth_m", 1e-3, 1e3);
-    o.vision.max_depth_m = n.getDouble("max_depth_m", o.vision.min_depth_m, 1e4);
-    o.vision.max_reprojection_error_px = n.getDouble("max_reprojection_error_px", 0.01, 1000.0);
+    o.vision.pixel_sigma_px = n.getDoubleOr("pixel_sigma_px", d.vision.pixel_sigma_px, 1e-3, 100.0);
+    o.vision.loss = lossFrom(n, "loss", d.vision.loss);
+    o.vision.loss_scale_sigma =
+        n.getDoubleOr("loss_scale_sigma", d.vision.loss_scale_sigma, 1e-3, 100.0);
+    o.vision.min_depth_m = n.getDoubleOr("min_depth_m", d.vision.min_depth_m, 1e-3, 1e3);
+    o.vision.max_depth_m =
+        n.getDoubleOr("max_depth_m", d.vision.max_depth_m, o.vision.min_depth_m, 1e4);
+    o.vision.max_reprojection_error_px = n.getDoubleOr(
+        "max_reprojection_error_px", d.vision.max_reprojection_error_px, 0.01, 1000.0);
   }
   {
-    const auto n = node.child("ultrasonic");
+    const auto n = node.childOrEmpty("ultrasonic");
     n.requireOnlyKeys({"enabled", "sigma_m", "loss", "loss_scale_sigma", "min_range_m",
                        "max_range_m", "max_tilt_deg", "gate_chi2", "max_propagation_s", "T_B_U"});
-    o.ultrasonic.enabled = n.getBool("enabled");
-    o.ultrasonic.sigma_m = n.getDouble("sigma_m", 1e-5, 10.0);
-    o.ultrasonic.loss = lossFrom(n, "loss");
-    o.ultrasonic.loss_scale = n.getDouble("loss_scale_sigma", 1e-3, 100.0);
-    o.ultrasonic.min_range_m = n.getDouble("min_range_m", 0.0, 100.0);
-    o.ultrasonic.max_range_m = n.getDouble("max_range_m", o.ultrasonic.min_range_m, 100.0);
+    o.ultrasonic.enabled = n.getBoolOr("enabled", d.ultrasonic.enabled);
+    o.ultrasonic.sigma_m = n.getDoubleOr("sigma_m", d.ultrasonic.sigma_m, 1e-5, 10.0);
+    o.ultrasonic.loss = lossFrom(n, "loss", d.ultrasonic.loss);
+    o.ultrasonic.loss_scale =
+        n.getDoubleOr("loss_scale_sigma", d.ultrasonic.loss_scale, 1e-3, 100.0);
+    o.ultrasonic.min_range_m = n.getDoubleOr("min_range_m", d.ultrasonic.min_range_m, 0.0, 100.0);
+    o.ultrasonic.max_range_m =
+        n.getDoubleOr("max_range_m", d.ultrasonic.max_range_m, o.ultrasonic.min_range_m, 100.0);
     if (!(o.ultrasonic.max_range_m > o.ultrasonic.min_range_m)) {
       throw ConfigError(n.where("max_range_m") + ": must be above min_range_m");
     }
-    o.ultrasonic.max_tilt_rad = n.getDouble("max_tilt_deg", 0.0, 89.0) * kDegToRad;
-    o.ultrasonic.gate_chi2 = n.getDouble("gate_chi2", 1e-3, 1e6);
-    o.ultrasonic.max_propagation_s = n.getDouble("max_propagation_s", 0.0, 100.0);
-    const auto m = n.child("T_B_U");
+    o.ultrasonic.max_tilt_rad = radiansOr(n, "max_tilt_deg", d.ultrasonic.max_tilt_rad, 0.0, 89.0);
+    o.ultrasonic.gate_chi2 = n.getDoubleOr("gate_chi2", d.ultrasonic.gate_chi2, 1e-3, 1e6);
+    o.ultrasonic.max_propagation_s =
+        n.getDoubleOr("max_propagation_s", d.ultrasonic.max_propagation_s, 0.0, 100.0);
+    const auto m = n.childOrEmpty("T_B_U");
     m.requireOnlyKeys({"translation_m", "rpy_deg"});
-    const auto t = m.getDoubleList("translation_m", 3);
-    const auto r = m.getDoubleList("rpy_deg", 3);
-    o.ultrasonic.T_B_U =
-        SE3(rotationFromRollPitchYaw(r[0] * kDegToRad, r[1] * kDegToRad, r[2] * kDegToRad),
-            Vec3(t[0], t[1], t[2]));
+    Quat q_B_U = d.ultrasonic.T_B_U.quaternion();
+    Vec3 t_B_U = d.ultrasonic.T_B_U.translation();
+    if (m.has("rpy_deg")) {
+      const auto r = m.getDoubleList("rpy_deg", 3);
+      q_B_U = Quat(rotationFromRollPitchYaw(r[0] * kDegToRad, r[1] * kDegToRad, r[2] * kDegToRad));
+    }
+    if (m.has("translation_m")) {
+      const auto t = m.getDoubleList("translation_m", 3);
+      t_B_U = Vec3(t[0], t[1], t[2]);
+    }
+    o.ultrasonic.T_B_U = SE3(q_B_U, t_B_U);
   }
   {
-    const auto n = node.child("standstill");
+    const auto n = node.childOrEmpty("standstill");
     n.requireOnlyKeys({"zero_velocity", "sigma_m_s", "window_s", "max_parallax_px",
                        "max_mean_rate_rad_s", "max_gravity_error_m_s2", "min_features",
                        "keyframe_interval_s", "pose_sigma_m", "rotation_sigma_deg", "max_range_m"});
-    o.standstill.zero_velocity = n.getBool("zero_velocity");
-    o.standstill.sigma_m_s = n.getDouble("sigma_m_s", 1e-6, 10.0);
-    o.standstill.window_s = n.getDouble("window_s", 0.01, 10.0);
-    o.standstill.max_parallax_px = n.getDouble("max_parallax_px", 0.0, 100.0);
-    o.standstill.max_mean_rate_rad_s = n.getDouble("max_mean_rate_rad_s", 0.0, 10.0);
-    o.standstill.max_gravity_error_m_s2 = n.getDouble("max_gravity_error_m_s2", 0.0, 10.0);
-    o.standstill.min_features = static_cast<int>(n.getInt("min_features", 1, 100000));
-    o.standstill.max_range_m = n.getDouble("max_range_m", 0.0, 100.0);
-    o.standstill.keyframe_interval_s = n.getDouble("keyframe_interval_s", 0.01, 100.0);
-    o.standstill.pose_sigma_m = n.getDouble("pose_sigma_m", 0.0, 10.0);
-    o.standstill.rotation_sigma_rad = n.getDouble("rotation_sigma_deg", 1e-9, 180.0) * kDegToRad;
+    o.standstill.zero_velocity = n.getBoolOr("zero_velocity", d.standstill.zero_velocity);
+    o.standstill.sigma_m_s = n.getDoubleOr("sigma_m_s", d.standstill.sigma_m_s, 1e-6, 10.0);
+    o.standstill.window_s = n.getDoubleOr("window_s", d.standstill.window_s, 0.01, 10.0);
+    o.standstill.max_parallax_px =
+        n.getDoubleOr("max_parallax_px", d.standstill.max_parallax_px, 0.0, 100.0);
+    o.standstill.max_mean_rate_rad_s =
+        n.getDoubleOr("max_mean_rate_rad_s", d.standstill.max_mean_rate_rad_s, 0.0, 10.0);
+    o.standstill.max_gravity_error_m_s2 =
+        n.getDoubleOr("max_gravity_error_m_s2", d.standstill.max_gravity_error_m_s2, 0.0, 10.0);
+    o.standstill.min_features =
+        static_cast<int>(n.getIntOr("min_features", d.standstill.min_features, 1, 100000));
+    o.standstill.max_range_m = n.getDoubleOr("max_range_m", d.standstill.max_range_m, 0.0, 100.0);
+    o.standstill.keyframe_interval_s =
+        n.getDoubleOr("keyframe_interval_s", d.standstill.keyframe_interval_s, 0.01, 100.0);
+    o.standstill.pose_sigma_m = n.getDoubleOr("pose_sigma_m", d.standstill.pose_sigma_m, 0.0, 10.0);
+    o.standstill.rotation_sigma_rad =
+        radiansOr(n, "rotation_sigma_deg", d.standstill.rotation_sigma_rad, 1e-9, 180.0);
   }
   {
-    const auto n = node.child("initialisation");
+    const auto n = node.childOrEmpty("initialisation");
     // The static start's keys, then the moving start's.
     std::vector<std::string> keys{
         "window_s",           "max_mean_rate_rad_s",   "max_gravity_error_m_s2",
@@ -140,48 +178,65 @@ SlidingWindowOptions SlidingWindowOptions::fromConfig(const ConfigNode& node) {
       keys.emplace_back(k);
     }
     n.requireOnlyKeys(keys);
-    o.initialisation.window_s = n.getDouble("window_s", 0.01, 60.0);
-    o.initialisation.max_mean_rate_rad_s = n.getDouble("max_mean_rate_rad_s", 0.0, 10.0);
-    o.initialisation.max_gravity_error_m_s2 = n.getDouble("max_gravity_error_m_s2", 0.0, 10.0);
-    o.initialisation.max_parallax_px = n.getDouble("max_parallax_px", 0.0, 1000.0);
-    o.initialisation.min_features = static_cast<int>(n.getInt("min_features", 0, 100000));
-    o.initialisation.noise_inflation_ratio = n.getDouble("noise_inflation_ratio", 0.0, 1e6);
-    o.initialisation.sigma_position_m = n.getDouble("sigma_position_m", 1e-9, 1e3);
-    o.initialisation.sigma_yaw_rad = n.getDouble("sigma_yaw_deg", 1e-9, 180.0) * kDegToRad;
+    o.initialisation.window_s = n.getDoubleOr("window_s", d.initialisation.window_s, 0.01, 60.0);
+    o.initialisation.max_mean_rate_rad_s =
+        n.getDoubleOr("max_mean_rate_rad_s", d.initialisation.max_mean_rate_rad_s, 0.0, 10.0);
+    o.initialisation.max_gravity_error_m_s2 =
+        n.getDoubleOr("max_gravity_error_m_s2", d.initialisation.max_gravity_error_m_s2, 0.0, 10.0);
+    o.initialisation.max_parallax_px =
+        n.getDoubleOr("max_parallax_px", d.initialisation.max_parallax_px, 0.0, 1000.0);
+    o.initialisation.min_features =
+        static_cast<int>(n.getIntOr("min_features", d.initialisation.min_features, 0, 100000));
+    o.initialisation.noise_inflation_ratio =
+        n.getDoubleOr("noise_inflation_ratio", d.initialisation.noise_inflation_ratio, 0.0, 1e6);
+    o.initialisation.sigma_position_m =
+        n.getDoubleOr("sigma_position_m", d.initialisation.sigma_position_m, 1e-9, 1e3);
+    o.initialisation.sigma_yaw_rad =
+        radiansOr(n, "sigma_yaw_deg", d.initialisation.sigma_yaw_rad, 1e-9, 180.0);
     o.initialisation.sigma_roll_pitch_rad =
-        n.getDouble("sigma_roll_pitch_deg", 1e-9, 180.0) * kDegToRad;
-    o.initialisation.sigma_velocity_m_s = n.getDouble("sigma_velocity_m_s", 1e-9, 1e3);
-    o.initialisation.sigma_gyro_bias_rad_s = n.getDouble("sigma_gyro_bias_rad_s", 1e-9, 10.0);
-    o.initialisation.sigma_accel_bias_m_s2 = n.getDouble("sigma_accel_bias_m_s2", 1e-9, 100.0);
-    o.initialisation.moving_start = n.getBool("moving_start");
-    o.initialisation.moving_window_s = n.getDouble("moving_window_s", 0.05, 60.0);
-    o.initialisation.moving_min_frames = static_cast<int>(n.getInt("moving_min_frames", 3, 100000));
-    o.initialisation.moving_min_features =
-        static_cast<int>(n.getInt("moving_min_features", 3, 100000));
-    o.initialisation.moving_min_inliers =
-        static_cast<int>(n.getInt("moving_min_inliers", 3, 100000));
-    o.initialisation.moving_ransac_threshold_m =
-        n.getDouble("moving_ransac_threshold_m", 1e-6, 100.0);
-    o.initialisation.moving_max_gravity_error_m_s2 =
-        n.getDouble("moving_max_gravity_error_m_s2", 0.0, 10.0);
-    o.initialisation.moving_sigma_velocity_m_s =
-        n.getDouble("moving_sigma_velocity_m_s", 1e-9, 1e3);
+        radiansOr(n, "sigma_roll_pitch_deg", d.initialisation.sigma_roll_pitch_rad, 1e-9, 180.0);
+    o.initialisation.sigma_velocity_m_s =
+        n.getDoubleOr("sigma_velocity_m_s", d.initialisation.sigma_velocity_m_s, 1e-9, 1e3);
+    o.initialisation.sigma_gyro_bias_rad_s =
+        n.getDoubleOr("sigma_gyro_bias_rad_s", d.initialisation.sigma_gyro_bias_rad_s, 1e-9, 10.0);
+    o.initialisation.sigma_accel_bias_m_s2 =
+        n.getDoubleOr("sigma_accel_bias_m_s2", d.initialisation.sigma_accel_bias_m_s2, 1e-9, 100.0);
+    o.initialisation.moving_start = n.getBoolOr("moving_start", d.initialisation.moving_start);
+    o.initialisation.moving_window_s =
+        n.getDoubleOr("moving_window_s", d.initialisation.moving_window_s, 0.05, 60.0);
+    o.initialisation.moving_min_frames = static_cast<int>(
+        n.getIntOr("moving_min_frames", d.initialisation.moving_min_frames, 3, 100000));
+    o.initialisation.moving_min_features = static_cast<int>(
+        n.getIntOr("moving_min_features", d.initialisation.moving_min_features, 3, 100000));
+    o.initialisation.moving_min_inliers = static_cast<int>(
+        n.getIntOr("moving_min_inliers", d.initialisation.moving_min_inliers, 3, 100000));
+    o.initialisation.moving_ransac_threshold_m = n.getDoubleOr(
+        "moving_ransac_threshold_m", d.initialisation.moving_ransac_threshold_m, 1e-6, 100.0);
+    o.initialisation.moving_max_gravity_error_m_s2 = n.getDoubleOr(
+        "moving_max_gravity_error_m_s2", d.initialisation.moving_max_gravity_error_m_s2, 0.0, 10.0);
+    o.initialisation.moving_sigma_velocity_m_s = n.getDoubleOr(
+        "moving_sigma_velocity_m_s", d.initialisation.moving_sigma_velocity_m_s, 1e-9, 1e3);
     o.initialisation.moving_sigma_roll_pitch_rad =
-        n.getDouble("moving_sigma_roll_pitch_deg", 1e-9, 180.0) * kDegToRad;
+        radiansOr(n, "moving_sigma_roll_pitch_deg", d.initialisation.moving_sigma_roll_pitch_rad,
+                  1e-9, 180.0);
   }
   {
-    const auto n = node.child("solver");
+    const auto n = node.childOrEmpty("solver");
     n.requireOnlyKeys(
         {"linear_solver", "max_iterations", "function_tolerance", "max_time_s", "covariance"});
-    const std::string ls =
-        n.getChoice("linear_solver", {"dense_schur", "sparse_schur", "iterative_schur"});
-    o.solver.linear_solver = ls == "sparse_schur"      ? SchurSolver::kSparseSchur
-                             : ls == "iterative_schur" ? SchurSolver::kIterativeSchur
-                                                       : SchurSolver::kDenseSchur;
-    o.solver.max_iterations = static_cast<int>(n.getInt("max_iterations", 1, 1000));
-    o.solver.function_tolerance = n.getDouble("function_tolerance", 1e-16, 0.1);
-    o.solver.max_time_s = n.getDouble("max_time_s", 0.0, 1e4);
-    o.solver.covariance = n.getBool("covariance");
+    if (n.has("linear_solver")) {
+      const std::string ls =
+          n.getChoice("linear_solver", {"dense_schur", "sparse_schur", "iterative_schur"});
+      o.solver.linear_solver = ls == "sparse_schur"      ? SchurSolver::kSparseSchur
+                               : ls == "iterative_schur" ? SchurSolver::kIterativeSchur
+                                                         : SchurSolver::kDenseSchur;
+    }
+    o.solver.max_iterations =
+        static_cast<int>(n.getIntOr("max_iterations", d.solver.max_iterations, 1, 1000));
+    o.solver.function_tolerance =
+        n.getDoubleOr("function_tolerance", d.solver.function_tolerance, 1e-16, 0.1);
+    o.solver.max_time_s = n.getDoubleOr("max_time_s", d.solver.max_time_s, 0.0, 1e4);
+    o.solver.covariance = n.getBoolOr("covariance", d.solver.covariance);
   }
   return o;
 }
@@ -269,7 +324,7 @@ SlidingWindowOptions loadSlidingWindowOptions(const std::string& path) {
   if (root.getChoice("estimator", {"sliding_window"}) != "sliding_window") {
     throw ConfigError(root.where("estimator") + ": expected sliding_window");
   }
-  return SlidingWindowOptions::fromConfig(root.child("sliding_window"));
+  return SlidingWindowOptions::fromConfig(root.childOrEmpty("sliding_window"));
 }
 
 VisualInertialAlignmentOptions movingStartAlignmentOptions(const SlidingWindowOptions& w) {

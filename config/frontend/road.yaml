@@ -1,5 +1,5 @@
 # The road detector of §6.3.3.1-6.3.3.2 (frontend::RoadDetectorOptions; keys in docs/config.md,
-# method in docs/frontend.md "Road"). Every key is required; the values are the code's defaults
+# method in docs/frontend.md "Road"). Every key is optional; these values are the code's defaults
 # (tested). The ratios are the simulated road's (config/scenes/road.yaml, sim::RoadPattern):
 # K_r / (W - K_r) = 0.08 / 1.52 and K_b / (W - K_r) = 0.1 / 1.52.
 road_detector:

@@ -109,6 +109,17 @@ ConfigNode ConfigNode::child(const std::string& key) const {
   return ConfigNode(file_, fullKey(key), std::make_unique<YAML::Node>(n));
 }
 
+ConfigNode ConfigNode::loadFileSection(const std::string& path, const std::string& section) {
+  const ConfigNode root = loadFile(path);
+  root.requireOnlyKeys({section});
+  return root.childOrEmpty(section);
+}
+
+ConfigNode ConfigNode::childOrEmpty(const std::string& key) const {
+  if (has(key)) return child(key);
+  return ConfigNode(file_, fullKey(key), std::make_unique<YAML::Node>(YAML::NodeType::Map));
+}
+
 std::vector<ConfigNode> ConfigNode::childList(const std::string& key) const {
   if (!node_->IsMap() || !(*node_)[key].IsDefined()) fail(key, "missing (required)");
   const YAML::Node n = (*node_)[key];
@@ -295,6 +306,10 @@ bool ConfigNode::getBoolOr(const std::string& key, bool fallback) const {
 }
 std::string ConfigNode::getStringOr(const std::string& key, const std::string& fallback) const {
   return has(key) ? getString(key) : fallback;
+}
+std::string ConfigNode::getChoiceOr(const std::string& key, const std::string& fallback,
+                                    const std::vector<std::string>& choices) const {
+  return has(key) ? getChoice(key, choices) : fallback;
 }
 
 }  // namespace quadvio

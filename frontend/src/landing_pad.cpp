@@ -516,9 +516,7 @@ LandingPadTrackerOptions LandingPadTrackerOptions::fromConfig(const ConfigNode& 
 }
 
 LandingPadTrackerOptions LandingPadTrackerOptions::loadFile(const std::string& path) {
-  const ConfigNode root = ConfigNode::loadFile(path);
-  root.requireOnlyKeys({"down_camera"});
-  return fromConfig(root.child("down_camera"));
+  return fromConfig(ConfigNode::loadFileSection(path, "down_camera"));
 }
 
 std::ostream& operator<<(std::ostream& os, const LandingPadTrackerOptions& o) {

@@ -56,27 +56,26 @@ RoadDetectorOptions RoadDetectorOptions::fromConfig(const ConfigNode& node) {
   node.requireOnlyKeys({"tau_r", "tau_b", "gaussian_sigma_px", "downsample", "hough_votes",
                         "hough_theta_deg", "max_angle_deg", "parallel_deg", "merge_px",
                         "border_ratio", "barrier_ratio", "ratio_tolerance", "min_omega_px"});
+  const RoadDetectorOptions d;
   RoadDetectorOptions o;
-  o.tau_r = static_cast<int>(node.getInt("tau_r", 1, 254));
-  o.tau_b = static_cast<int>(node.getInt("tau_b", 1, 254));
-  o.gaussian_sigma_px = node.getDouble("gaussian_sigma_px", 0.0, 10.0);
-  o.downsample = static_cast<int>(node.getInt("downsample", 1, 2));
-  o.hough_votes = static_cast<int>(node.getInt("hough_votes", 5, 10000));
-  o.hough_theta_deg = node.getDouble("hough_theta_deg", 0.05, 5.0);
-  o.max_angle_deg = node.getDouble("max_angle_deg", 1.0, 89.0);
-  o.parallel_deg = node.getDouble("parallel_deg", 0.1, 30.0);
-  o.merge_px = node.getDouble("merge_px", 0.0, 50.0);
-  o.border_ratio = node.getDouble("border_ratio", 1e-3, 1.0);
-  o.barrier_ratio = node.getDouble("barrier_ratio", 1e-3, 1.0);
-  o.ratio_tolerance = node.getDouble("ratio_tolerance", 0.01, 0.99);
-  o.min_omega_px = node.getDouble("min_omega_px", 1.0, 10000.0);
+  o.tau_r = static_cast<int>(node.getIntOr("tau_r", d.tau_r, 1, 254));
+  o.tau_b = static_cast<int>(node.getIntOr("tau_b", d.tau_b, 1, 254));
+  o.gaussian_sigma_px = node.getDoubleOr("gaussian_sigma_px", d.gaussian_sigma_px, 0.0, 10.0);
+  o.downsample = static_cast<int>(node.getIntOr("downsample", d.downsample, 1, 2));
+  o.hough_votes = static_cast<int>(node.getIntOr("hough_votes", d.hough_votes, 5, 10000));
+  o.hough_theta_deg = node.getDoubleOr("hough_theta_deg", d.hough_theta_deg, 0.05, 5.0);
+  o.max_angle_deg = node.getDoubleOr("max_angle_deg", d.max_angle_deg, 1.0, 89.0);
+  o.parallel_deg = node.getDoubleOr("parallel_deg", d.parallel_deg, 0.1, 30.0);
+  o.merge_px = node.getDoubleOr("merge_px", d.merge_px, 0.0, 50.0);
+  o.border_ratio = node.getDoubleOr("border_ratio", d.border_ratio, 1e-3, 1.0);
+  o.barrier_ratio = node.getDoubleOr("barrier_ratio", d.barrier_ratio, 1e-3, 1.0);
+  o.ratio_tolerance = node.getDoubleOr("ratio_tolerance", d.ratio_tolerance, 0.01, 0.99);
+  o.min_omega_px = node.getDoubleOr("min_omega_px", d.min_omega_px, 1.0, 10000.0);
   return o;
 }
 
 RoadDetectorOptions RoadDetectorOptions::loadFile(const std::string& path) {
-  const ConfigNode root = ConfigNode::loadFile(path);
-  root.requireOnlyKeys({"road_detector"});
-  return fromConfig(root.child("road_detector"));
+  return fromConfig(ConfigNode::loadFileSection(path, "road_detector"));
 }
 
 RoadDetector::RoadDetector(const calib::PinholeRadtan& camera, const RoadDetectorOptions& options)

@@ -13,7 +13,7 @@ FrontendOptions FrontendOptions::fromConfig(const ConfigNode& n) {
 }
 
 FrontendOptions FrontendOptions::loadFile(const std::string& path) {
-  return fromConfig(ConfigNode::loadFile(path).child("frontend"));
+  return fromConfig(ConfigNode::loadFileSection(path, "frontend"));
 }
 
 std::ostream& operator<<(std::ostream& os, const FrontendOptions& o) {

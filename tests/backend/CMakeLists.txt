@@ -3,7 +3,7 @@ quadvio_test(test_backend
           test_range_factor.cpp test_robust_loss.cpp test_bias_and_zero_velocity_factors.cpp
           test_imu_euroc.cpp
           test_propagated_range_factor.cpp test_factor_composition.cpp test_imu_gate.cpp
-          test_standstill_and_start_factors.cpp test_window_parts.cpp
+          test_standstill_and_start_factors.cpp test_window_parts.cpp test_option_key_policy.cpp
   LIBS quadvio::backend quadvio::calib GTest::gmock)
 quadvio_benchmark(bench_imu SOURCES bench_imu.cpp LIBS quadvio::backend)
 quadvio_test(test_book_filters SOURCES test_book_filters.cpp test_book_filter_models.cpp LIBS quadvio::backend)

@@ -44,7 +44,8 @@ TEST(BookFilterConfig, RejectsWrongNameUnknownKeysAndRanges) {
   };
   EXPECT_THROW(makeBookFilter(parse(replaced("cutoff_hz: 0.5", "cutof_hz: 0.5"))), ConfigError);
   EXPECT_THROW(makeBookFilter(parse(replaced("cutoff_hz: 0.5", "cutoff_hz: -1"))), ConfigError);
-  EXPECT_THROW(makeBookFilter(parse(replaced("  ultrasonic_weight: 0.5", ""))), ConfigError);
+  // An omitted key takes its default (docs/config.md, "Key policy"; test_option_key_policy.cpp).
+  EXPECT_NO_THROW(makeBookFilter(parse(replaced("  ultrasonic_weight: 0.5", ""))));
   EXPECT_THROW(makeBookFilter(parse(replaced("vo_lost_after_s: 2.0", "vo_lost_after_s: 0.1"))),
                ConfigError);
   EXPECT_THROW(makeBookFilter(parse(replaced("estimator: complementary", "estimator: ekf"))),

@@ -168,7 +168,7 @@ TEST(PadEstimatorConfig, ShippedFilesEqualTheDefaultsInCode) {
   }
 }
 
-TEST(PadEstimatorConfig, UnknownOrMissingKeysFailNamingTheKey) {
+TEST(PadEstimatorConfig, UnknownKeysBadChoicesAndOrderFailNamingTheKey) {
   const std::string good = R"(estimator: pad
 pad:
   mode: direct

@@ -48,28 +48,8 @@ RoadObservation observe(Timestamp t, double lateral_m, double z_m, double angle_
 
 }  // namespace
 
-TEST(RoadEstimator, ShippedFileEqualsTheDefaults) {
-  const RoadEstimatorOptions a =
-      loadRoadEstimatorOptions(std::string(QUADVIO_SOURCE_DIR) + "/config/estimators/road.yaml");
-  const RoadEstimatorOptions b;
-  EXPECT_EQ(a.centre_width_m, b.centre_width_m);
-  EXPECT_EQ(a.rate_filter_tau_s, b.rate_filter_tau_s);
-  EXPECT_EQ(a.hold_s, b.hold_s);
-  EXPECT_EQ(a.flow_max_age_s, b.flow_max_age_s);
-  EXPECT_EQ(a.use_degraded, b.use_degraded);
-  EXPECT_EQ(a.attitude_max_age_s, b.attitude_max_age_s);
-  const UltrasonicOptions &u = a.ultrasonic, &v = b.ultrasonic;
-  EXPECT_EQ(u.enabled, v.enabled);
-  EXPECT_EQ(u.t_B_U_m, v.t_B_U_m);
-  EXPECT_EQ(u.floor_z_W_m, v.floor_z_W_m);
-  EXPECT_EQ(u.min_range_m, v.min_range_m);
-  EXPECT_EQ(u.max_range_m, v.max_range_m);
-  EXPECT_EQ(u.max_tilt_deg, v.max_tilt_deg);
-  EXPECT_EQ(u.max_innovation_m, v.max_innovation_m);
-  EXPECT_EQ(u.relock_after_samples, v.relock_after_samples);
-  EXPECT_EQ(u.relock_consistency_m, v.relock_consistency_m);
-  EXPECT_EQ(u.max_age_s, v.max_age_s);
-}
+// The shipped file equals the defaults in code, key by key: BackendKeyPolicy.ShippedFiles/road
+// (test_option_key_policy.cpp).
 
 // A climb at 0.2 m/s: d/dt (1/omega) converges to K_im z'; the metric estimate follows z.
 TEST(RoadEstimator, InverseOmegaRateFollowsTheClimb) {

@@ -57,7 +57,8 @@ TEST(SlidingWindowOptions, ShippedFileLoadsAndIsStrict) {
   EXPECT_EQ(o.window.size, 10);
   EXPECT_FALSE(o.describe().empty());
   const std::string text = test::readFile(sourcePath("config/estimators/sliding_window.yaml"));
-  // A misspelt key and a missing key both fail, naming the key.
+  // A misspelt key fails, naming the key (an omitted one takes its default:
+  // test_option_key_policy.cpp).
   std::string bad = text;
   bad.replace(bad.find("max_iterations"), 14, "max_iteratoins");
   try {

@@ -1,5 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
 #include "quadvio/core/config.hpp"
 #include "quadvio/core/error.hpp"
 #include "test_util.hpp"
@@ -24,6 +29,12 @@ matrix:
 nested: [[1, 0], [0, 1]]
 )";
 
+void expectMessageHas(const std::string& msg, std::initializer_list<std::string> parts) {
+  for (const std::string& part : parts) {
+    EXPECT_NE(msg.find(part), std::string::npos) << "'" << part << "' not in: " << msg;
+  }
+}
+
 }  // namespace
 
 TEST(Config, ReadsTypedValues) {
@@ -46,41 +57,71 @@ TEST(Config, ReadsTypedValues) {
 
 TEST(Config, MissingKeyNamesFileLineAndKey) {
   const ConfigNode imu = ConfigNode::fromString(kYaml, "test.yaml").child("imu");
-  const std::string msg = test::errorOf<ConfigError>([&] { imu.getDouble("accel_noise"); });
-  EXPECT_NE(msg.find("test.yaml"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("imu.accel_noise"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("missing"), std::string::npos) << msg;
+  expectMessageHas(test::errorOf<ConfigError>([&] { imu.getDouble("accel_noise"); }),
+                   {"test.yaml", "imu.accel_noise", "missing"});
 }
 
 TEST(Config, MistypedValueNamesTheLine) {
   const ConfigNode imu = ConfigNode::fromString(kYaml, "test.yaml").child("imu");
-  const std::string msg = test::errorOf<ConfigError>([&] { imu.getDouble("bad_number"); });
-  EXPECT_NE(msg.find("test.yaml:6"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("imu.bad_number"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("'fast'"), std::string::npos) << msg;
-  EXPECT_NE(test::errorOf<ConfigError>([&] { imu.getInt("gyro_noise"); }).find("integer"),
-            std::string::npos);
-  EXPECT_NE(test::errorOf<ConfigError>([&] { imu.getBool("name"); }).find("true or false"),
-            std::string::npos);
-  EXPECT_NE(test::errorOf<ConfigError>([&] { imu.getDoubleList("bad_list"); }).find("element 2"),
-            std::string::npos);
-  EXPECT_NE(test::errorOf<ConfigError>([&] { imu.getDouble("inf"); }).find("finite"),
-            std::string::npos);
-  EXPECT_NE(test::errorOf<ConfigError>([&] {
-              imu.getChoice("name", {"a", "b"});
-            }).find("one of a, b"),
-            std::string::npos);
-  EXPECT_NE(test::errorOf<ConfigError>([&] { imu.child("rate_hz"); }).find("mapping"),
-            std::string::npos);
+  expectMessageHas(test::errorOf<ConfigError>([&] { imu.getDouble("bad_number"); }),
+                   {"test.yaml:6", "imu.bad_number", "'fast'"});
+  const std::vector<std::pair<std::function<void()>, std::string>> cases = {
+      {[&] { imu.getInt("gyro_noise"); }, "integer"},
+      {[&] { imu.getBool("name"); }, "true or false"},
+      {[&] { imu.getDoubleList("bad_list"); }, "element 2"},
+      {[&] { imu.getDouble("inf"); }, "finite"},
+      {[&] {
+         imu.getChoice("name", {"a", "b"});
+       },
+       "one of a, b"},
+      {[&] {
+         imu.getChoiceOr("name", "a", {"a", "b"});
+       },
+       "one of a, b"},
+      {[&] { imu.child("rate_hz"); }, "mapping"},
+      {[&] { imu.childOrEmpty("rate_hz"); }, "mapping"},
+  };
+  for (const auto& [read, expected] : cases) {
+    expectMessageHas(test::errorOf<ConfigError>(read), {expected});
+  }
 }
 
 TEST(Config, OutOfRangeSaysTheRange) {
   const ConfigNode imu = ConfigNode::fromString(kYaml, "test.yaml").child("imu");
-  const std::string msg = test::errorOf<ConfigError>([&] { imu.getDouble("rate_hz", 1.0, 100.0); });
-  EXPECT_NE(msg.find("[1, 100]"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("200"), std::string::npos) << msg;
-  EXPECT_NE(test::errorOf<ConfigError>([&] { imu.getInt("rate_hz", 0, 10); }).find("in [0, 10]"),
-            std::string::npos);
+  expectMessageHas(test::errorOf<ConfigError>([&] { imu.getDouble("rate_hz", 1.0, 100.0); }),
+                   {"[1, 100]", "200"});
+  expectMessageHas(test::errorOf<ConfigError>([&] { imu.getInt("rate_hz", 0, 10); }),
+                   {"in [0, 10]"});
+}
+
+// The option readers' key policy (docs/config.md, "Key policy") rests on these: an omitted key or
+// section reads as the caller's default, a present one is checked in full.
+TEST(Config, OmittedKeysAndSectionsTakeTheDefault) {
+  const ConfigNode root = ConfigNode::fromString(kYaml, "test.yaml");
+  const ConfigNode imu = root.child("imu");
+  EXPECT_EQ(imu.getChoiceOr("missing", "b", {"a", "b"}), "b");
+  EXPECT_EQ(imu.getChoiceOr("name", "x", {"adis16448", "x"}), "adis16448");
+  const ConfigNode none = imu.childOrEmpty("filter");
+  EXPECT_EQ(none.path(), "imu.filter");
+  EXPECT_TRUE(none.keys().empty());
+  EXPECT_NO_THROW(none.requireOnlyKeys({"cutoff_hz"}));
+  EXPECT_EQ(none.getDoubleOr("cutoff_hz", 0.5, 0.0, 1.0), 0.5);
+  expectMessageHas(test::errorOf<ConfigError>([&] { none.getDouble("cutoff_hz"); }),
+                   {"imu.filter.cutoff_hz", "missing"});
+  EXPECT_EQ(root.childOrEmpty("imu").getInt("rate_hz"), 200);
+
+  const auto dir = test::scratchDir("section");
+  const std::string path = (dir / "f.yaml").string();
+  test::writeFile(path, "frontend:\n  tracker: {}\n");
+  EXPECT_EQ(ConfigNode::loadFileSection(path, "frontend").keys(),
+            std::vector<std::string>{"tracker"});
+  EXPECT_TRUE(ConfigNode::loadFileSection(path, "frontend").child("tracker").keys().empty());
+  test::writeFile(path, "# nothing set\n{}\n");
+  EXPECT_TRUE(ConfigNode::loadFileSection(path, "frontend").keys().empty());
+  test::writeFile(path, "frontend: {}\nfrontnd: {}\n");
+  expectMessageHas(
+      test::errorOf<ConfigError>([&] { ConfigNode::loadFileSection(path, "frontend"); }),
+      {path + ":2", "'frontnd'", "unknown key"});
 }
 
 TEST(Config, WrongSizesAreRejected) {
@@ -95,9 +136,8 @@ TEST(Config, WrongSizesAreRejected) {
 
 TEST(Config, UnknownKeysAreRejected) {
   const ConfigNode root = ConfigNode::fromString("rate_hz: 1\nrtae_hz: 2\n", "typo.yaml");
-  const std::string msg = test::errorOf<ConfigError>([&] { root.requireOnlyKeys({"rate_hz"}); });
-  EXPECT_NE(msg.find("typo.yaml:2"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("rtae_hz"), std::string::npos) << msg;
+  expectMessageHas(test::errorOf<ConfigError>([&] { root.requireOnlyKeys({"rate_hz"}); }),
+                   {"typo.yaml:2", "rtae_hz"});
 }
 
 TEST(Config, BadFilesFailLoudly) {

@@ -1,6 +1,7 @@
 quadvio_test(test_frontend
   SOURCES test_detector.cpp test_rigid_alignment.cpp test_stereo_vo.cpp test_stereo_tracker.cpp
           test_robustness.cpp test_landing_pad.cpp test_optical_flow.cpp
+          test_frontend_key_policy.cpp
   LIBS quadvio::frontend opencv_imgcodecs opencv_calib3d opencv_features2d)
 # The frontend on rendered simulator flights (links sim and control: tests may use everything).
 quadvio_test(test_frontend_sim SOURCES test_rendered_sim.cpp test_road_detector.cpp

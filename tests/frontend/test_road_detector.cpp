@@ -105,23 +105,10 @@ const char* problemName(RoadProblem p) {
   }
 }
 
-TEST(RoadDetector, ShippedFileEqualsTheDefaults) {
-  const RoadDetectorOptions a = shippedOptions();
+// The shipped file equals the defaults in code, key by key: FrontendKeyPolicy.ShippedFiles/road
+// (test_frontend_key_policy.cpp). The default ratios are the simulated road's.
+TEST(RoadDetector, DefaultRatiosAreTheSimulatedRoads) {
   const RoadDetectorOptions b;
-  EXPECT_EQ(a.tau_r, b.tau_r);
-  EXPECT_EQ(a.tau_b, b.tau_b);
-  EXPECT_EQ(a.gaussian_sigma_px, b.gaussian_sigma_px);
-  EXPECT_EQ(a.downsample, b.downsample);
-  EXPECT_EQ(a.hough_votes, b.hough_votes);
-  EXPECT_EQ(a.hough_theta_deg, b.hough_theta_deg);
-  EXPECT_EQ(a.max_angle_deg, b.max_angle_deg);
-  EXPECT_EQ(a.parallel_deg, b.parallel_deg);
-  EXPECT_EQ(a.merge_px, b.merge_px);
-  EXPECT_EQ(a.border_ratio, b.border_ratio);
-  EXPECT_EQ(a.barrier_ratio, b.barrier_ratio);
-  EXPECT_EQ(a.ratio_tolerance, b.ratio_tolerance);
-  EXPECT_EQ(a.min_omega_px, b.min_omega_px);
-  // The ratios are the simulated road's.
   const sim::RoadPattern rp = roadScene().road_pattern;
   EXPECT_NEAR(b.border_ratio, rp.border_m / (rp.width_m - rp.border_m), 1e-4);
   EXPECT_NEAR(b.barrier_ratio, rp.barrier_m / (rp.width_m - rp.border_m), 1e-4);

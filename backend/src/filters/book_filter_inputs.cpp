@@ -18,44 +18,52 @@ Vec3 vec3(const ConfigNode& node, const std::string& key) {
 
 }  // namespace
 
-UltrasonicOptions UltrasonicOptions::fromConfig(const ConfigNode& us) {
+UltrasonicOptions UltrasonicOptions::fromConfig(const ConfigNode& us, const UltrasonicOptions& d) {
   us.requireOnlyKeys({"enabled", "t_B_U_m", "floor_z_W_m", "min_range_m", "max_range_m",
                       "max_tilt_deg", "max_innovation_m", "relock_after_samples",
                       "relock_consistency_m", "max_age_s"});
   UltrasonicOptions u;
-  u.enabled = us.getBool("enabled");
-  u.t_B_U_m = vec3(us, "t_B_U_m");
+  u.enabled = us.getBoolOr("enabled", d.enabled);
+  u.t_B_U_m = us.has("t_B_U_m") ? vec3(us, "t_B_U_m") : d.t_B_U_m;
   if (u.t_B_U_m.norm() > 2.0) {
     throw ConfigError(us.where("t_B_U_m") + ": lever arm longer than 2 m");
   }
-  u.floor_z_W_m = us.getDouble("floor_z_W_m", -1e4, 1e4);
-  u.min_range_m = us.getDouble("min_range_m", 0.0, 100.0);
-  u.max_range_m = us.getDouble("max_range_m", 0.01, 100.0);
+  u.floor_z_W_m = us.getDoubleOr("floor_z_W_m", d.floor_z_W_m, -1e4, 1e4);
+  u.min_range_m = us.getDoubleOr("min_range_m", d.min_range_m, 0.0, 100.0);
+  u.max_range_m = us.getDoubleOr("max_range_m", d.max_range_m, 0.01, 100.0);
   if (u.max_range_m <= u.min_range_m) {
     throw ConfigError(us.where("max_range_m") + ": must exceed min_range_m");
   }
-  u.max_tilt_deg = us.getDouble("max_tilt_deg", 0.0, 80.0);
-  u.max_innovation_m = us.getDouble("max_innovation_m", 0.0, 100.0);
-  u.relock_after_samples = static_cast<int>(us.getInt("relock_after_samples", 0, 10000));
-  u.relock_consistency_m = us.getDouble("relock_consistency_m", 0.0, 10.0);
-  u.max_age_s = us.getDouble("max_age_s", 1e-3, 10.0);
+  u.max_tilt_deg = us.getDoubleOr("max_tilt_deg", d.max_tilt_deg, 0.0, 80.0);
+  u.max_innovation_m = us.getDoubleOr("max_innovation_m", d.max_innovation_m, 0.0, 100.0);
+  u.relock_after_samples =
+      static_cast<int>(us.getIntOr("relock_after_samples", d.relock_after_samples, 0, 10000));
+  u.relock_consistency_m =
+      us.getDoubleOr("relock_consistency_m", d.relock_consistency_m, 0.0, 10.0);
+  u.max_age_s = us.getDoubleOr("max_age_s", d.max_age_s, 1e-3, 10.0);
   return u;
+}
+
+UltrasonicOptions UltrasonicOptions::fromConfig(const ConfigNode& us) {
+  return fromConfig(us, UltrasonicOptions{});
 }
 
 BookFilterInputOptions BookFilterInputOptions::fromConfig(const ConfigNode& node) {
   node.requireOnlyKeys({"gravity_m_s2", "attitude_max_age_s", "vo_use_degraded",
                         "vo_degraded_after_s", "vo_lost_after_s", "imu_gate", "ultrasonic"});
+  const BookFilterInputOptions d;
   BookFilterInputOptions o;
-  o.gravity_m_s2 = node.getDouble("gravity_m_s2", 9.0, 10.5);
-  o.attitude_max_age_s = node.getDouble("attitude_max_age_s", 1e-3, 1.0);
-  o.vo_use_degraded = node.getBool("vo_use_degraded");
-  o.vo_degraded_after_s = node.getDouble("vo_degraded_after_s", 0.01, 60.0);
-  o.vo_lost_after_s = node.getDouble("vo_lost_after_s", 0.01, 600.0);
+  o.gravity_m_s2 = node.getDoubleOr("gravity_m_s2", d.gravity_m_s2, 9.0, 10.5);
+  o.attitude_max_age_s = node.getDoubleOr("attitude_max_age_s", d.attitude_max_age_s, 1e-3, 1.0);
+  o.vo_use_degraded = node.getBoolOr("vo_use_degraded", d.vo_use_degraded);
+  o.vo_degraded_after_s =
+      node.getDoubleOr("vo_degraded_after_s", d.vo_degraded_after_s, 0.01, 60.0);
+  o.vo_lost_after_s = node.getDoubleOr("vo_lost_after_s", d.vo_lost_after_s, 0.01, 600.0);
   if (o.vo_lost_after_s <= o.vo_degraded_after_s) {
     throw ConfigError(node.where("vo_lost_after_s") + ": must exceed vo_degraded_after_s");
   }
-  o.imu_gate = ImuGateOptions::fromConfig(node.child("imu_gate"));
-  o.ultrasonic = UltrasonicOptions::fromConfig(node.child("ultrasonic"));
+  o.imu_gate = ImuGateOptions::fromConfig(node.childOrEmpty("imu_gate"), d.imu_gate);
+  o.ultrasonic = UltrasonicOptions::fromConfig(node.childOrEmpty("ultrasonic"), d.ultrasonic);
   return o;
 }
 

@@ -39,8 +39,9 @@ std::unique_ptr<BookFilterBase> makeBookFilter(const std::string& requested,
                       "', not the requested '" + requested + "'");
   }
   root.requireOnlyKeys({"estimator", "inputs", name});
-  const BookFilterInputOptions inputs = BookFilterInputOptions::fromConfig(root.child("inputs"));
-  const ConfigNode own = root.child(name);
+  const BookFilterInputOptions inputs =
+      BookFilterInputOptions::fromConfig(root.childOrEmpty("inputs"));
+  const ConfigNode own = root.childOrEmpty(name);
   if (name == "kalman") {
     return std::make_unique<KalmanFilter>(KalmanFilterOptions::fromConfig(own), inputs);
   }

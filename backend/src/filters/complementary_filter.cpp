@@ -9,9 +9,10 @@ namespace quadvio::backend {
 
 ComplementaryFilterOptions ComplementaryFilterOptions::fromConfig(const ConfigNode& node) {
   node.requireOnlyKeys({"cutoff_hz", "ultrasonic_weight"});
+  const ComplementaryFilterOptions d;
   ComplementaryFilterOptions o;
-  o.cutoff_hz = node.getDouble("cutoff_hz", 1e-3, 100.0);
-  o.ultrasonic_weight = node.getDouble("ultrasonic_weight", 0.0, 1.0);
+  o.cutoff_hz = node.getDoubleOr("cutoff_hz", d.cutoff_hz, 1e-3, 100.0);
+  o.ultrasonic_weight = node.getDoubleOr("ultrasonic_weight", d.ultrasonic_weight, 0.0, 1.0);
   return o;
 }
 

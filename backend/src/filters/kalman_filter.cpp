@@ -20,20 +20,23 @@ KalmanFilterOptions KalmanFilterOptions::fromConfig(const ConfigNode& node) {
                         "w_acceleration_m2_s4", "v_vo_m2", "v_accel_m2_s4", "v_ultrasonic_m2",
                         "p0_position_m2", "p0_velocity_m2_s2", "p0_acceleration_m2_s4",
                         "attitude_std_deg", "accel_update"});
+  const KalmanFilterOptions d;
   KalmanFilterOptions o;
-  o.reference_rate_hz = node.getDouble("reference_rate_hz", 0.1, 10000.0);
+  o.reference_rate_hz = node.getDoubleOr("reference_rate_hz", d.reference_rate_hz, 0.1, 10000.0);
   // Q may be 0 on a state (then only P0 and the measurements move it); R must be positive.
-  o.w_position_m2 = node.getDouble("w_position_m2", 0.0, 1e4);
-  o.w_velocity_m2_s2 = node.getDouble("w_velocity_m2_s2", 0.0, 1e4);
-  o.w_acceleration_m2_s4 = node.getDouble("w_acceleration_m2_s4", 0.0, 1e4);
-  o.v_vo_m2 = node.getDouble("v_vo_m2", 1e-12, 1e4);
-  o.v_accel_m2_s4 = node.getDouble("v_accel_m2_s4", 1e-12, 1e4);
-  o.v_ultrasonic_m2 = node.getDouble("v_ultrasonic_m2", 1e-12, 1e4);
-  o.p0_position_m2 = node.getDouble("p0_position_m2", 1e-12, 1e6);
-  o.p0_velocity_m2_s2 = node.getDouble("p0_velocity_m2_s2", 1e-12, 1e6);
-  o.p0_acceleration_m2_s4 = node.getDouble("p0_acceleration_m2_s4", 1e-12, 1e6);
-  o.attitude_std_deg = node.getDouble("attitude_std_deg", 0.0, 180.0);
-  o.accel_update = node.getChoice("accel_update", {"per_sample", "per_vo"});
+  o.w_position_m2 = node.getDoubleOr("w_position_m2", d.w_position_m2, 0.0, 1e4);
+  o.w_velocity_m2_s2 = node.getDoubleOr("w_velocity_m2_s2", d.w_velocity_m2_s2, 0.0, 1e4);
+  o.w_acceleration_m2_s4 =
+      node.getDoubleOr("w_acceleration_m2_s4", d.w_acceleration_m2_s4, 0.0, 1e4);
+  o.v_vo_m2 = node.getDoubleOr("v_vo_m2", d.v_vo_m2, 1e-12, 1e4);
+  o.v_accel_m2_s4 = node.getDoubleOr("v_accel_m2_s4", d.v_accel_m2_s4, 1e-12, 1e4);
+  o.v_ultrasonic_m2 = node.getDoubleOr("v_ultrasonic_m2", d.v_ultrasonic_m2, 1e-12, 1e4);
+  o.p0_position_m2 = node.getDoubleOr("p0_position_m2", d.p0_position_m2, 1e-12, 1e6);
+  o.p0_velocity_m2_s2 = node.getDoubleOr("p0_velocity_m2_s2", d.p0_velocity_m2_s2, 1e-12, 1e6);
+  o.p0_acceleration_m2_s4 =
+      node.getDoubleOr("p0_acceleration_m2_s4", d.p0_acceleration_m2_s4, 1e-12, 1e6);
+  o.attitude_std_deg = node.getDoubleOr("attitude_std_deg", d.attitude_std_deg, 0.0, 180.0);
+  o.accel_update = node.getChoiceOr("accel_update", d.accel_update, {"per_sample", "per_vo"});
   return o;
 }
 

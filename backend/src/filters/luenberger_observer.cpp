@@ -10,8 +10,10 @@ namespace quadvio::backend {
 
 LuenbergerObserverOptions LuenbergerObserverOptions::fromConfig(const ConfigNode& node) {
   node.requireOnlyKeys({"l", "ultrasonic_weight", "accel_offset_gain"});
+  const LuenbergerObserverOptions d;
   LuenbergerObserverOptions o;
-  const std::vector<double> l = node.getDoubleList("l", 6);
+  const std::vector<double> l =
+      node.has("l") ? node.getDoubleList("l", 6) : std::vector<double>(d.l.begin(), d.l.end());
   for (size_t i = 0; i < 6; ++i) {
     if (!(std::abs(l[i]) <= 10.0)) {
       throw ConfigError(node.where("l") + ": l" + std::to_string(i + 1) + " = " +
@@ -19,8 +21,8 @@ LuenbergerObserverOptions LuenbergerObserverOptions::fromConfig(const ConfigNode
     }
     o.l[i] = l[i];
   }
-  o.ultrasonic_weight = node.getDouble("ultrasonic_weight", 0.0, 1.0);
-  o.accel_offset_gain = node.getDouble("accel_offset_gain", 0.0, 0.1);
+  o.ultrasonic_weight = node.getDoubleOr("ultrasonic_weight", d.ultrasonic_weight, 0.0, 1.0);
+  o.accel_offset_gain = node.getDoubleOr("accel_offset_gain", d.accel_offset_gain, 0.0, 0.1);
   return o;
 }
 

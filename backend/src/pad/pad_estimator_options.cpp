@@ -12,40 +12,48 @@ PadEstimatorOptions PadEstimatorOptions::fromConfig(const ConfigNode& node) {
   node.requireOnlyKeys({"mode", "gravity_m_s2", "attitude_max_age_s", "altitude_source",
                         "use_predicted", "use_degraded", "degraded_after_s", "lost_after_s",
                         "flow_max_age_s", "altitude_rate_baseline_s", "ultrasonic", "kalman"});
+  const PadEstimatorOptions d;
   PadEstimatorOptions o;
-  o.mode = node.getChoice("mode", {"direct", "kalman"});
-  o.gravity_m_s2 = node.getDouble("gravity_m_s2", 9.0, 10.5);
-  o.attitude_max_age_s = node.getDouble("attitude_max_age_s", 1e-3, 1.0);
-  o.altitude_source = node.getChoice("altitude_source", {"ultrasonic", "pad"});
-  o.use_predicted = node.getBool("use_predicted");
-  o.use_degraded = node.getBool("use_degraded");
-  o.degraded_after_s = node.getDouble("degraded_after_s", 0.01, 60.0);
-  o.lost_after_s = node.getDouble("lost_after_s", 0.01, 600.0);
+  o.mode = node.getChoiceOr("mode", d.mode, {"direct", "kalman"});
+  o.gravity_m_s2 = node.getDoubleOr("gravity_m_s2", d.gravity_m_s2, 9.0, 10.5);
+  o.attitude_max_age_s = node.getDoubleOr("attitude_max_age_s", d.attitude_max_age_s, 1e-3, 1.0);
+  o.altitude_source = node.getChoiceOr("altitude_source", d.altitude_source, {"ultrasonic", "pad"});
+  o.use_predicted = node.getBoolOr("use_predicted", d.use_predicted);
+  o.use_degraded = node.getBoolOr("use_degraded", d.use_degraded);
+  o.degraded_after_s = node.getDoubleOr("degraded_after_s", d.degraded_after_s, 0.01, 60.0);
+  o.lost_after_s = node.getDoubleOr("lost_after_s", d.lost_after_s, 0.01, 600.0);
   if (o.lost_after_s <= o.degraded_after_s) {
     throw ConfigError(node.where("lost_after_s") + ": must exceed degraded_after_s");
   }
-  o.flow_max_age_s = node.getDouble("flow_max_age_s", 1e-3, 10.0);
-  o.altitude_rate_baseline_s = node.getDouble("altitude_rate_baseline_s", 0.01, 10.0);
-  o.ultrasonic = UltrasonicOptions::fromConfig(node.child("ultrasonic"));
+  o.flow_max_age_s = node.getDoubleOr("flow_max_age_s", d.flow_max_age_s, 1e-3, 10.0);
+  o.altitude_rate_baseline_s =
+      node.getDoubleOr("altitude_rate_baseline_s", d.altitude_rate_baseline_s, 0.01, 10.0);
+  o.ultrasonic = UltrasonicOptions::fromConfig(node.childOrEmpty("ultrasonic"), d.ultrasonic);
   const UltrasonicOptions& u = o.ultrasonic;
   if (o.altitude_source == "ultrasonic" && !u.enabled) {
     throw ConfigError(node.where("altitude_source") +
                       ": 'ultrasonic' needs ultrasonic.enabled: true");
   }
-  const ConfigNode k = node.child("kalman");
+  const ConfigNode k = node.childOrEmpty("kalman");
   k.requireOnlyKeys({"accel_noise_m_s2", "accel_bias_walk_m_s3", "pad_position_min_std_m",
                      "flow_velocity_min_std_m_s", "ultrasonic_std_m", "initial_position_std_m",
                      "initial_velocity_std_m_s", "initial_bias_std_m_s2", "gate_sigma"});
   PadKalmanOptions& kf = o.kalman;
-  kf.accel_noise_m_s2 = k.getDouble("accel_noise_m_s2", 1e-4, 100.0);
-  kf.accel_bias_walk_m_s3 = k.getDouble("accel_bias_walk_m_s3", 0.0, 10.0);
-  kf.pad_position_min_std_m = k.getDouble("pad_position_min_std_m", 1e-5, 10.0);
-  kf.flow_velocity_min_std_m_s = k.getDouble("flow_velocity_min_std_m_s", 1e-5, 10.0);
-  kf.ultrasonic_std_m = k.getDouble("ultrasonic_std_m", 1e-5, 10.0);
-  kf.initial_position_std_m = k.getDouble("initial_position_std_m", 1e-5, 100.0);
-  kf.initial_velocity_std_m_s = k.getDouble("initial_velocity_std_m_s", 1e-5, 100.0);
-  kf.initial_bias_std_m_s2 = k.getDouble("initial_bias_std_m_s2", 0.0, 100.0);
-  kf.gate_sigma = k.getDouble("gate_sigma", 0.0, 1000.0);
+  kf.accel_noise_m_s2 = k.getDoubleOr("accel_noise_m_s2", d.kalman.accel_noise_m_s2, 1e-4, 100.0);
+  kf.accel_bias_walk_m_s3 =
+      k.getDoubleOr("accel_bias_walk_m_s3", d.kalman.accel_bias_walk_m_s3, 0.0, 10.0);
+  kf.pad_position_min_std_m =
+      k.getDoubleOr("pad_position_min_std_m", d.kalman.pad_position_min_std_m, 1e-5, 10.0);
+  kf.flow_velocity_min_std_m_s =
+      k.getDoubleOr("flow_velocity_min_std_m_s", d.kalman.flow_velocity_min_std_m_s, 1e-5, 10.0);
+  kf.ultrasonic_std_m = k.getDoubleOr("ultrasonic_std_m", d.kalman.ultrasonic_std_m, 1e-5, 10.0);
+  kf.initial_position_std_m =
+      k.getDoubleOr("initial_position_std_m", d.kalman.initial_position_std_m, 1e-5, 100.0);
+  kf.initial_velocity_std_m_s =
+      k.getDoubleOr("initial_velocity_std_m_s", d.kalman.initial_velocity_std_m_s, 1e-5, 100.0);
+  kf.initial_bias_std_m_s2 =
+      k.getDoubleOr("initial_bias_std_m_s2", d.kalman.initial_bias_std_m_s2, 0.0, 100.0);
+  kf.gate_sigma = k.getDoubleOr("gate_sigma", d.kalman.gate_sigma, 0.0, 1000.0);
   return o;
 }
 
@@ -78,7 +86,7 @@ std::string PadEstimatorOptions::describe() const {
 PadEstimatorOptions padEstimatorOptionsFromNode(const ConfigNode& root) {
   root.requireOnlyKeys({"estimator", "pad"});
   root.getChoice("estimator", {"pad"});
-  return PadEstimatorOptions::fromConfig(root.child("pad"));
+  return PadEstimatorOptions::fromConfig(root.childOrEmpty("pad"));
 }
 
 PadEstimatorOptions loadPadEstimatorOptions(const std::string& path) {

@@ -13,17 +13,18 @@ RoadEstimatorOptions RoadEstimatorOptions::loadFile(const std::string& path) {
   if (root.getString("estimator") != "road") {
     throw ConfigError(root.where("estimator") + ": expected 'road'");
   }
-  const ConfigNode n = root.child("road");
+  const ConfigNode n = root.childOrEmpty("road");
   n.requireOnlyKeys({"centre_width_m", "rate_filter_tau_s", "hold_s", "flow_max_age_s",
                      "use_degraded", "attitude_max_age_s", "ultrasonic"});
+  const RoadEstimatorOptions d;
   RoadEstimatorOptions o;
-  o.centre_width_m = n.getDouble("centre_width_m", 0.05, 100.0);
-  o.rate_filter_tau_s = n.getDouble("rate_filter_tau_s", 0.0, 10.0);
-  o.hold_s = n.getDouble("hold_s", 0.0, 10.0);
-  o.flow_max_age_s = n.getDouble("flow_max_age_s", 0.0, 10.0);
-  o.use_degraded = n.getBool("use_degraded");
-  o.attitude_max_age_s = n.getDouble("attitude_max_age_s", 0.0, 10.0);
-  o.ultrasonic = UltrasonicOptions::fromConfig(n.child("ultrasonic"));
+  o.centre_width_m = n.getDoubleOr("centre_width_m", d.centre_width_m, 0.05, 100.0);
+  o.rate_filter_tau_s = n.getDoubleOr("rate_filter_tau_s", d.rate_filter_tau_s, 0.0, 10.0);
+  o.hold_s = n.getDoubleOr("hold_s", d.hold_s, 0.0, 10.0);
+  o.flow_max_age_s = n.getDoubleOr("flow_max_age_s", d.flow_max_age_s, 0.0, 10.0);
+  o.use_degraded = n.getBoolOr("use_degraded", d.use_degraded);
+  o.attitude_max_age_s = n.getDoubleOr("attitude_max_age_s", d.attitude_max_age_s, 0.0, 10.0);
+  o.ultrasonic = UltrasonicOptions::fromConfig(n.childOrEmpty("ultrasonic"), d.ultrasonic);
   return o;
 }
 

@@ -38,7 +38,10 @@ struct ImuGateOptions {
   double saturation_margin = 0.01;  ///< fraction of the range: |x| >= (1 - margin) range
                                     ///< saturated, |x| > (1 + margin) range impossible
 
-  /// Reads an `imu_gate:` mapping; every key required (docs/config.md).
+  /// Reads an `imu_gate:` mapping; an omitted key keeps its value in `defaults` (the enclosing
+  /// options' default, which equals its shipped file; docs/config.md, "Key policy").
+  static ImuGateOptions fromConfig(const ConfigNode& node, const ImuGateOptions& defaults);
+  /// The same with ImuGateOptions{} as the defaults.
   static ImuGateOptions fromConfig(const ConfigNode& node);
   std::string describe() const;
 };

@@ -179,7 +179,8 @@ struct SlidingWindowOptions {
   Initialisation initialisation;
   Solver solver;
 
-  /// Reads a `sliding_window:` mapping; every key is required (docs/config.md).
+  /// Reads a `sliding_window:` mapping; an omitted key takes the default above (docs/config.md,
+  /// "Key policy").
   static SlidingWindowOptions fromConfig(const ConfigNode& node);
   std::string describe() const;
 };

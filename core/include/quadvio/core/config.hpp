@@ -3,8 +3,11 @@
 // the wrong type, a non-finite number or a value out of range throws ConfigError with the file,
 // the line and the full key path, e.g.
 //   config/imu.yaml:4: key 'imu.rate_hz': expected a number in [1, 100000], got -3
-// There are no silent defaults: optional keys are read with getOr(), whose default the caller
-// states at the call site (and documents in docs/config.md).
+// The key policy of every option reader (docs/config.md, "Key policy"): each option key is
+// optional and read with a get*Or() whose fallback is the option struct's default in code, and
+// that default equals the shipped file; a key that is present is checked like a required one
+// (type, range); requireOnlyKeys() rejects unknown keys. get*() without Or is for what a file
+// cannot do without (the `estimator:` selector, calibration and data files).
 #include <Eigen/Core>
 #include <limits>
 #include <memory>
@@ -24,6 +27,9 @@ class ConfigNode {
   static ConfigNode loadFile(const std::string& path);
   /// Parses YAML text; `source_name` stands for the file in messages.
   static ConfigNode fromString(const std::string& text, const std::string& source_name);
+  /// Loads a file whose only top-level key is `section` and returns that section (an empty
+  /// mapping when the file omits it).
+  static ConfigNode loadFileSection(const std::string& path, const std::string& section);
 
   ConfigNode(const ConfigNode&);
   ConfigNode& operator=(const ConfigNode&);
@@ -32,6 +38,9 @@ class ConfigNode {
   bool has(const std::string& key) const;
   /// A mapping below this one. Throws if missing or not a mapping.
   ConfigNode child(const std::string& key) const;
+  /// child(), or an empty mapping at that path when the key is missing: an omitted section
+  /// reads as one whose every key is omitted.
+  ConfigNode childOrEmpty(const std::string& key) const;
   /// A list of mappings below this one (e.g. set-points); element i has path "key[i]". An
   /// empty list is allowed. Throws if missing, not a list, or an element is not a mapping.
   std::vector<ConfigNode> childList(const std::string& key) const;
@@ -63,6 +72,9 @@ class ConfigNode {
                         std::int64_t max = std::numeric_limits<std::int64_t>::max()) const;
   bool getBoolOr(const std::string& key, bool fallback) const;
   std::string getStringOr(const std::string& key, const std::string& fallback) const;
+  /// getChoice() when the key is present, else `fallback` (not checked against `choices`).
+  std::string getChoiceOr(const std::string& key, const std::string& fallback,
+                          const std::vector<std::string>& choices) const;
 
   /// "file:line: key 'a.b'" for messages about `key` below this node.
   std::string where(const std::string& key) const;

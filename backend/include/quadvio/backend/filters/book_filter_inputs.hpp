@@ -37,8 +37,10 @@ struct UltrasonicOptions {
   double relock_consistency_m = 0.1;
   double max_age_s = 0.2;  ///< Luenberger/complementary: a height older than this is not used
 
-  /// Reads an `ultrasonic:` mapping (every key required; docs/config.md), shared by the book's
-  /// filters and the pad estimator.
+  /// Reads an `ultrasonic:` mapping, shared by the book's filters, the pad and the road
+  /// estimator; an omitted key keeps its value in `defaults` (docs/config.md, "Key policy").
+  static UltrasonicOptions fromConfig(const ConfigNode& us, const UltrasonicOptions& defaults);
+  /// The same with UltrasonicOptions{} as the defaults.
   static UltrasonicOptions fromConfig(const ConfigNode& us);
 };
 
@@ -95,7 +97,8 @@ struct BookFilterInputOptions {
   }();
   UltrasonicOptions ultrasonic;
 
-  /// Reads an `inputs:` mapping; every key is required (docs/config.md).
+  /// Reads an `inputs:` mapping; an omitted key or section takes the default above (docs/config.md,
+  /// "Key policy").
   static BookFilterInputOptions fromConfig(const ConfigNode& node);
   std::string describe() const;
 };

@@ -26,7 +26,8 @@ struct ComplementaryFilterOptions {
   /// z position: (1 - w) z_vo + w z_as, as LuenbergerObserverOptions::ultrasonic_weight.
   double ultrasonic_weight = 0.5;
 
-  /// Reads a `complementary:` mapping; every key is required (docs/config.md).
+  /// Reads a `complementary:` mapping; an omitted key takes the default above (docs/config.md, "Key
+  /// policy").
   static ComplementaryFilterOptions fromConfig(const ConfigNode& node);
   std::string describe() const;
 };

@@ -36,7 +36,8 @@ struct KalmanFilterOptions {
   /// mean of the IMU samples since the previous step, with R = v_accel_m2_s4 once per step.
   std::string accel_update = "per_sample";
 
-  /// Reads a `kalman:` mapping; every key is required (docs/config.md).
+  /// Reads a `kalman:` mapping; an omitted key takes the default above (docs/config.md, "Key
+  /// policy").
   static KalmanFilterOptions fromConfig(const ConfigNode& node);
   std::string describe() const;
 };

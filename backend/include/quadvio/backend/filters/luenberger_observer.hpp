@@ -36,7 +36,8 @@ struct LuenbergerObserverOptions {
   /// book's observer without it.
   double accel_offset_gain = 0.001;
 
-  /// Reads a `luenberger:` mapping; every key is required (docs/config.md).
+  /// Reads a `luenberger:` mapping; an omitted key takes the default above (docs/config.md, "Key
+  /// policy").
   static LuenbergerObserverOptions fromConfig(const ConfigNode& node);
   std::string describe() const;
 };

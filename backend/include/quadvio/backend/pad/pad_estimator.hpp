@@ -64,7 +64,7 @@ struct PadEstimatorOptions {
   UltrasonicOptions ultrasonic;
   PadKalmanOptions kalman;
 
-  /// Reads a `pad:` mapping; every key is required (docs/config.md).
+  /// Reads a `pad:` mapping; an omitted key takes the default above (docs/config.md, "Key policy").
   static PadEstimatorOptions fromConfig(const ConfigNode& node);
   std::string describe() const;
 };
