@@ -1,5 +1,5 @@
 #pragma once
-// How a subcommand is declared (commands.hpp) and the closed-loop options `sim` and `compare`
+// How a subcommand is bound (commands.hpp) and the closed-loop options `sim` and `compare`
 // share, registered once.
 #include <CLI/CLI.hpp>
 #include <memory>
@@ -9,13 +9,13 @@
 
 namespace quadvio::apps {
 
-/// Subcommand `name` on `app`: `declare` registers its options on a shared `Options`, and the
+/// Binds subcommand `sub`: `declare` registers its options on a shared `Options`, and the
 /// command returned runs `run` on them once the command line is parsed.
 template <typename Options>
-Command addCommand(CLI::App& app, const std::string& name, const std::string& description,
-                   void (*declare)(CLI::App& sub, Options& o), int (*run)(const Options& o)) {
+Command bindCommand(CLI::App& sub, void (*declare)(CLI::App& sub, Options& o),
+                    int (*run)(const Options& o)) {
   auto o = std::make_shared<Options>();
-  declare(*app.add_subcommand(name, description), *o);
+  declare(sub, *o);
   return [o, run] { return run(*o); };
 }
 

@@ -338,12 +338,8 @@ void declareOptions(CLI::App& sub, CalibrateOptions& o) {
 
 }  // namespace
 
-Command addCalibrate(CLI::App& app) {
-  return addCommand<CalibrateOptions>(
-      app, "calibrate",
-      "Calibrate one camera or a stereo pair from chessboard images (Zhang + Ceres LM, stereo "
-      "(5.24)-(5.25) + joint refinement, Bouguet rectification) and write a rig file",
-      declareOptions, run);
+Command bindCalibrate(CLI::App& sub) {
+  return bindCommand<CalibrateOptions>(sub, declareOptions, run);
 }
 
 }  // namespace quadvio::apps

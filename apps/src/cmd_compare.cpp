@@ -441,14 +441,8 @@ void declareOptions(CLI::App& sub, Options& o) {
 
 }  // namespace
 
-Command addCompare(CLI::App& app) {
-  return addCommand<Options>(
-      app, "compare",
-      "Fly a scenario once per estimator and seed on identical sensor noise (closed loop), or "
-      "replay a recorded motion (--open-loop), and print the analogues of Tables 7.1-7.2 plus "
-      "errors against ground truth, update times and failures. --cell runs one cell for "
-      "compare-merge (docs/campaigns.md)",
-      declareOptions, run);
+Command bindCompare(CLI::App& sub) {
+  return bindCommand<Options>(sub, declareOptions, run);
 }
 
 }  // namespace quadvio::apps

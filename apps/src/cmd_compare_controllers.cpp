@@ -291,13 +291,8 @@ void declareOptions(CLI::App& sub, Options& o) {
 
 }  // namespace
 
-Command addCompareControllers(CLI::App& app) {
-  return addCommand<Options>(
-      app, "compare-controllers",
-      "Fly a scenario with each of the book's position controllers over several seeds and print "
-      "the analogues of Tables 6.1-6.3 (means, standard deviations, Euler-angle MSE) plus control "
-      "effort",
-      declareOptions, run);
+Command bindCompareControllers(CLI::App& sub) {
+  return bindCommand<Options>(sub, declareOptions, run);
 }
 
 }  // namespace quadvio::apps

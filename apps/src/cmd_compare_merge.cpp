@@ -130,12 +130,8 @@ void declareOptions(CLI::App& sub, MergeOptions& o) {
 
 }  // namespace
 
-Command addCompareMerge(CLI::App& app) {
-  return addCommand<MergeOptions>(
-      app, "compare-merge",
-      "Merge cell files of `quadvio compare --cell` into the table, JSON and report one "
-      "`quadvio compare` run over the same seeds and estimators gives (docs/campaigns.md)",
-      declareOptions, merge);
+Command bindCompareMerge(CLI::App& sub) {
+  return bindCommand<MergeOptions>(sub, declareOptions, merge);
 }
 
 }  // namespace quadvio::apps

@@ -124,12 +124,8 @@ void declareOptions(CLI::App& sub, DatasetInfoOptions& o) {
 
 }  // namespace
 
-Command addDatasetInfo(CLI::App& app) {
-  return addCommand<DatasetInfoOptions>(
-      app, "dataset-info",
-      "Describe an EuRoC/ASL dataset folder: sensors, counts, rates, time span, gaps, "
-      "calibration and every problem found while validating it",
-      declareOptions, run);
+Command bindDatasetInfo(CLI::App& sub) {
+  return bindCommand<DatasetInfoOptions>(sub, declareOptions, run);
 }
 
 }  // namespace quadvio::apps

@@ -126,12 +126,8 @@ void declareOptions(CLI::App& sub, EvalCliOptions& o) {
 
 }  // namespace
 
-Command addEval(CLI::App& app) {
-  return addCommand<EvalCliOptions>(
-      app, "eval",
-      "Compare an estimated trajectory with ground truth: association by time, alignment, ATE "
-      "(translation and rotation) and relative errors over sub-trajectories (docs/evaluation.md)",
-      declareOptions, run);
+Command bindEval(CLI::App& sub) {
+  return bindCommand<EvalCliOptions>(sub, declareOptions, run);
 }
 
 }  // namespace quadvio::apps

@@ -212,12 +212,8 @@ void declareOptions(CLI::App& sub, RunCliOptions& o) {
 
 }  // namespace
 
-Command addRun(CLI::App& app) {
-  return addCommand<RunCliOptions>(
-      app, "run",
-      "Run the stereo frontend and an estimator on a recorded EuRoC/ASL dataset (real or saved by "
-      "quadvio sim) offline and deterministically; write the body trajectory as TUM",
-      declareOptions, run);
+Command bindRun(CLI::App& sub) {
+  return bindCommand<RunCliOptions>(sub, declareOptions, run);
 }
 
 }  // namespace quadvio::apps

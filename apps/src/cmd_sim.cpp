@@ -163,12 +163,8 @@ void declareOptions(CLI::App& sub, SimOptions& o) {
 
 }  // namespace
 
-Command addSim(CLI::App& app) {
-  return addCommand<SimOptions>(
-      app, "sim",
-      "Fly one closed-loop scenario in the Bullet-simulated world (vehicle, IMU, attitude "
-      "sensor, ultrasonic altimeter, stereo camera triggers) and log ground truth",
-      declareOptions, run);
+Command bindSim(CLI::App& sub) {
+  return bindCommand<SimOptions>(sub, declareOptions, run);
 }
 
 }  // namespace quadvio::apps

@@ -1,5 +1,6 @@
 #pragma once
-// Each subcommand registers itself on the CLI11 app and returns the callback that runs it.
+// Each subcommand declares its options on its CLI11 subcommand (main.cpp creates it, with its
+// name and description) and returns the callback that runs it.
 #include <CLI/CLI.hpp>
 #include <functional>
 
@@ -8,27 +9,27 @@ namespace quadvio::apps {
 using Command = std::function<int()>;
 
 /// `quadvio dataset-info DIR [--json FILE]`
-Command addDatasetInfo(CLI::App& app);
+Command bindDatasetInfo(CLI::App& sub);
 
 /// `quadvio calibrate --left GLOB [--right GLOB] --board 9x6 --square M --out RIG ...`
-Command addCalibrate(CLI::App& app);
+Command bindCalibrate(CLI::App& sub);
 
 /// `quadvio sim --scenario FILE ...`
-Command addSim(CLI::App& app);
+Command bindSim(CLI::App& sub);
 
 /// `quadvio compare-controllers --scenario FILE --seeds N ...`
-Command addCompareControllers(CLI::App& app);
+Command bindCompareControllers(CLI::App& sub);
 
 /// `quadvio compare --scenario FILE --seeds N ...` (or `--cell SCENARIO:SEED:ESTIMATOR`)
-Command addCompare(CLI::App& app);
+Command bindCompare(CLI::App& sub);
 
 /// `quadvio compare-merge CELL.json... [--json FILE] [--report DIR]`
-Command addCompareMerge(CLI::App& app);
+Command bindCompareMerge(CLI::App& sub);
 
 /// `quadvio eval --gt FILE --est FILE [--align se3|sim3|posyaw|none] ...`
-Command addEval(CLI::App& app);
+Command bindEval(CLI::App& sub);
 
 /// `quadvio run --dataset DIR --out TRAJ.tum ...`
-Command addRun(CLI::App& app);
+Command bindRun(CLI::App& sub);
 
 }  // namespace quadvio::apps

@@ -27,20 +27,54 @@ int main(int argc, char** argv) {
   bool verbose = false;
   app.add_flag("-v,--verbose", verbose, "Print debug logging");
 
-  std::map<CLI::App*, quadvio::apps::Command> commands;
-  // Each factory adds one subcommand; it is the newest one on the app.
-  auto add = [&](quadvio::apps::Command (*factory)(CLI::App&)) {
-    quadvio::apps::Command cmd = factory(app);
-    commands[app.get_subcommands({}).back()] = std::move(cmd);
+  // Every subcommand with its one-line purpose, in the order `quadvio --help` lists them.
+  struct Subcommand {
+    const char* name;
+    const char* description;
+    quadvio::apps::Command (*bind)(CLI::App& sub);
   };
-  add(&quadvio::apps::addDatasetInfo);
-  add(&quadvio::apps::addCalibrate);
-  add(&quadvio::apps::addSim);
-  add(&quadvio::apps::addCompareControllers);
-  add(&quadvio::apps::addCompare);
-  add(&quadvio::apps::addCompareMerge);
-  add(&quadvio::apps::addRun);
-  add(&quadvio::apps::addEval);
+  const Subcommand subcommands[] = {
+      {"dataset-info",
+       "Describe an EuRoC/ASL dataset folder: sensors, counts, rates, time span, gaps, "
+       "calibration and every problem found while validating it",
+       &quadvio::apps::bindDatasetInfo},
+      {"calibrate",
+       "Calibrate one camera or a stereo pair from chessboard images (Zhang + Ceres LM, stereo "
+       "(5.24)-(5.25) + joint refinement, Bouguet rectification) and write a rig file",
+       &quadvio::apps::bindCalibrate},
+      {"sim",
+       "Fly one closed-loop scenario in the Bullet-simulated world (vehicle, IMU, attitude "
+       "sensor, ultrasonic altimeter, stereo camera triggers) and log ground truth",
+       &quadvio::apps::bindSim},
+      {"compare-controllers",
+       "Fly a scenario with each of the book's position controllers over several seeds and print "
+       "the analogues of Tables 6.1-6.3 (means, standard deviations, Euler-angle MSE) plus control "
+       "effort",
+       &quadvio::apps::bindCompareControllers},
+      {"compare",
+       "Fly a scenario once per estimator and seed on identical sensor noise (closed loop), or "
+       "replay a recorded motion (--open-loop), and print the analogues of Tables 7.1-7.2 plus "
+       "errors against ground truth, update times and failures. --cell runs one cell for "
+       "compare-merge (docs/campaigns.md)",
+       &quadvio::apps::bindCompare},
+      {"compare-merge",
+       "Merge cell files of `quadvio compare --cell` into the table, JSON and report one "
+       "`quadvio compare` run over the same seeds and estimators gives (docs/campaigns.md)",
+       &quadvio::apps::bindCompareMerge},
+      {"run",
+       "Run the stereo frontend and an estimator on a recorded EuRoC/ASL dataset (real or saved by "
+       "quadvio sim) offline and deterministically; write the body trajectory as TUM",
+       &quadvio::apps::bindRun},
+      {"eval",
+       "Compare an estimated trajectory with ground truth: association by time, alignment, ATE "
+       "(translation and rotation) and relative errors over sub-trajectories (docs/evaluation.md)",
+       &quadvio::apps::bindEval},
+  };
+  std::map<CLI::App*, quadvio::apps::Command> commands;
+  for (const Subcommand& s : subcommands) {
+    CLI::App* sub = app.add_subcommand(s.name, s.description);
+    commands[sub] = s.bind(*sub);
+  }
 
   try {
     app.parse(argc, argv);
