@@ -5,6 +5,7 @@
 #include <cmath>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "quadvio/backend/sliding_window.hpp"
@@ -135,5 +136,28 @@ inline SimSetup makeSimSetup() {
   s.sensors.ultrasonic.outlier_prob = 0.0;  // kept: the gate is tested separately below
   return s;
 }
+
+/// One replayed flight of the window: the trajectory's spline, the sensor replay (noise seed
+/// `replay_seed`), the feature camera, the estimator and the feeder, wired together.
+struct WindowFlight {
+  WindowFlight(const SimSetup& setup, const std::vector<StampedPose>& poses,
+               std::uint64_t replay_seed, sim::FeatureCamera cam,
+               const SlidingWindowOptions& options)
+      : spline(poses, 0.05),
+        replay(spline, setup.sensors, replay_seed),
+        camera(std::move(cam)),
+        est(options, setup.rig),
+        feeder(&est, &camera) {}
+  /// Steps the replay to its end, or until `stop()` holds.
+  void fly(const std::function<bool()>& stop = {}) {
+    while (!replay.done() && !(stop && stop())) replay.step(&feeder);
+  }
+
+  sim::TrajectorySpline spline;
+  sim::ReplaySimulator replay;
+  sim::FeatureCamera camera;
+  SlidingWindowEstimator est;
+  Feeder feeder;
+};
 
 }  // namespace quadvio::backend::test_fixtures

@@ -56,13 +56,10 @@ struct RunResult {
 RunResult runSim(const SimSetup& setup, const std::vector<StampedPose>& poses,
                  const SlidingWindowOptions& options, std::uint64_t seed, int max_features = 150,
                  std::function<void(ImuSample*)> imu_fault = {}) {
-  const sim::TrajectorySpline spline(poses, 0.05);
-  sim::ReplaySimulator replay(spline, setup.sensors, seed);
-  sim::FeatureCamera camera =
-      setup.featureCamera(setup.sensors.camera.pixel_noise_px, max_features, seed + 100);
-  SlidingWindowEstimator est(options, setup.rig);
-  Feeder feeder(&est, &camera);
-  feeder.imu_fault = std::move(imu_fault);
+  WindowFlight f(setup, poses, seed,
+                 setup.featureCamera(setup.sensors.camera.pixel_noise_px, max_features, seed + 100),
+                 options);
+  f.feeder.imu_fault = std::move(imu_fault);
   RunResult res;
   std::optional<SE3> T_est0, T_true0;
   // Dead reckoning from the estimator's first state with its bias, IMU only.
@@ -70,15 +67,15 @@ RunResult runSim(const SimSetup& setup, const std::vector<StampedPose>& poses,
   Timestamp last_t = -1;
   double nees_sum = 0.0;
   int nees_n = 0;
-  while (!replay.done()) {
-    replay.step(&feeder);
-    if (!est.initialised()) continue;
+  while (!f.replay.done()) {
+    f.replay.step(&f.feeder);
+    if (!f.est.initialised()) continue;
     StateEstimate e;
-    const sim::TrueState* seen = newFrameTruth(est, feeder, &last_t, &e);
+    const sim::TrueState* seen = newFrameTruth(f.est, f.feeder, &last_t, &e);
     if (seen == nullptr) continue;
     const sim::TrueState& truth = *seen;
     ++res.frames;
-    if (est.stats().standstill) ++res.standstill_frames;
+    if (f.est.stats().standstill) ++res.standstill_frames;
     if (!T_est0) {
       T_est0 = e.T_W_B;
       T_true0 = truth.T_W_B;
@@ -107,7 +104,7 @@ RunResult runSim(const SimSetup& setup, const std::vector<StampedPose>& poses,
     const ImuBias b{dr_start->bias_gyro_rad_s, dr_start->bias_accel_m_s2};
     if (e.t_ns > dr_start->t_ns) {
       const auto pre =
-          ImuPreintegration::between(feeder.imu, dr_start->t_ns, e.t_ns, options.imu.noise, b);
+          ImuPreintegration::between(f.feeder.imu, dr_start->t_ns, e.t_ns, options.imu.noise, b);
       const NavState x = pre.predict(dr_start->T_W_B, dr_start->v_W_m_s, b);
       const Vec3 dr_err = T_est0->quaternion() *
                           ((T_est0->inverse() * x.T_W_B).translation() - T_rel_true.translation());
@@ -120,11 +117,11 @@ RunResult runSim(const SimSetup& setup, const std::vector<StampedPose>& poses,
       ++nees_n;
     }
   }
-  res.initialised = est.initialised();
-  res.init_failure = est.lastInitialisationFailure();
-  res.marginalisations = est.stats().num_marginalisations;
+  res.initialised = f.est.initialised();
+  res.init_failure = f.est.lastInitialisationFailure();
+  res.marginalisations = f.est.stats().num_marginalisations;
   res.mean_nees_pose = nees_n > 0 ? nees_sum / nees_n : 0.0;
-  res.imu_spikes = est.stats().imu_spikes;
+  res.imu_spikes = f.est.stats().imu_spikes;
   return res;
 }
 
@@ -304,33 +301,30 @@ struct OutageRun {
 OutageRun runOutage(double from_s, double to_s, double total_s, bool frozen = false) {
   const SimSetup setup = makeSimSetup();
   const auto poses = makeTrajectory(1.0, total_s, 0.5);
-  const sim::TrajectorySpline spline(poses, 0.05);
-  sim::ReplaySimulator replay(spline, setup.sensors, 5);
   sim::FeatureCameraOptions fo;
   fo.pixel_noise_px = setup.sensors.camera.pixel_noise_px;
-  sim::FeatureCamera camera(setup.scene, setup.rig, fo, 105);
-  SlidingWindowEstimator est(shippedOptions(), setup.rig);
-  Feeder feeder(&est, &camera);
+  WindowFlight f(setup, poses, 5, sim::FeatureCamera(setup.scene, setup.rig, fo, 105),
+                 shippedOptions());
   std::optional<FrameTracks> last_good;
-  feeder.tracks_fault = [&](FrameTracks* f) {
-    if (f->t_ns < fromSeconds(from_s) || f->t_ns >= fromSeconds(to_s)) {
-      last_good = *f;
+  f.feeder.tracks_fault = [&](FrameTracks* tracks) {
+    if (tracks->t_ns < fromSeconds(from_s) || tracks->t_ns >= fromSeconds(to_s)) {
+      last_good = *tracks;
     } else if (frozen && last_good) {
-      *f = FrameTracks{f->t_ns, last_good->features};
+      *tracks = FrameTracks{tracks->t_ns, last_good->features};
     } else {
-      f->features.clear();
+      tracks->features.clear();
     }
   };
   OutageRun r;
   std::optional<SE3> T_est0, T_true0;
   size_t frames_seen = 0;
-  while (!replay.done()) {
-    replay.step(&feeder);
-    if (feeder.frames.size() == frames_seen) continue;
-    frames_seen = feeder.frames.size();
-    const StateEstimate e = est.estimate();
+  while (!f.replay.done()) {
+    f.replay.step(&f.feeder);
+    if (f.feeder.frames.size() == frames_seen) continue;
+    frames_seen = f.feeder.frames.size();
+    const StateEstimate e = f.est.estimate();
     if (e.status == StateEstimate::Status::kNotInitialised) continue;
-    const sim::TrueState& truth = feeder.frames.back();
+    const sim::TrueState& truth = f.feeder.frames.back();
     ++r.status_frames[e.status];
     if (e.status != StateEstimate::Status::kTracking && r.reason_seen.empty()) {
       r.reason_seen = e.status_reason;
@@ -355,7 +349,7 @@ OutageRun runOutage(double from_s, double to_s, double total_s, bool frozen = fa
     }
     r.final_err_m = err.norm();
   }
-  r.reinitialisations = est.stats().reinitialisations;
+  r.reinitialisations = f.est.stats().reinitialisations;
   return r;
 }
 
@@ -429,17 +423,13 @@ TEST(SlidingWindow, DriftsLittleAtASimulatedStandstill) {
 TEST(SlidingWindow, WindowHessianHasTheGaugeNullSpace) {
   const SimSetup setup = makeSimSetup();
   const auto poses = makeTrajectory(0.6, 4.0, 1.0);
-  const sim::TrajectorySpline spline(poses, 0.05);
-  sim::ReplaySimulator replay(spline, setup.sensors, 13);
-  sim::FeatureCamera camera = setup.featureCamera(0.5, 60, 113);
   SlidingWindowOptions o = shippedOptions();
   o.solver.covariance = false;
   o.standstill.zero_velocity = false;
-  SlidingWindowEstimator est(o, setup.rig);
-  Feeder feeder(&est, &camera);
-  while (!replay.done()) replay.step(&feeder);
-  ASSERT_TRUE(est.initialised()) << est.lastInitialisationFailure();
-  ASSERT_GE(est.stats().num_states, 5);
+  WindowFlight f(setup, poses, 13, setup.featureCamera(0.5, 60, 113), o);
+  f.fly();
+  ASSERT_TRUE(f.est.initialised()) << f.est.lastInitialisationFailure();
+  ASSERT_GE(f.est.stats().num_states, 5);
   auto countNull = [](const Eigen::MatrixXd& H, const char* what) {
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H);
     const Eigen::VectorXd ev = es.eigenvalues();
@@ -452,9 +442,9 @@ TEST(SlidingWindow, WindowHessianHasTheGaugeNullSpace) {
     std::printf("\n");
     return n;
   };
-  const int n_vi = countNull(est.windowHessian({false, false, false}), "visual + inertial");
-  const int n_range = countNull(est.windowHessian({false, true, false}), "+ ultrasonic");
-  const int n_prior = countNull(est.windowHessian({true, true, false}), "+ prior");
+  const int n_vi = countNull(f.est.windowHessian({false, false, false}), "visual + inertial");
+  const int n_range = countNull(f.est.windowHessian({false, true, false}), "+ ultrasonic");
+  const int n_prior = countNull(f.est.windowHessian({true, true, false}), "+ prior");
   EXPECT_EQ(n_vi, 4);
   EXPECT_EQ(n_range, 3);
   EXPECT_EQ(n_prior, 0);
@@ -466,20 +456,16 @@ TEST(SlidingWindow, WindowHessianHasTheGaugeNullSpace) {
 TEST(SlidingWindow, CovarianceIsTheNewestBlockOfTheInverseWindowHessian) {
   const SimSetup setup = makeSimSetup();
   const auto poses = makeTrajectory(0.6, 3.0, 1.0);
-  const sim::TrajectorySpline spline(poses, 0.05);
-  sim::ReplaySimulator replay(spline, setup.sensors, 14);
-  sim::FeatureCamera camera = setup.featureCamera(0.5, 60, 114);
   SlidingWindowOptions o = shippedOptions();
   o.window.size = 100;  // nothing marginalised: the window Hessian is the problem's
-  SlidingWindowEstimator est(o, setup.rig);
-  Feeder feeder(&est, &camera);
-  while (!replay.done()) replay.step(&feeder);
-  ASSERT_TRUE(est.initialised()) << est.lastInitialisationFailure();
-  ASSERT_EQ(est.stats().num_marginalisations, 0);
-  const auto cov = est.frameEstimate().covariance;
+  WindowFlight f(setup, poses, 14, setup.featureCamera(0.5, 60, 114), o);
+  f.fly();
+  ASSERT_TRUE(f.est.initialised()) << f.est.lastInitialisationFailure();
+  ASSERT_EQ(f.est.stats().num_marginalisations, 0);
+  const auto cov = f.est.frameEstimate().covariance;
   ASSERT_TRUE(cov.has_value());
-  const Eigen::MatrixXd H = est.windowHessian({true, true, true});
-  const int n = est.stats().num_states;
+  const Eigen::MatrixXd H = f.est.windowHessian({true, true, true});
+  const int n = f.est.stats().num_states;
   ASSERT_GE(n, 3);
   const Eigen::MatrixXd C = H.ldlt().solve(Eigen::MatrixXd::Identity(H.rows(), H.cols()));
   const Eigen::MatrixXd ref = C.block(15 * (n - 1), 15 * (n - 1), 15, 15);
@@ -514,19 +500,16 @@ TEST(SlidingWindow, StaticStartTakesXYAndYawFromTheGaugeAndHeightFromTheRanges) 
   // first estimate must put the body at the gauge's x, y and yaw, at the ranges' height (not 5 m),
   // with roll and pitch from gravity (true: 0).
   const SimSetup setup = makeSimSetup();
-  const sim::TrajectorySpline spline(makeTrajectory(1e9, 2.0, 0.0), 0.05);
-  sim::ReplaySimulator replay(spline, setup.sensors, 5);
   sim::FeatureCameraOptions fo;
   fo.pixel_noise_px = setup.sensors.camera.pixel_noise_px;
-  sim::FeatureCamera camera(setup.scene, setup.rig, fo, 105);
-  SlidingWindowEstimator est(shippedOptions(), setup.rig);
+  WindowFlight f(setup, makeTrajectory(1e9, 2.0, 0.0), 5,
+                 sim::FeatureCamera(setup.scene, setup.rig, fo, 105), shippedOptions());
   constexpr double kDegToRad = M_PI / 180.0;
   const double yaw0 = 30.0 * kDegToRad;
-  est.setStartGauge(SE3(Quat(rotationFromRollPitchYaw(0.0, 0.0, yaw0)), Vec3(2.0, -1.0, 5.0)));
-  Feeder feeder(&est, &camera);
-  while (!replay.done() && !est.initialised()) replay.step(&feeder);
-  ASSERT_TRUE(est.initialised()) << est.lastInitialisationFailure();
-  const StateEstimate e = est.frameEstimate();
+  f.est.setStartGauge(SE3(Quat(rotationFromRollPitchYaw(0.0, 0.0, yaw0)), Vec3(2.0, -1.0, 5.0)));
+  f.fly([&] { return f.est.initialised(); });
+  ASSERT_TRUE(f.est.initialised()) << f.est.lastInitialisationFailure();
+  const StateEstimate e = f.est.frameEstimate();
   const Vec3 p = e.T_W_B.translation();
   const Vec3 rpy = rollPitchYawFromRotation(e.T_W_B.rotationMatrix());
   EXPECT_NEAR(p.x(), 2.0, 1e-3);
@@ -561,13 +544,9 @@ struct MovingStartRun {
 
 MovingStartRun runMovingStart(const SimSetup& setup, const SlidingWindowOptions& o,
                               std::uint64_t seed) {
-  const sim::TrajectorySpline spline(makeMovingTrajectory(8.0), 0.05);
-  sim::ReplaySimulator replay(spline, setup.sensors, seed);
-  sim::FeatureCamera camera =
-      setup.featureCamera(setup.sensors.camera.pixel_noise_px, 150, seed + 100);
-  SlidingWindowEstimator est(o, setup.rig);
-  est.setStartGauge(spline.pose(0));
-  Feeder feeder(&est, &camera);
+  WindowFlight f(setup, makeMovingTrajectory(8.0), seed,
+                 setup.featureCamera(setup.sensors.camera.pixel_noise_px, 150, seed + 100), o);
+  f.est.setStartGauge(f.spline.pose(0));
   auto errorOf = [](const StateEstimate& e, const sim::TrueState& t) {
     MovingStartErr r;
     r.pos_m = (e.T_W_B.translation() - t.T_W_B.translation()).norm();
@@ -580,14 +559,14 @@ MovingStartRun runMovingStart(const SimSetup& setup, const SlidingWindowOptions&
   };
   MovingStartRun run;
   Timestamp last_t = -1, init_t = 0;
-  while (!replay.done()) {
-    replay.step(&feeder);
-    if (!est.initialised()) {
-      run.failure_before = est.lastInitialisationFailure();
+  while (!f.replay.done()) {
+    f.replay.step(&f.feeder);
+    if (!f.est.initialised()) {
+      run.failure_before = f.est.lastInitialisationFailure();
       continue;
     }
     StateEstimate e;
-    const sim::TrueState* seen = newFrameTruth(est, feeder, &last_t, &e);
+    const sim::TrueState* seen = newFrameTruth(f.est, f.feeder, &last_t, &e);
     if (seen == nullptr) continue;
     const MovingStartErr r = errorOf(e, *seen);
     run.final = r;
@@ -596,13 +575,13 @@ MovingStartRun runMovingStart(const SimSetup& setup, const SlidingWindowOptions&
       run.at_init = r;
       init_t = e.t_ns;
       run.init_s = toSeconds(init_t);
-      run.init_update_ms = est.stats().update_ms;
+      run.init_update_ms = f.est.stats().update_ms;
       continue;
     }
     if (e.t_ns - init_t >= fromSeconds(1.0)) run.after.maxWith(r);
   }
-  run.moving = est.stats().moving_start;
-  const auto& st = est.stats();
+  run.moving = f.est.stats().moving_start;
+  const auto& st = f.est.stats();
   std::printf(
       "[sliding window] moving start, seed %d: init at %.3f s (update %.1f ms CPU; |g| before "
       "refinement %.3f m/s^2, "
@@ -659,16 +638,14 @@ TEST(SlidingWindow, MovingStartInitialisesAndTracks) {
 // initialisation.moving_window_s of frames).
 TEST(SlidingWindow, StaticStartStillWinsAtRest) {
   const SimSetup setup = makeSimSetup();
-  const sim::TrajectorySpline spline(makeTrajectory(2.0, 3.0, 1.0), 0.05);
-  sim::ReplaySimulator replay(spline, setup.sensors, 22);
-  sim::FeatureCamera camera = setup.featureCamera(setup.sensors.camera.pixel_noise_px, 150, 122);
-  SlidingWindowEstimator est(shippedOptions(), setup.rig);
-  Feeder feeder(&est, &camera);
-  while (!replay.done() && !est.initialised()) replay.step(&feeder);
-  ASSERT_TRUE(est.initialised()) << est.lastInitialisationFailure();
-  EXPECT_FALSE(est.stats().moving_start);
-  EXPECT_LT(toSeconds(est.initialisationTime()), 0.5);
-  EXPECT_TRUE(est.lastInitialisationFailure().empty());
+  WindowFlight f(setup, makeTrajectory(2.0, 3.0, 1.0), 22,
+                 setup.featureCamera(setup.sensors.camera.pixel_noise_px, 150, 122),
+                 shippedOptions());
+  f.fly([&] { return f.est.initialised(); });
+  ASSERT_TRUE(f.est.initialised()) << f.est.lastInitialisationFailure();
+  EXPECT_FALSE(f.est.stats().moving_start);
+  EXPECT_LT(toSeconds(f.est.initialisationTime()), 0.5);
+  EXPECT_TRUE(f.est.lastInitialisationFailure().empty());
 }
 
 }  // namespace

@@ -52,17 +52,15 @@ class HeapShuffler {
 // simulated flight; with a shuffler, the heap is shuffled before the run and at each frame.
 std::vector<double> run(const SimSetup& setup, HeapShuffler* shuffler) {
   if (shuffler != nullptr) shuffler->shuffle(3000);
-  const sim::TrajectorySpline spline(makeTrajectory(1.0, 5.0, 1.0), 0.05);
-  sim::ReplaySimulator replay(spline, setup.sensors, 3);
-  sim::FeatureCamera camera = setup.featureCamera(setup.sensors.camera.pixel_noise_px, 150, 103);
-  SlidingWindowEstimator est(shippedOptions(), setup.rig);
-  Feeder feeder(&est, &camera);
+  WindowFlight f(setup, makeTrajectory(1.0, 5.0, 1.0), 3,
+                 setup.featureCamera(setup.sensors.camera.pixel_noise_px, 150, 103),
+                 shippedOptions());
   std::vector<double> out;
   Timestamp last_t = -1;
-  while (!replay.done()) {
-    replay.step(&feeder);
-    const StateEstimate e = est.frameEstimate();
-    if (!est.initialised() || e.t_ns == last_t) continue;
+  while (!f.replay.done()) {
+    f.replay.step(&f.feeder);
+    const StateEstimate e = f.est.frameEstimate();
+    if (!f.est.initialised() || e.t_ns == last_t) continue;
     last_t = e.t_ns;
     if (shuffler != nullptr) shuffler->shuffle(50);
     out.push_back(static_cast<double>(e.t_ns));
@@ -74,7 +72,7 @@ std::vector<double> run(const SimSetup& setup, HeapShuffler* shuffler) {
     out.insert(out.end(), e.bias_accel_m_s2.data(), e.bias_accel_m_s2.data() + 3);
     if (e.covariance) out.insert(out.end(), e.covariance->data(), e.covariance->data() + 225);
   }
-  EXPECT_GT(est.stats().num_marginalisations, 0);
+  EXPECT_GT(f.est.stats().num_marginalisations, 0);
   return out;
 }
 

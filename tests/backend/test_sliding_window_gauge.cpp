@@ -31,9 +31,6 @@ struct GaugeRun {
 GaugeRun runGauge(bool first_estimate_jacobians, bool ranges) {
   const SimSetup setup = makeSimSetup();
   const auto poses = makeTrajectory(0.6, 9.6, 1.0);
-  const sim::TrajectorySpline spline(poses, 0.05);
-  sim::ReplaySimulator replay(spline, setup.sensors, 23);
-  sim::FeatureCamera camera = setup.featureCamera(0.5, 60, 123);
   SlidingWindowOptions o = shippedOptions();
   o.window.size = 5;
   o.window.keyframe_max_interval_s = 1e-3;
@@ -43,13 +40,12 @@ GaugeRun runGauge(bool first_estimate_jacobians, bool ranges) {
   o.ultrasonic.enabled = ranges;
   o.initialisation.sigma_position_m = 1e3;
   o.initialisation.sigma_yaw_rad = 1e3;
-  SlidingWindowEstimator est(o, setup.rig);
-  Feeder feeder(&est, &camera);
-  while (!replay.done() && est.stats().num_marginalisations < 100) replay.step(&feeder);
+  WindowFlight f(setup, poses, 23, setup.featureCamera(0.5, 60, 123), o);
+  f.fly([&] { return f.est.stats().num_marginalisations >= 100; });
   GaugeRun g;
-  g.marginalisations = est.stats().num_marginalisations;
-  if (!est.initialised()) return g;
-  const Eigen::MatrixXd H = est.windowHessian({true, ranges, false});
+  g.marginalisations = f.est.stats().num_marginalisations;
+  if (!f.est.initialised()) return g;
+  const Eigen::MatrixXd H = f.est.windowHessian({true, ranges, false});
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H);
   const Eigen::VectorXd ev = es.eigenvalues();
   const double top = ev.maxCoeff();
