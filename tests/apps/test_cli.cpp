@@ -20,6 +20,15 @@ nlohmann::json readJson(const fs::path& p) {
   return nlohmann::json::parse(readFile(p));
 }
 
+/// `quadvio dataset-info DIR --json FILE`: the JSON it wrote; its printed output in `*output`.
+nlohmann::json datasetInfo(const std::string& dir, std::string* output) {
+  const fs::path json = scratchDir("json") / "info.json";
+  const CliResult r = runCli("dataset-info " + dir + " --json " + json.string());
+  *output = r.output;
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  return r.exit_code == 0 ? readJson(json) : nlohmann::json::object();
+}
+
 }  // namespace
 
 TEST(Cli, HelpAndVersion) {
@@ -41,10 +50,9 @@ TEST(Cli, HelpAndVersion) {
 
 TEST(Cli, DatasetInfoOnTheMicroRecording) {
   QUADVIO_REQUIRE_DATA(microDataset());
-  const fs::path json = scratchDir("json") / "info.json";
-  const CliResult r = runCli("dataset-info " + microDataset() + " --json " + json.string());
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  const auto j = readJson(json);
+  std::string output;
+  const auto j = datasetInfo(microDataset(), &output);
+  ASSERT_FALSE(j.empty());
   EXPECT_EQ(j["stereo_pairs"], 95);
   EXPECT_EQ(j["imu_samples"], 29120);
   EXPECT_EQ(j["groundtruth_poses"], 0);
@@ -57,20 +65,19 @@ TEST(Cli, DatasetInfoOnTheMicroRecording) {
                         s.find("1403715278162142976.png") != std::string::npos);
   }
   EXPECT_TRUE(listed) << j.dump(2);
-  EXPECT_NE(r.output.find("Stereo pairs: 95 at 20.00 Hz"), std::string::npos) << r.output;
+  EXPECT_NE(output.find("Stereo pairs: 95 at 20.00 Hz"), std::string::npos) << output;
 }
 
 TEST(Cli, DatasetInfoOnTheImuGroundTruthRecording) {
   QUADVIO_REQUIRE_DATA(imuGtDataset());
-  const fs::path json = scratchDir("json") / "info.json";
-  const CliResult r = runCli("dataset-info " + imuGtDataset() + " --json " + json.string());
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  const auto j = readJson(json);
+  std::string output;
+  const auto j = datasetInfo(imuGtDataset(), &output);
+  ASSERT_FALSE(j.empty());
   EXPECT_EQ(j["stereo_pairs"], 0);
   EXPECT_EQ(j["imu_samples"], 7999);
   EXPECT_EQ(j["groundtruth_poses"], 3340);
   EXPECT_NEAR(j["imu_rate_hz"].get<double>(), 200.0, 0.1);
-  EXPECT_NE(r.output.find("(17 columns)"), std::string::npos) << r.output;
+  EXPECT_NE(output.find("(17 columns)"), std::string::npos) << output;
 }
 
 TEST(Cli, BrokenInputsExitWithAMessageNeverASignal) {

@@ -11,9 +11,7 @@
 namespace quadvio::backend {
 namespace {
 
-using quadvio::test::eurocNoise;
-using quadvio::test::randomVec3;
-using quadvio::test::relativeError;
+using namespace quadvio::test;  // backend_test_util.hpp
 
 TEST(BiasRandomWalkFactor, ZeroAtEqualBiasesAndJacobiansMatchCentralDifferences) {
   std::mt19937_64 rng(31);

@@ -17,9 +17,7 @@
 namespace quadvio::backend {
 namespace {
 
-using quadvio::test::eurocNoise;
-using quadvio::test::randomVec3;
-using quadvio::test::SmoothTrajectory;
+using namespace quadvio::test;  // backend_test_util.hpp
 
 struct Errors {
   double max_pos_m = 0.0, max_rot_rad = 0.0, max_vel_m_s = 0.0, max_z_m = 0.0;

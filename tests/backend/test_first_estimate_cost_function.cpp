@@ -16,8 +16,7 @@
 namespace quadvio::backend {
 namespace {
 
-using quadvio::test::randomPose;
-using quadvio::test::randomVec3;
+using namespace quadvio::test;  // backend_test_util.hpp
 using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 // A point in the body frame: r = R_W_B^T (p_W - t_W_B), invariant under a global rigid motion.

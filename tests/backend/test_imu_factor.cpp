@@ -15,10 +15,7 @@
 namespace quadvio::backend {
 namespace {
 
-using quadvio::test::eurocNoise;
-using quadvio::test::randomPose;
-using quadvio::test::randomVec3;
-using quadvio::test::relativeError;
+using namespace quadvio::test;  // backend_test_util.hpp
 
 struct Fixture {
   ImuPreintegration pre{eurocNoise(), ImuBias{Vec3(0.01, -0.02, 0.005), Vec3(0.1, 0.0, -0.1)}};

@@ -10,16 +10,18 @@
 namespace quadvio::backend {
 namespace {
 
-using quadvio::test::eurocNoise;
-using quadvio::test::randomVec3;
-using quadvio::test::relativeError;
-using quadvio::test::simulateImu;
-using quadvio::test::SmoothTrajectory;
+using namespace quadvio::test;  // backend_test_util.hpp
 
 constexpr Duration kPeriod200Hz = 5'000'000;
 
 ImuBias someBias() {
   return {Vec3(0.01, -0.02, 0.015), Vec3(0.1, -0.05, 0.08)};
+}
+
+/// 200 Hz samples with someBias() and the EuRoC noise along the smooth trajectory over [t0, t1].
+std::vector<ImuSample> noisySamples(double t0_s, double t1_s, std::mt19937_64* rng) {
+  return simulateImu(SmoothTrajectory(), fromSeconds(t0_s), fromSeconds(t1_s), kPeriod200Hz,
+                     someBias(), eurocNoise(), rng);
 }
 
 ImuPreintegration preintegrate(const std::vector<ImuSample>& samples, const ImuBias& bias,
@@ -67,10 +69,8 @@ TEST(ImuPreintegration, MidpointIsSecondOrderAndEulerFirstOrder) {
 
 TEST(ImuPreintegration, PredictionHasZeroImuResidual) {
   std::mt19937_64 rng(11);
-  const SmoothTrajectory traj;
   const ImuBias lin = someBias();
-  const auto samples =
-      simulateImu(traj, fromSeconds(1.0), fromSeconds(1.7), kPeriod200Hz, lin, eurocNoise(), &rng);
+  const auto samples = noisySamples(1.0, 1.7, &rng);
   for (auto method : {ImuIntegrationMethod::kMidpoint, ImuIntegrationMethod::kEuler}) {
     const ImuPreintegration p = preintegrate(samples, lin, method);
     // A bias away from the linearisation point exercises the first-order correction too.
@@ -87,10 +87,8 @@ TEST(ImuPreintegration, PredictionHasZeroImuResidual) {
 // differences of a full re-integration.
 TEST(ImuPreintegration, BiasJacobiansMatchCentralDifferences) {
   std::mt19937_64 rng(12);
-  const SmoothTrajectory traj;
   const ImuBias lin = someBias();
-  const auto samples =
-      simulateImu(traj, fromSeconds(0.5), fromSeconds(1.5), kPeriod200Hz, lin, eurocNoise(), &rng);
+  const auto samples = noisySamples(0.5, 1.5, &rng);
   for (auto method : {ImuIntegrationMethod::kMidpoint, ImuIntegrationMethod::kEuler}) {
     const ImuPreintegration p0 = preintegrate(samples, lin, method);
     // f(db) = (Log(dR0^T dR(b)), dv(b), dp(b)) for db = (db_g, db_a).
@@ -119,10 +117,8 @@ TEST(ImuPreintegration, BiasJacobiansMatchCentralDifferences) {
 
 TEST(ImuPreintegration, FirstOrderCorrectionIsAccurateUpToTheThresholds) {
   std::mt19937_64 rng(13);
-  const SmoothTrajectory traj;
   const ImuBias lin = someBias();
-  const auto samples =
-      simulateImu(traj, fromSeconds(3.0), fromSeconds(4.0), kPeriod200Hz, lin, eurocNoise(), &rng);
+  const auto samples = noisySamples(3.0, 4.0, &rng);
   const ImuPreintegration p = preintegrate(samples, lin, ImuIntegrationMethod::kMidpoint);
   const PreintegrationOptions& o = p.options();
   // A bias change at (just under) both thresholds, in a random direction.
@@ -158,9 +154,7 @@ TEST(ImuPreintegration, FirstOrderCorrectionIsAccurateUpToTheThresholds) {
 
 TEST(ImuPreintegration, ReintegrationEqualsFreshPreintegration) {
   std::mt19937_64 rng(14);
-  const SmoothTrajectory traj;
-  const auto samples = simulateImu(traj, fromSeconds(0.0), fromSeconds(0.5), kPeriod200Hz,
-                                   someBias(), eurocNoise(), &rng);
+  const auto samples = noisySamples(0.0, 0.5, &rng);
   const ImuBias b0{}, b1 = someBias();
   ImuPreintegration p = preintegrate(samples, b0, ImuIntegrationMethod::kMidpoint);
   EXPECT_TRUE(p.needsReintegration(b1));

@@ -14,9 +14,7 @@
 namespace quadvio::backend {
 namespace {
 
-using quadvio::test::randomPose;
-using quadvio::test::randomVec3;
-using quadvio::test::relativeError;
+using namespace quadvio::test;  // backend_test_util.hpp
 
 TEST(MarginalisationPrior, ResidualIsZeroAtTheLinearisationPointAndJacobiansMatchNumeric) {
   std::mt19937_64 rng(63);

@@ -10,8 +10,7 @@
 namespace quadvio::backend {
 namespace {
 
-using quadvio::test::randomPose;
-using quadvio::test::randomVec3;
+using namespace quadvio::test;  // backend_test_util.hpp
 
 Eigen::VectorXd block(const SE3& T) {
   Eigen::VectorXd x(7);

@@ -11,10 +11,7 @@
 namespace quadvio::backend {
 namespace {
 
-using quadvio::test::eurocNoise;
-using quadvio::test::randomVec3;
-using quadvio::test::relativeError;
-using quadvio::test::SmoothTrajectory;
+using namespace quadvio::test;  // backend_test_util.hpp
 
 SE3 mounting() {
   return SE3(Quat(Eigen::AngleAxisd(M_PI, Vec3::UnitX())), Vec3(0.03, -0.02, -0.08));

@@ -15,8 +15,7 @@
 namespace quadvio::backend {
 namespace {
 
-using quadvio::test::randomVec3;
-using quadvio::test::relativeError;
+using namespace quadvio::test;  // backend_test_util.hpp
 
 // A sensor 10 cm below and 5 cm ahead of the IMU, beam tilted 5 degrees off the body's -z.
 SE3 mounting() {

@@ -17,9 +17,7 @@
 namespace quadvio::backend {
 namespace {
 
-using quadvio::test::randomPose;
-using quadvio::test::randomVec3;
-using quadvio::test::relativeError;
+using namespace quadvio::test;  // backend_test_util.hpp
 
 // The tangent Jacobians of a cost function: ambient Jacobian (row-major, n x 7) times PlusJacobian.
 Eigen::MatrixXd tangentJacobian(const double* J_ambient, int rows, const double* pose) {
