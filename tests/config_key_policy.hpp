@@ -6,8 +6,10 @@
 #include <gtest/gtest.h>
 
 #include <functional>
+#include <iomanip>
 #include <optional>
 #include <ostream>
+#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -25,6 +27,15 @@ struct KeyPolicyCase {
   /// the shipped file's options. Unset for a variant file that lists only what it changes.
   std::optional<std::string> minimal;
 };
+
+/// The values in one line at full precision (a describe() for options without one).
+template <typename... Values>
+std::string printedValues(const Values&... values) {
+  std::ostringstream os;
+  os << std::setprecision(17);
+  ((os << values << " "), ...);
+  return os.str();
+}
 
 inline void PrintTo(const KeyPolicyCase& c, std::ostream* os) {
   *os << c.file;

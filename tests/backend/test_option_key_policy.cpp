@@ -1,8 +1,5 @@
 // The backend's option files follow the one key policy (docs/config.md, "Key policy"): every key
 // optional with the shipped value as the default in code, unknown keys and wrong types errors.
-#include <iomanip>
-#include <sstream>
-
 #include "../config_key_policy.hpp"
 #include "quadvio/backend/filters/book_filters.hpp"
 #include "quadvio/backend/pad/pad_estimator.hpp"
@@ -27,13 +24,11 @@ std::string pad(const std::string& path) {
 std::string road(const std::string& path) {
   const RoadEstimatorOptions o = loadRoadEstimatorOptions(path);
   const UltrasonicOptions& u = o.ultrasonic;
-  std::ostringstream os;
-  os << std::setprecision(17) << o.centre_width_m << " " << o.rate_filter_tau_s << " " << o.hold_s
-     << " " << o.flow_max_age_s << " " << o.use_degraded << " " << o.attitude_max_age_s << " "
-     << u.enabled << " " << u.t_B_U_m.transpose() << " " << u.floor_z_W_m << " " << u.min_range_m
-     << " " << u.max_range_m << " " << u.max_tilt_deg << " " << u.max_innovation_m << " "
-     << u.relock_after_samples << " " << u.relock_consistency_m << " " << u.max_age_s;
-  return os.str();
+  return test::printedValues(o.centre_width_m, o.rate_filter_tau_s, o.hold_s, o.flow_max_age_s,
+                             o.use_degraded, o.attitude_max_age_s, u.enabled, u.t_B_U_m.transpose(),
+                             u.floor_z_W_m, u.min_range_m, u.max_range_m, u.max_tilt_deg,
+                             u.max_innovation_m, u.relock_after_samples, u.relock_consistency_m,
+                             u.max_age_s);
 }
 
 class BackendKeyPolicy : public ::testing::TestWithParam<test::KeyPolicyCase> {};

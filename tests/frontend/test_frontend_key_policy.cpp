@@ -1,7 +1,4 @@
 // The frontend's option files follow the backend's key policy (docs/config.md, "Key policy").
-#include <iomanip>
-#include <sstream>
-
 #include "../config_key_policy.hpp"
 #include "quadvio/frontend/landing_pad.hpp"
 #include "quadvio/frontend/road_detector.hpp"
@@ -12,19 +9,14 @@ namespace {
 
 template <typename Options>
 std::string printed(const std::string& path) {
-  std::ostringstream os;
-  os << std::setprecision(17) << Options::loadFile(path);
-  return os.str();
+  return test::printedValues(Options::loadFile(path));
 }
 
 std::string roadDetector(const std::string& path) {
   const RoadDetectorOptions o = RoadDetectorOptions::loadFile(path);
-  std::ostringstream os;
-  os << std::setprecision(17) << o.tau_r << " " << o.tau_b << " " << o.gaussian_sigma_px << " "
-     << o.downsample << " " << o.hough_votes << " " << o.hough_theta_deg << " " << o.max_angle_deg
-     << " " << o.parallel_deg << " " << o.merge_px << " " << o.border_ratio << " "
-     << o.barrier_ratio << " " << o.ratio_tolerance << " " << o.min_omega_px;
-  return os.str();
+  return test::printedValues(o.tau_r, o.tau_b, o.gaussian_sigma_px, o.downsample, o.hough_votes,
+                             o.hough_theta_deg, o.max_angle_deg, o.parallel_deg, o.merge_px,
+                             o.border_ratio, o.barrier_ratio, o.ratio_tolerance, o.min_omega_px);
 }
 
 class FrontendKeyPolicy : public ::testing::TestWithParam<test::KeyPolicyCase> {};
