@@ -35,6 +35,24 @@ void poseArray(const SE3& T, double* a) {
   poseToBlock(T, a);
 }
 
+// The wrapped factor, a current pose, a first-estimate pose and a point drawn from `seed`.
+struct FejCase {
+  explicit FejCase(std::uint64_t seed) : rng(seed) {
+    poseArray(randomPose(rng), cur);
+    poseArray(randomPose(rng), lin);
+    l = randomVec3(rng, 3.0);
+  }
+  /// The factor with the pose at its first estimate and the point at its estimate.
+  FirstEstimateCostFunction fej() const {
+    return FirstEstimateCostFunction(&inner, {{lin, true}, {nullptr, false}});
+  }
+
+  std::mt19937_64 rng;
+  const ceres::AutoDiffCostFunction<PointInBody, 3, 7, 3> inner{new PointInBody};
+  double cur[7], lin[7];
+  Vec3 l;
+};
+
 // Tangent Jacobians (3x6 pose, 3x3 point) of `f` at (pose, point), and the residual.
 void tangentJacobians(const ceres::CostFunction& f, const double* pose, const double* point,
                       Eigen::Vector3d* r, RowMajor* J_pose, RowMajor* J_point) {
@@ -49,50 +67,40 @@ void tangentJacobians(const ceres::CostFunction& f, const double* pose, const do
 }
 
 TEST(FirstEstimateCostFunction, ResidualAtTheEstimateJacobiansAtTheFirstEstimate) {
-  std::mt19937_64 rng(5);
-  const ceres::AutoDiffCostFunction<PointInBody, 3, 7, 3> inner(new PointInBody);
-  double cur[7], lin[7];
-  poseArray(randomPose(rng), cur);
-  poseArray(randomPose(rng), lin);
-  const Vec3 l = randomVec3(rng, 3.0);
-  const FirstEstimateCostFunction fej(&inner, {{lin, true}, {nullptr, false}});
+  const FejCase c(5);
+  const FirstEstimateCostFunction fej = c.fej();
   EXPECT_TRUE(fej.anyFirstEstimate());
   Eigen::Vector3d r, r_ref, r_lin;
   RowMajor Jp, Jl, Jp_ref, Jl_ref, Jp_cur, Jl_cur;
-  tangentJacobians(fej, cur, l.data(), &r, &Jp, &Jl);
-  tangentJacobians(inner, cur, l.data(), &r_ref, &Jp_cur, &Jl_cur);
-  tangentJacobians(inner, lin, l.data(), &r_lin, &Jp_ref, &Jl_ref);
+  tangentJacobians(fej, c.cur, c.l.data(), &r, &Jp, &Jl);
+  tangentJacobians(c.inner, c.cur, c.l.data(), &r_ref, &Jp_cur, &Jl_cur);
+  tangentJacobians(c.inner, c.lin, c.l.data(), &r_lin, &Jp_ref, &Jl_ref);
   EXPECT_LT((r - r_ref).norm(), 1e-14);                    // the residual at the estimate
   EXPECT_LT((Jp - Jp_ref).norm(), 1e-12 * Jp_ref.norm());  // the Jacobians at the first estimate
   EXPECT_LT((Jl - Jl_ref).norm(), 1e-12 * Jl_ref.norm());
   EXPECT_GT((Jp_cur - Jp_ref).norm(), 1e-3 * Jp_ref.norm());  // and these differ here
   // No first estimate: the factor itself.
-  const FirstEstimateCostFunction plain(&inner, {{nullptr, true}, {nullptr, false}});
+  const FirstEstimateCostFunction plain(&c.inner, {{nullptr, true}, {nullptr, false}});
   EXPECT_FALSE(plain.anyFirstEstimate());
-  tangentJacobians(plain, cur, l.data(), &r, &Jp, &Jl);
+  tangentJacobians(plain, c.cur, c.l.data(), &r, &Jp, &Jl);
   EXPECT_LT((Jp - Jp_cur).norm(), 1e-14 * Jp_cur.norm());
   EXPECT_LT((Jl - Jl_cur).norm(), 1e-14 * Jl_cur.norm());
   // A residual-only evaluation works too.
-  const double* params[2] = {cur, l.data()};
+  const double* params[2] = {c.cur, c.l.data()};
   EXPECT_TRUE(fej.Evaluate(params, r.data(), nullptr));
   EXPECT_LT((r - r_ref).norm(), 1e-14);
-  EXPECT_THROW(FirstEstimateCostFunction(&inner, {{lin, true}}), Error);
-  EXPECT_THROW(FirstEstimateCostFunction(&inner, {{lin, false}, {lin, true}}), Error);
+  EXPECT_THROW(FirstEstimateCostFunction(&c.inner, {{c.lin, true}}), Error);
+  EXPECT_THROW(FirstEstimateCostFunction(&c.inner, {{c.lin, false}, {c.lin, true}}), Error);
 }
 
 // The gauge generators (x, y, z translation, yaw about z_W) at the mixed point (pose at its first
 // estimate, point at its estimate) are annihilated by the wrapped Jacobians, and not by those
 // of the current point mixed with the first estimate's generator (what the prior-only FEJ did).
 TEST(FirstEstimateCostFunction, AnnihilatesTheGaugeAtTheMixedPoint) {
-  std::mt19937_64 rng(6);
-  const ceres::AutoDiffCostFunction<PointInBody, 3, 7, 3> inner(new PointInBody);
-  double cur[7], lin[7];
-  poseArray(randomPose(rng), cur);
-  poseArray(randomPose(rng), lin);
-  const Vec3 l = randomVec3(rng, 3.0);
-  const FirstEstimateCostFunction fej(&inner, {{lin, true}, {nullptr, false}});
+  const FejCase c(6);
+  const FirstEstimateCostFunction fej = c.fej();
   // N: 9 x 4 (pose tangent dp_W, dtheta_B; point dp_W), columns x, y, z, yaw.
-  const auto gauge = [&l](const double* pose) {
+  const auto gauge = [&c](const double* pose) {
     const SE3 T = poseFromBlock(pose);
     Eigen::Matrix<double, 9, 4> N = Eigen::Matrix<double, 9, 4>::Zero();
     N.block<3, 3>(0, 0).setIdentity();
@@ -100,18 +108,18 @@ TEST(FirstEstimateCostFunction, AnnihilatesTheGaugeAtTheMixedPoint) {
     const Vec3 ez(0, 0, 1);
     N.block<3, 1>(0, 3) = ez.cross(T.translation());
     N.block<3, 1>(3, 3) = T.rotationMatrix().transpose() * ez;
-    N.block<3, 1>(6, 3) = ez.cross(l);
+    N.block<3, 1>(6, 3) = ez.cross(c.l);
     return N;
   };
   Eigen::Vector3d r;
   RowMajor Jp, Jl;
-  tangentJacobians(fej, cur, l.data(), &r, &Jp, &Jl);
+  tangentJacobians(fej, c.cur, c.l.data(), &r, &Jp, &Jl);
   RowMajor J(3, 9);
   J << Jp, Jl;
-  EXPECT_LT((J * gauge(lin)).norm(), 1e-12 * J.norm());
-  tangentJacobians(inner, cur, l.data(), &r, &Jp, &Jl);
+  EXPECT_LT((J * gauge(c.lin)).norm(), 1e-12 * J.norm());
+  tangentJacobians(c.inner, c.cur, c.l.data(), &r, &Jp, &Jl);
   J << Jp, Jl;
-  EXPECT_GT((J * gauge(lin)).norm(), 1e-3 * J.norm());
+  EXPECT_GT((J * gauge(c.lin)).norm(), 1e-3 * J.norm());
 }
 
 }  // namespace
