@@ -106,7 +106,8 @@ TEST(Evaluation, NumbersTimingsAndStatusNames) {
   EXPECT_EQ(numberFromJson(jsonNumber(-2.25)), -2.25);
   EXPECT_EQ(medianAndP99({4.0, 1.0, 3.0, 2.0}), std::make_pair(2.5, 4.0));
   EXPECT_EQ(medianAndP99({}), std::make_pair(0.0, 0.0));
-  EXPECT_EQ(medianP99Json({1.0, 2.0, 3.0}).dump(), R"({"median":2.0,"p99":3.0})");
+  EXPECT_EQ(medianP99Json({1.0, 2.0, 6.0}).dump(), R"({"median":2.0,"p99":6.0,"mean":3.0})");
+  EXPECT_EQ(medianP99Json({}).dump(), R"({"median":0.0,"p99":0.0,"mean":0.0})");
   EXPECT_EQ(statusName(VisionStatus::kOk), "ok");
   EXPECT_EQ(statusName(VisionStatus::kDegraded), "degraded");
   EXPECT_EQ(statusName(VisionStatus::kPredicted), "predicted");
