@@ -297,7 +297,8 @@ void StereoTracker::matchStereo(const cv::Mat& right, std::vector<Track>* tracks
       right_for_lk = &right_normalised_;
     }
   }
-  cv::buildOpticalFlowPyramid(*right_for_lk, right_pyramid_, win, options_.lk_pyramid_levels, true);
+  cv::buildOpticalFlowPyramid(*right_for_lk, right_pyramid_, win, options_.lk_pyramid_levels,
+                              false);
   const cv::Size size(rig_.cam1.width, rig_.cam1.height);
   const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
                               options_.lk_max_iterations, options_.lk_epsilon_px);
