@@ -297,6 +297,9 @@ void StereoTracker::matchStereo(const cv::Mat& right, std::vector<Track>* tracks
       right_for_lk = &right_normalised_;
     }
   }
+  // Without derivatives: the right pyramid is LK's target in the forward passes, which needs
+  // none, and the template of the backward pass on lk_backward_pyramid_levels only, whose
+  // derivatives LK computes itself (the same Scharr filter: the output is byte-identical).
   cv::buildOpticalFlowPyramid(*right_for_lk, right_pyramid_, win, options_.lk_pyramid_levels,
                               false);
   const cv::Size size(rig_.cam1.width, rig_.cam1.height);

@@ -147,9 +147,9 @@ class StereoTracker {
   TrackerOptions options_;
   Mat3 E_C1_C0_;
   std::vector<Track> prev_tracks_;
-  // LK pyramids with derivatives, built once per image: the current left one serves the temporal
-  // and the stereo LK and becomes the next frame's previous one (the buffers are swapped, not
-  // reallocated).
+  // LK pyramids, built once per image (the left ones with derivatives): the current left one serves
+  // the temporal and the stereo LK and becomes the next frame's previous one (the buffers are
+  // swapped, not reallocated).
   std::vector<cv::Mat> pyramid_, prev_pyramid_, right_pyramid_;
   cv::Mat right_normalised_;
   // Scratch buffers of the LK calls, kept to avoid reallocating them every frame.
