@@ -7,6 +7,7 @@ quadvio_module(core
     src/csv.cpp
     src/geometry.cpp
     src/image_io.cpp
+    src/imu_rotation.cpp
     src/png_unfilter.cpp
     src/state.cpp
     src/time.cpp

@@ -16,6 +16,7 @@
 #include "quadvio/backend/sliding_window.hpp"
 #include "quadvio/core/config.hpp"
 #include "quadvio/core/error.hpp"
+#include "quadvio/core/imu_rotation.hpp"
 #include "quadvio/frontend/stereo_vo.hpp"
 
 namespace quadvio::apps {
@@ -191,7 +192,8 @@ class FrameReader {
         return w;
       } else {
         w.gravity_accel_B_m_s2 = sum / n;
-        // The same samples at rest give the gyro's bias for the frontend's rotation prior.
+        // The same samples at rest give the gyro's bias for the frontend's rotation prior
+        // (EuRoC's, up to ~0.08 rad/s, would move a feature by ~2 px per 20 Hz frame).
         Vec3 rate = Vec3::Zero();
         for (size_t k = next_imu_ - static_cast<size_t>(n); k < next_imu_; ++k)
           rate += imu[k].gyro_rad_s;
@@ -214,39 +216,13 @@ class FrameReader {
     w.decode_ms = msSince(d0);
     // The gyro's rotation since the previous frame the frontend got (its temporal search starts
     // there); the frames before it were skipped or did not decode.
-    if (last_tracked_t_ns_) w.frame.q_Bprev_B = gyroRotation(*last_tracked_t_ns_, t);
+    if (last_tracked_t_ns_)
+      w.frame.q_Bprev_B = gyroRotationBetween(ds_.imu(), *last_tracked_t_ns_, t, gyro_bias_rad_s_);
     last_tracked_t_ns_ = t;
     return w;
   }
 
  private:
-  // The rotation over [t0, t1] from the gyro less the bias measured at rest before the first
-  // frame (midpoint rule); nullopt where the samples do not cover the span. EuRoC's gyro bias
-  // (up to ~0.08 rad/s) would otherwise move a feature by ~2 px per 20 Hz frame.
-  std::optional<Quat> gyroRotation(Timestamp t0, Timestamp t1) const {
-    const auto& imu = ds_.imu();
-    if (imu.size() < 2 || imu.front().t_ns > t0 || imu.back().t_ns < t1) return std::nullopt;
-    auto it = std::upper_bound(imu.begin(), imu.end(), t0,
-                               [](Timestamp t, const ImuSample& s) { return t < s.t_ns; });
-    const auto rateAt = [&](Timestamp t, std::vector<ImuSample>::const_iterator after) {
-      const ImuSample& a = *(after - 1);
-      const ImuSample& b = *after;
-      const double u = static_cast<double>(t - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
-      return Vec3((1.0 - u) * a.gyro_rad_s + u * b.gyro_rad_s - gyro_bias_rad_s_);
-    };
-    Quat q = Quat::Identity();
-    Timestamp t = t0;
-    Vec3 w = rateAt(t0, it);
-    for (; it != imu.end() && t < t1; ++it) {
-      const Timestamp tn = std::min(it->t_ns, t1);
-      const Vec3 wn = it->t_ns <= t1 ? Vec3(it->gyro_rad_s - gyro_bias_rad_s_) : rateAt(t1, it);
-      q = (q * expSO3(0.5 * (w + wn) * toSeconds(tn - t))).normalized();
-      t = tn;
-      w = wn;
-    }
-    return q;
-  }
-
   const AslDataset& ds_;
   const DatasetRunOptions& o_;
   int hold_back_;
