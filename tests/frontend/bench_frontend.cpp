@@ -12,6 +12,7 @@
 
 #include "frontend_fixtures.hpp"
 #include "quadvio/core/allocator.hpp"
+#include "quadvio/core/imu_rotation.hpp"
 #include "quadvio/frontend/stereo_frontend.hpp"
 
 using namespace quadvio;
@@ -22,6 +23,10 @@ namespace {
 struct Frames {
   calib::StereoRig rig;
   std::vector<StereoFrame> frames;
+  /// Per frame: the gyro's rotation since the previous one (bias measured at rest over the IMU's
+  /// first 0.5 s), as quadvio run passes it; the first frame's (and the snippet's wrap-around)
+  /// is identity.
+  std::vector<Quat> q_Bprev_B;
 };
 
 // Decoded (and resized) once per resolution, outside the timed loops.
@@ -42,6 +47,20 @@ const Frames& framesAt(int width) {
     }
     f.frames.push_back(s);
   }
+  const auto& imu = ds.imu();
+  Vec3 bias = Vec3::Zero();
+  int n = 0;
+  for (const auto& s : imu) {
+    if (s.t_ns > imu.front().t_ns + 500'000'000) break;
+    bias += s.gyro_rad_s;
+    ++n;
+  }
+  bias /= std::max(n, 1);
+  f.q_Bprev_B.push_back(Quat::Identity());
+  for (size_t k = 1; k < f.frames.size(); ++k) {
+    f.q_Bprev_B.push_back(gyroRotationBetween(imu, f.frames[k - 1].t_ns, f.frames[k].t_ns, bias)
+                              .value_or(Quat::Identity()));
+  }
   return cache.emplace(width, std::move(f)).first->second;
 }
 
@@ -56,7 +75,7 @@ FrontendOptions optionsFor(const benchmark::State& state) {
   return o;
 }
 
-template <bool kWithVo>
+template <bool kWithVo, bool kGyroPrior = false>
 void runFrontendWith(benchmark::State& state, const FrontendOptions& o) {
   const Frames& data = framesAt(static_cast<int>(state.range(0)));
   StereoTracker tracker(data.rig, o.tracker);
@@ -67,6 +86,7 @@ void runFrontendWith(benchmark::State& state, const FrontendOptions& o) {
   for (auto _ : state) {
     // The snippet loops; times keep increasing as the tracker demands.
     StereoFrame f = data.frames[i % data.frames.size()];
+    if (kGyroPrior) f.q_Bprev_B = data.q_Bprev_B[i % data.frames.size()];
     f.t_ns = static_cast<Timestamp>(i + 1) * 50'000'000;
     ++i;
     const FrameTracks tracks = tracker.process(f);
@@ -107,6 +127,10 @@ void BM_TrackStereo(benchmark::State& state) {
 void BM_TrackStereoVo(benchmark::State& state) {
   runFrontend<true>(state);
 }
+// As quadvio run tracks: with the gyro's rotation (lk_predicted_levels).
+void BM_TrackStereoGyroPrior(benchmark::State& state) {
+  runFrontendWith<false, true>(state, optionsFor(state));
+}
 
 // 150-300 features: 40 or 60 kept per quadrant (out of the book's 150 candidates; 60 is the
 // default); every candidate (about 370 features on these frames) for reference. At 376x240 the LK
@@ -127,6 +151,12 @@ void frontendArgs(benchmark::internal::Benchmark* b) {
 }
 
 BENCHMARK(BM_TrackStereo)->Apply(frontendArgs);
+BENCHMARK(BM_TrackStereoGyroPrior)
+    ->Args({752, 60, 15, 3, 150})
+    ->Args({376, 60, 15, 3, 150})
+    ->Args({376, 60, 11, 2, 150})
+    ->ArgNames(kArgNames)
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_TrackStereoVo)
     ->Args({752, 60, 15, 3, 150})
     ->Args({376, 60, 15, 3, 150})
