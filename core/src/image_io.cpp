@@ -4,6 +4,7 @@
 #include <png.h>
 
 #include <array>
+#include <atomic>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -158,9 +159,15 @@ bool inflateGray8(const std::vector<unsigned char>& file, std::vector<unsigned c
 }  // namespace
 
 std::shared_ptr<std::vector<std::uint8_t>> PngGrayReader::buffer(size_t size) {
-  // use_count 1: only the pool holds it, and nobody can get it back but through the pool.
+  // use_count 1: only the pool holds it, and nobody can get it back but through the pool. The
+  // last other owner may have let it go on another thread (quadvio run --threads): the acquire
+  // fence after reading the count its release decrement wrote orders its reads of the pixels
+  // before our writes ([atomics.fences]).
   for (auto& b : pool_) {
-    if (b.use_count() == 1 && b->size() == size) return b;
+    if (b.use_count() == 1 && b->size() == size) {
+      std::atomic_thread_fence(std::memory_order_acquire);
+      return b;
+    }
   }
   auto fresh = std::make_shared<std::vector<std::uint8_t>>(size);
   for (auto& b : pool_) {
