@@ -1,6 +1,8 @@
-// PNG row unfiltering for 8-bit, one-sample pixels (PNG spec, section 9). Compiled with
-// -fno-split-paths under GCC (core/CMakeLists.txt): at -O3 that pass turns the Paeth selections
-// back into branches, which mispredict on image data (2.0 against 0.56 ms per 752x480 Paeth image).
+// PNG row unfiltering for 8-bit, one-sample pixels (PNG spec, section 9). With SSE2, rows go 24
+// at a time on a diagonal wavefront (WavefrontRows: 0.27 ms per 752x480 EuRoC image against 0.68
+// for the scalar two-row loop, bench_image_io); the scalar loops below take the remaining rows
+// and builds without SSE2. Compiled with -fno-split-paths under GCC (core/CMakeLists.txt): at -O3
+// that pass turns the scalar Paeth selections back into branches, which mispredict on image data.
 #include <algorithm>
 #include <array>
 #include <cstdlib>
