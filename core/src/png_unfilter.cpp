@@ -79,15 +79,14 @@ void twoRows(const unsigned char* s0, const unsigned char* s1, const unsigned ch
 // before and its upper-left byte the upper byte of one step before, so the serial Sub, Average
 // and Paeth chains of 8G rows advance together, the G registers' chains independent within a
 // step; each lane picks its row's filter by mask. The skewed input and output go through 8x8
-// transposes of padded copies, so edge pixels need no special case: a lane not yet started is
-// held at zero (the left bytes of pixel 0), a lane past its row's end writes only padding.
+// transposes straight from and into the rows (bytes outside a row read as 0 and are not
+// written); a lane not yet started is held at zero (the left bytes of pixel 0).
 template <int G>
 class WavefrontRows {
  public:
   static constexpr size_t kRows = 8 * G;
 
-  explicit WavefrontRows(size_t w)
-      : w_(w), stride_(w + 2 * kPad), in_(kRows * stride_, 0), out_(kRows * stride_, 0) {}
+  explicit WavefrontRows(size_t w) : w_(w) {}
 
   void run(const unsigned char* raw, size_t raw_stride, const unsigned char* up, unsigned char* out,
            size_t out_stride) {
@@ -109,7 +108,8 @@ class WavefrontRows {
     for (size_t l = 0; l < kRows; ++l) {
       const unsigned char f = raw[l * raw_stride];
       for (int k = 0; k < 5; ++k) mask[l / 8][k][l % 8] = f == k ? -1 : 0;
-      std::memcpy(&in_[l * stride_ + kPad], raw + l * raw_stride + 1, w_);
+      rows_in_[l] = raw + l * raw_stride + 1;
+      rows_out_[l] = out + l * out_stride;
     }
     __m128i m[G][5];
     for (int g = 0; g < G; ++g) {
@@ -121,7 +121,15 @@ class WavefrontRows {
     const size_t steps = w_ + kRows - 1;
     for (size_t x0 = 0; x0 < steps; x0 += 8) {
       __m128i s[G][8], res[G][8];
-      for (int g = 0; g < G; ++g) transposeIn(g, x0, s[g]);
+      // Inside every row (the middle of the image): no bounds to check.
+      const bool inside = x0 + 1 >= kRows && x0 + 8 <= w_;
+      for (int g = 0; g < G; ++g) {
+        if (inside) {
+          transposeIn<false>(g, x0, s[g]);
+        } else {
+          transposeIn<true>(g, x0, s[g]);
+        }
+      }
       for (size_t k = 0; k < 8; ++k) {
         const size_t x = x0 + k;
         __m128i b[G];  // from the previous step's outputs, before any is updated
@@ -159,13 +167,15 @@ class WavefrontRows {
           b_prev[g] = bg;
         }
       }
-      for (int g = 0; g < G; ++g) transposeOut(g, x0, res[g]);
+      for (int g = 0; g < G; ++g) {
+        if (inside) {
+          transposeOut<false>(g, x0, res[g]);
+        } else {
+          transposeOut<true>(g, x0, res[g]);
+        }
+      }
     }
-    for (size_t l = 0; l < kRows; ++l)
-      std::memcpy(out + l * out_stride, &out_[l * stride_ + kPad], w_);
   }
-
-  static constexpr size_t kPad = kRows + 16;  // the skewed loads and stores stay inside
 
   static __m128i load(const std::int16_t* p) {
     return _mm_load_si128(reinterpret_cast<const __m128i*>(p));
@@ -180,11 +190,21 @@ class WavefrontRows {
     return load(m);
   }
 
+  template <bool kEdge>
   void transposeIn(int g, size_t x0, __m128i s[8]) const {
     __m128i r[8];
     for (size_t j = 0; j < 8; ++j) {
-      const size_t l = 8 * static_cast<size_t>(g) + j;  // row l from pixel x0 - l
-      r[j] = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(&in_[l * stride_ + kPad + x0 - l]));
+      // Row l from pixel x0 - l; bytes before pixel 0 or past the row's end read as 0.
+      const size_t l = 8 * static_cast<size_t>(g) + j;
+      if (!kEdge || (x0 >= l && x0 - l + 8 <= w_)) {
+        r[j] = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(rows_in_[l] + x0 - l));
+      } else {
+        alignas(16) unsigned char edge[16] = {};
+        for (size_t k = 0; k < 8; ++k) {
+          if (x0 + k >= l && x0 + k - l < w_) edge[k] = rows_in_[l][x0 + k - l];
+        }
+        r[j] = _mm_load_si128(reinterpret_cast<const __m128i*>(edge));
+      }
     }
     const __m128i t0 = _mm_unpacklo_epi8(r[0], r[1]), t1 = _mm_unpacklo_epi8(r[2], r[3]);
     const __m128i t2 = _mm_unpacklo_epi8(r[4], r[5]), t3 = _mm_unpacklo_epi8(r[6], r[7]);
@@ -199,6 +219,7 @@ class WavefrontRows {
     }
   }
 
+  template <bool kEdge>
   void transposeOut(int g, size_t x0, const __m128i res[8]) {
     // 8x8 transpose of 16-bit lanes: row j of the result = lane j over the eight steps.
     const __m128i a0 = _mm_unpacklo_epi16(res[0], res[1]), a1 = _mm_unpackhi_epi16(res[0], res[1]);
@@ -214,16 +235,25 @@ class WavefrontRows {
                              _mm_unpacklo_epi64(b2, b6), _mm_unpackhi_epi64(b2, b6),
                              _mm_unpacklo_epi64(b3, b7), _mm_unpackhi_epi64(b3, b7)};
     for (size_t j = 0; j < 8; ++j) {
-      // Lane l runs l steps behind: its bytes are pixels x0 - l .. x0 - l + 7 (before pixel 0
-      // and past the row's end, padding).
+      // Lane l runs l steps behind: its bytes are pixels x0 - l .. x0 - l + 7, of which those
+      // before pixel 0 and past the row's end are dropped.
       const size_t l = 8 * static_cast<size_t>(g) + j;
-      _mm_storel_epi64(reinterpret_cast<__m128i*>(&out_[l * stride_ + kPad + x0 - l]),
-                       _mm_packus_epi16(rows[j], rows[j]));
+      const __m128i bytes = _mm_packus_epi16(rows[j], rows[j]);
+      if (!kEdge || (x0 >= l && x0 - l + 8 <= w_)) {
+        _mm_storel_epi64(reinterpret_cast<__m128i*>(rows_out_[l] + x0 - l), bytes);
+      } else {
+        alignas(16) unsigned char edge[16];
+        _mm_store_si128(reinterpret_cast<__m128i*>(edge), bytes);
+        for (size_t k = 0; k < 8; ++k) {
+          if (x0 + k >= l && x0 + k - l < w_) rows_out_[l][x0 + k - l] = edge[k];
+        }
+      }
     }
   }
 
-  size_t w_, stride_;
-  std::vector<unsigned char> in_, out_;
+  size_t w_;
+  const unsigned char* rows_in_[kRows] = {};  // the filtered bytes of each row (after its type)
+  unsigned char* rows_out_[kRows] = {};
 };
 #endif
 
