@@ -1,6 +1,6 @@
 // PNG row unfiltering for 8-bit, one-sample pixels (PNG spec, section 9). With SSE2, rows go 24
 // at a time on a diagonal wavefront (WavefrontRows: PngGrayReader reads a 752x480 EuRoC image in
-// 0.27 ms of CPU, 0.83 ms with the scalar two-row loop alone; bench_image_io); the scalar loops
+// 0.30 ms of CPU, 0.83 ms with the scalar two-row loop alone; bench_image_io); the scalar loops
 // below take the remaining rows and builds without SSE2. Compiled with -fno-split-paths under GCC
 // (core/CMakeLists.txt): at -O3 that pass turns the scalar Paeth selections back into branches,
 // which mispredict on image data.
