@@ -200,7 +200,37 @@ std::optional<GrayImage> readPngGrayFast(const std::string& path) {
   return PngGrayReader().readFast(path);
 }
 
+namespace {
+
+// Throws when a chunk before IEND declares more bytes than the file has left: such a file is
+// truncated or damaged, which libpng reports too, but only after allocating what the length
+// says (tests/fuzz/fuzz_png: a 100-byte file whose tEXt chunk claims 4 GB made libpng allocate
+// 2 GB). Files that are not PNG are left to libpng's own message.
+void checkPngChunkLengths(const std::string& path) {
+  std::vector<unsigned char> file;
+  static constexpr unsigned char kSignature[8] = {137, 80, 78, 71, 13, 10, 26, 10};
+  if (!readWholeFile(path, &file) || file.size() < 8 ||
+      std::memcmp(file.data(), kSignature, 8) != 0)
+    return;
+  size_t pos = 8;
+  while (pos + 8 <= file.size()) {
+    const std::uint64_t len = be32(&file[pos]);
+    const std::string type(reinterpret_cast<const char*>(&file[pos + 4]), 4);
+    const size_t left = file.size() - pos - 8;
+    if (len + 4 > left) {
+      throw DatasetError(path + ": damaged PNG: chunk '" + type + "' at byte " +
+                         std::to_string(pos) + " declares " + std::to_string(len) +
+                         " bytes, the file has " + std::to_string(left) + " left");
+    }
+    if (type == "IEND") return;
+    pos += 12 + static_cast<size_t>(len);
+  }
+}
+
+}  // namespace
+
 GrayImage readPngGray(const std::string& path) {
+  checkPngChunkLengths(path);
   png_image image;
   std::memset(&image, 0, sizeof(image));
   image.version = PNG_IMAGE_VERSION;

@@ -3,6 +3,8 @@
 // and expects the clear error that replaced it.
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include <filesystem>
 #include <string>
 
@@ -42,19 +44,55 @@ TEST(FuzzRegression, PngHeaderClaimingMorePixelsThanTheFileCanHoldIsAnError) {
                                  0x00, 0x00, 0x7e, 0x01, 0x08, 0x00, 0x00, 0x00, 0x00, 0xf2,
                                  0x4e, 0x17, 0x72, 0x00, 0x3d, 0x00, 0x0a, 0x49, 0x44, 0x41,
                                  0x54, 0x78, 0xda, 0x63, 0x68, 0x00, 0x00, 0x00, 0x60, 0x82};
-  const fs::path p = scratchDir("png") / "bomb.png";
+  // As found, its IDAT also claims more bytes than the file has, which the chunk check (below)
+  // reports first; with the IDAT's length made to fit (5 bytes and the CRC), the pixel bound.
+  const auto readError = [](const unsigned char* b, size_t n, const std::string& name) {
+    const fs::path p = scratchDir("png") / name;
+    writeFile(p, std::string(reinterpret_cast<const char*>(b), n));
+    EXPECT_FALSE(readPngGrayFast(p.string()).has_value());
+    PngGrayReader reader;
+    EXPECT_THROW(reader.read(p.string()), DatasetError);
+    try {
+      readPngGray(p.string());
+    } catch (const DatasetError& e) {
+      EXPECT_TRUE(contains(e.what(), name)) << e.what();
+      return std::string(e.what());
+    }
+    ADD_FAILURE() << "expected a DatasetError";
+    return std::string();
+  };
+  EXPECT_TRUE(contains(readError(bytes, sizeof(bytes), "bomb.png"),
+                       "damaged PNG: chunk 'IDAT' at byte 33 declares 3997706 bytes"));
+  unsigned char fitting[sizeof(bytes)];
+  std::memcpy(fitting, bytes, sizeof(bytes));
+  const unsigned char idat_len[4] = {0x00, 0x00, 0x00, 0x05};
+  std::memcpy(fitting + 33, idat_len, 4);
+  EXPECT_TRUE(contains(readError(fitting, sizeof(fitting), "bomb_fitting.png"),
+                       "implausible PNG size 65536x32257 for a file of 50 bytes"));
+}
+
+// fuzz_png (session 9): an 82-byte file whose second tEXt chunk declares 0x77000003 bytes made
+// libpng allocate 2 GB before it found the file too short (out of memory under the fuzzer). A
+// chunk longer than what is left of the file is now an error before libpng sees the file.
+TEST(FuzzRegression, PngChunkLongerThanTheFileIsAnErrorBeforeLibpngAllocatesIt) {
+  const unsigned char bytes[] = {
+      0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a, 0x00, 0x00, 0x00, 0x0d, 0x49, 0x48,
+      0x44, 0x52, 0x00, 0x00, 0x00, 0x06, 0x00, 0x00, 0x00, 0x04, 0x08, 0x00, 0x00, 0x00,
+      0x00, 0x88, 0x6f, 0x11, 0x9f, 0x00, 0x00, 0x00, 0x0a, 0x74, 0x45, 0x58, 0x74, 0x78,
+      0xda, 0x63, 0x90, 0xd1, 0xd3, 0xde, 0x11, 0x36, 0x97, 0xde, 0xff, 0xff, 0xff, 0x77,
+      0x00, 0x00, 0x03, 0x74, 0x45, 0x58, 0x74, 0x61, 0x00, 0x62, 0xdc, 0x49, 0xa2, 0x3b,
+      0x00, 0x44, 0x41, 0xff, 0xff, 0x43, 0x00, 0xd0, 0x60, 0x42, 0x60, 0x82};
+  expectEveryDecoderRejects(bytes, sizeof(bytes), "long_text.png");
+  const fs::path p = scratchDir("png_message") / "long_text.png";
   writeFile(p, std::string(reinterpret_cast<const char*>(bytes), sizeof(bytes)));
-  EXPECT_FALSE(readPngGrayFast(p.string()).has_value());
   try {
     readPngGray(p.string());
-    FAIL() << "expected a DatasetError";
   } catch (const DatasetError& e) {
-    EXPECT_TRUE(contains(e.what(), "bomb.png")) << e.what();
-    EXPECT_TRUE(contains(e.what(), "implausible PNG size 65536x32257 for a file of 50 bytes"))
+    EXPECT_TRUE(contains(e.what(),
+                         "long_text.png: damaged PNG: chunk 'tEXt' at byte 55 declares "
+                         "1996488707 bytes, the file has 19 left"))
         << e.what();
   }
-  PngGrayReader reader;
-  EXPECT_THROW(reader.read(p.string()), DatasetError);
 }
 
 // The same bound on the fast path: a valid gray 8-bit chunk sequence whose IDAT is far too short
