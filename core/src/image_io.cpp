@@ -20,6 +20,7 @@ namespace {
 
 // Deflate's largest expansion: a 258-byte match coded in 2 bits.
 constexpr size_t kMaxDeflateRatio = 1032;
+constexpr unsigned char kSignature[8] = {137, 80, 78, 71, 13, 10, 26, 10};  // PNG spec 5.2
 
 std::uint32_t be32(const unsigned char* p) {
   return (static_cast<std::uint32_t>(p[0]) << 24) | (static_cast<std::uint32_t>(p[1]) << 16) |
@@ -81,7 +82,6 @@ bool readWholeFile(const std::string& path, std::vector<unsigned char>* bytes) {
 // On success `raw` holds h rows of a filter byte and w samples.
 bool inflateGray8(const std::vector<unsigned char>& file, std::vector<unsigned char>* joined,
                   std::vector<unsigned char>* raw, size_t* w_out, size_t* h_out) {
-  static constexpr unsigned char kSignature[8] = {137, 80, 78, 71, 13, 10, 26, 10};
   if (file.size() < 8 + 25 + 12 || std::memcmp(file.data(), kSignature, 8) != 0) return false;
   std::uint32_t width = 0, height = 0;
   std::vector<std::pair<const unsigned char*, size_t>> idat;
@@ -208,7 +208,6 @@ namespace {
 // 2 GB). Files that are not PNG are left to libpng's own message.
 void checkPngChunkLengths(const std::string& path) {
   std::vector<unsigned char> file;
-  static constexpr unsigned char kSignature[8] = {137, 80, 78, 71, 13, 10, 26, 10};
   if (!readWholeFile(path, &file) || file.size() < 8 ||
       std::memcmp(file.data(), kSignature, 8) != 0)
     return;
