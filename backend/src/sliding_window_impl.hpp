@@ -176,7 +176,10 @@ struct SlidingWindowEstimator::Impl {
   std::vector<double*> parameterOrder(const Built& b);
 
   // --- marginalisation and covariance (sliding_window_marginalisation.cpp) ---------------------
-  void marginaliseOldest(Built* b);
+  /// Which keyframe leaves a full window: the oldest, or the second oldest while the oldest
+  /// shares window.anchor_min_shared_tracks tracks with the newest state (the anchor).
+  size_t keyframeToMarginalise() const;
+  void marginaliseKeyframe(Built* b, size_t index);
   void updateCovariance(Built* b);
   InformationSystem reducedStateInformation(const Built& b) const;
 

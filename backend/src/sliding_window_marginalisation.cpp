@@ -1,6 +1,6 @@
-// Marginalisation of the oldest keyframe with first-estimate Jacobians, and the newest state's
-// covariance, both from the Jacobian of the update's own problem with the landmarks eliminated
-// block by block (docs/backend.md, "Marginalisation" and "Outputs").
+// Marginalisation of a keyframe (the oldest, or the one behind an anchor) with first-estimate
+// Jacobians, and the newest state's covariance, both from the Jacobian of the update's own problem
+// with the landmarks eliminated block by block (docs/backend.md, "Marginalisation" and "Outputs").
 #include <ceres/crs_matrix.h>
 
 #include <algorithm>
@@ -16,8 +16,39 @@ namespace quadvio::backend {
 
 using namespace sliding_window_detail;
 
-// Schur complement of the oldest keyframe x0 and every landmark of the problem it observes (with
-// all their observations) into a dense linear prior on the states they connect to.
+// Which keyframe leaves a full window. The oldest, unless it still shares
+// window.anchor_min_shared_tracks landmarks with the newest state: then it stays as an anchor and
+// the second oldest leaves. While hovering or moving slowly the same landmarks stay in view for
+// far longer than the window spans; marginalising the oldest keyframe would marginalise them all
+// (below) and re-triangulate their tracks as new landmarks, restarting the map once per window
+// length, a drift in the unobservable x, y and yaw. An old keyframe that still sees the current
+// landmarks ties them to the past instead (DSO's rule of keeping keyframes whose points are still
+// visible: Engel, Koltun and Cremers, TPAMI 40(3), 2018, §IV-B).
+size_t SlidingWindowEstimator::Impl::keyframeToMarginalise() const {
+  const int need = o.window.anchor_min_shared_tracks;
+  if (need <= 0 || states.size() < 3 || !states[1]->keyframe) return 0;
+  const State& x0 = *states.front();
+  const State& newest = *states.back();
+  // Landmarks the oldest keyframe and the newest state both still observe (a track whose
+  // landmark left with an earlier marginalisation and was re-triangulated does not count).
+  int shared = 0;
+  for (const auto& [id, px] : newest.left_px) {
+    (void)px;
+    const auto it = landmarks.find(id);
+    if (it == landmarks.end()) continue;
+    shared += it->second.obs.count(x0.uid) > 0 && it->second.obs.count(newest.uid) > 0 ? 1 : 0;
+  }
+  return shared >= need ? 1 : 0;
+}
+
+// Schur complement of the keyframe x_m (the oldest, or the second oldest behind an anchor) and the
+// landmarks of the problem that leave with it (with all their observations) into a dense linear
+// prior on the states they connect to. With the oldest, every landmark it observes leaves. Behind
+// an anchor only those neither the anchor nor the newest state observes leave (tracks that ended
+// away from the anchor); x_m's observations of the others are dropped, so the anchor keeps its
+// landmarks and the live tracks theirs, and no observation is used twice. x_m's IMU and
+// bias factors go into the prior, so its neighbours are joined by the prior from then on (their IMU
+// link is marked by to_next).
 //
 // First-estimate Jacobians: a state that is already in the previous prior keeps that prior's
 // linearisation point x_lin; the Jacobians of every factor folded into the new prior are taken
@@ -25,11 +56,15 @@ using namespace sliding_window_detail;
 // agree on the linearisation point of each state and the unobservable directions (global
 // position, yaw) gain no information from mixing linearisation points. The new prior is
 // r = r0 + J* (x [-] x_lin) with r0 shifted from the current estimate to x_lin.
-void SlidingWindowEstimator::Impl::marginaliseOldest(Built* b) {
-  State& x0 = *states.front();
+void SlidingWindowEstimator::Impl::marginaliseKeyframe(Built* b, size_t index) {
+  State& x0 = *states.at(index);
+  const std::uint64_t anchor_uid = states.front()->uid;
+  const std::uint64_t newest_uid = states.back()->uid;
   std::set<std::uint64_t> marg_landmarks;
   for (auto lid : b->landmark_ids) {
-    if (landmarks.at(lid).obs.count(x0.uid)) marg_landmarks.insert(lid);
+    const auto& obs = landmarks.at(lid).obs;
+    if (!obs.count(x0.uid)) continue;
+    if (index == 0 || !(obs.count(anchor_uid) || obs.count(newest_uid))) marg_landmarks.insert(lid);
   }
   std::vector<ceres::ResidualBlockId> F;
   std::set<std::uint64_t> keep_uids;
@@ -38,6 +73,7 @@ void SlidingWindowEstimator::Impl::marginaliseOldest(Built* b) {
     const bool touches_x0 =
         std::find(r.state_uids.begin(), r.state_uids.end(), x0.uid) != r.state_uids.end();
     const bool touches_lm = r.landmark && marg_landmarks.count(*r.landmark);
+    if (r.landmark && !touches_lm) continue;  // a kept landmark: x0's observation is dropped
     if (!(touches_x0 || touches_lm || r.is_prior)) continue;
     F.push_back(r.id);
     for (auto uid : r.state_uids) {
@@ -119,9 +155,11 @@ void SlidingWindowEstimator::Impl::marginaliseOldest(Built* b) {
   for (auto lid : marg_landmarks) landmarks.erase(lid);
   removeStateObservations(x0.uid);
   if (static_gravity && static_gravity->first == x0.uid)
-    static_gravity.reset();  // in the prior now
-  states.pop_front();
+    static_gravity.reset();                           // in the prior now
+  if (index > 0) states[index - 1]->to_next.reset();  // its IMU factor to x0 is in the prior
+  states.erase(states.begin() + static_cast<std::ptrdiff_t>(index));
   ++stats.num_marginalisations;
+  if (index > 0) ++stats.num_anchor_marginalisations;
 }
 
 // The window's information on its states (parameterOrder's state columns; H only, g is left

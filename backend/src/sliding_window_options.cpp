@@ -49,8 +49,8 @@ SlidingWindowOptions SlidingWindowOptions::fromConfig(const ConfigNode& node) {
   {
     const auto n = node.childOrEmpty("window");
     n.requireOnlyKeys({"size", "keyframe_min_parallax_px", "keyframe_min_tracks",
-                       "keyframe_max_interval_s", "max_landmarks", "full_batch",
-                       "first_estimate_jacobians"});
+                       "keyframe_max_interval_s", "anchor_min_shared_tracks", "max_landmarks",
+                       "full_batch", "first_estimate_jacobians"});
     o.window.size = static_cast<int>(n.getIntOr("size", d.window.size, 2, 200));
     o.window.keyframe_min_parallax_px =
         n.getDoubleOr("keyframe_min_parallax_px", d.window.keyframe_min_parallax_px, 0.0, 1000.0);
@@ -58,6 +58,8 @@ SlidingWindowOptions SlidingWindowOptions::fromConfig(const ConfigNode& node) {
         n.getIntOr("keyframe_min_tracks", d.window.keyframe_min_tracks, 0, 100000));
     o.window.keyframe_max_interval_s =
         n.getDoubleOr("keyframe_max_interval_s", d.window.keyframe_max_interval_s, 0.01, 100.0);
+    o.window.anchor_min_shared_tracks = static_cast<int>(
+        n.getIntOr("anchor_min_shared_tracks", d.window.anchor_min_shared_tracks, 0, 100000));
     o.window.max_landmarks =
         static_cast<int>(n.getIntOr("max_landmarks", d.window.max_landmarks, 0, 100000));
     o.window.full_batch = n.getBoolOr("full_batch", d.window.full_batch);
@@ -251,7 +253,12 @@ std::string SlidingWindowOptions::describe() const {
      << " s; landmarks seen by >= 2 states, at most "
      << (window.max_landmarks > 0 ? std::to_string(window.max_landmarks) : std::string("all"))
      << "; "
-     << (window.full_batch ? "full batch (nothing marginalised)" : "oldest keyframe marginalised")
+     << (window.full_batch ? "full batch (nothing marginalised)"
+         : window.anchor_min_shared_tracks > 0
+             ? "oldest keyframe marginalised unless it shares >= " +
+                   std::to_string(window.anchor_min_shared_tracks) +
+                   " tracks with the newest (then the second oldest)"
+             : std::string("oldest keyframe marginalised"))
      << (window.first_estimate_jacobians ? ", first-estimate Jacobians" : "") << "\n"
      << "  imu: gyro " << imu.noise.gyro_noise_density << " rad/s/sqrt(Hz), rw "
      << imu.noise.gyro_random_walk << "; accel " << imu.noise.accel_noise_density

@@ -43,7 +43,7 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
   // First-estimate Jacobians (window.first_estimate_jacobians): every factor touching a state of
   // the prior gets its Jacobians at the prior's x_lin for that state (FirstEstimateCostFunction;
   // docs/backend.md, "Marginalisation"). The prior's x_lin are stable for this Built's life: the
-  // prior is replaced only after the problem is reset (marginaliseOldest).
+  // prior is replaced only after the problem is reset (marginaliseKeyframe).
   std::map<const double*, FirstEstimateCostFunction::Block> first_estimate;
   if (prior && o.window.first_estimate_jacobians) {
     for (size_t i = 0; i < prior_uids.size(); ++i) {
@@ -75,6 +75,7 @@ SlidingWindowEstimator::Impl::Built SlidingWindowEstimator::Impl::build(const Bu
   for (size_t k = 0; k + 1 < states.size(); ++k) {
     State& a = *states[k];
     State& c = *states[k + 1];
+    if (!a.to_next) continue;  // marginalised with the keyframe between them: in the prior
     auto id = b.problem->AddResidualBlock(
         fej(own(ImuFactor::Create(*a.to_next)), {a.pose, a.vel, a.bias, c.pose, c.vel}), nullptr,
         a.pose, a.vel, a.bias, c.pose, c.vel);

@@ -196,7 +196,7 @@ void SlidingWindowEstimator::Impl::optimise() {
   for (const auto& st : states) kf += st->keyframe ? 1 : 0;
   if (kf > o.window.size) {
     t0 = threadCpuMs();
-    marginaliseOldest(&built);
+    marginaliseKeyframe(&built, keyframeToMarginalise());
     stats.marginalisation_ms = threadCpuMs() - t0;
   }
 }
@@ -266,9 +266,18 @@ void SlidingWindowEstimator::Impl::rememberFrame(const FrameTracks& f) {
   while (!recent_frames.empty() && recent_frames.front().t_ns < f.t_ns - fromSeconds(keep_s)) {
     recent_frames.pop_front();
   }
-  // IMU samples older than the oldest state (minus a margin) are no longer needed.
-  if (!states.empty())
-    imu.dropBefore(states.front()->t_ns - fromSeconds(o.initialisation.window_s + 1.0));
+  // IMU samples older than the oldest state with an IMU factor to its successor (minus a margin)
+  // are no longer needed (an anchor's is in the prior).
+  if (!states.empty()) {
+    Timestamp t_ns = states.back()->t_ns;
+    for (const auto& st : states) {
+      if (st->to_next) {
+        t_ns = st->t_ns;
+        break;
+      }
+    }
+    imu.dropBefore(t_ns - fromSeconds(o.initialisation.window_s + 1.0));
+  }
 }
 
 void SlidingWindowEstimator::Impl::decideKeyframe() {

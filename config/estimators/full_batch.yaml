@@ -10,6 +10,7 @@ sliding_window:
     keyframe_min_parallax_px: 10.0  # mean left-pixel motion since the last keyframe
     keyframe_min_tracks: 40         # fewer features shared with the last keyframe: keyframe
     keyframe_max_interval_s: 1.0    # a keyframe at least this often
+    anchor_min_shared_tracks: 0     # > 0: the oldest keyframe stays while it shares this many landmarks with the newest (0: always the oldest out)
     max_landmarks: 0                # batch: every landmark of the run
     full_batch: true                # batch: nothing marginalised, every keyframe stays
     first_estimate_jacobians: true  # every factor on a state of the prior differentiated at its x_lin

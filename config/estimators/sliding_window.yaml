@@ -9,6 +9,7 @@ sliding_window:
     keyframe_min_parallax_px: 10.0  # mean left-pixel motion since the last keyframe
     keyframe_min_tracks: 40         # fewer features shared with the last keyframe: keyframe
     keyframe_max_interval_s: 1.0    # a keyframe at least this often
+    anchor_min_shared_tracks: 0     # > 0: the oldest keyframe stays while it shares this many landmarks with the newest (0: always the oldest out)
     max_landmarks: 150              # landmarks (seen by >= 2 states) in the problem, longest tracks first; 0: all
     full_batch: false               # true: nothing marginalised (the accuracy reference)
     first_estimate_jacobians: true  # every factor on a state of the prior differentiated at its x_lin

@@ -14,7 +14,7 @@ quadvio_test(test_reprojection_factor SOURCES test_reprojection_factor.cpp LIBS 
 quadvio_test(test_marginalisation_prior SOURCES test_marginalisation_prior.cpp test_schur_complement.cpp
   test_first_estimate_cost_function.cpp LIBS quadvio::backend)
 quadvio_test(test_sliding_window SOURCES test_sliding_window.cpp test_sliding_window_gauge.cpp
-  test_sliding_window_options.cpp test_sliding_window_euroc.cpp
+  test_sliding_window_options.cpp test_sliding_window_euroc.cpp test_sliding_window_anchor.cpp
   LIBS quadvio::backend quadvio::sim quadvio::frontend)
 quadvio_test(test_visual_inertial_alignment SOURCES test_visual_inertial_alignment.cpp
   test_alignment_stages.cpp

@@ -80,6 +80,7 @@ TEST(SlidingWindowOptions, DefaultsInCodeEqualTheShippedFile) {
   QV_EQ(window.size);
   QV_NEAR(window.keyframe_min_parallax_px);
   QV_EQ(window.keyframe_min_tracks);
+  QV_EQ(window.anchor_min_shared_tracks);
   QV_NEAR(window.keyframe_max_interval_s);
   QV_EQ(window.max_landmarks);
   QV_EQ(window.full_batch);
@@ -159,7 +160,7 @@ TEST(SlidingWindowOptions, DefaultsInCodeEqualTheShippedFile) {
 #undef QV_NEAR
   // Every field is compared above: the sections' sizes are those of the fields listed (a new
   // field changes a size and fails here until it is added to the comparison).
-  EXPECT_EQ(sizeof(SlidingWindowOptions::Window), 40u);
+  EXPECT_EQ(sizeof(SlidingWindowOptions::Window), 48u);
   EXPECT_EQ(sizeof(SlidingWindowOptions::Imu), 48u);
   EXPECT_EQ(sizeof(SlidingWindowOptions::Vision), 48u);
   EXPECT_EQ(sizeof(SlidingWindowOptions::Health), 24u);

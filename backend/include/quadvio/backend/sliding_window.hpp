@@ -40,6 +40,12 @@ struct SlidingWindowOptions {
     double keyframe_min_parallax_px = 10.0;  ///< mean left-pixel motion since the last keyframe
     int keyframe_min_tracks = 40;            ///< fewer features shared with the last keyframe
     double keyframe_max_interval_s = 1.0;    ///< keyframe at least this often
+    /// > 0: the oldest keyframe stays in the window (an anchor) while it shares at least this
+    /// many landmarks with the newest state; the second oldest is marginalised instead, its
+    /// observations of the anchor's and of live tracks' landmarks dropped (docs/backend.md,
+    /// "Window and solve"). 0: always the oldest (shipped: the anchor holds a hover but costs
+    /// dynamic flight, docs/results/compare_images.md).
+    int anchor_min_shared_tracks = 0;
     /// Landmarks in the problem at most (those seen by the most states first; 0: no limit). Only
     /// landmarks seen by two states or more enter: one state's stereo pair alone fixes the point
     /// but adds no information on any state.
@@ -203,6 +209,7 @@ class SlidingWindowEstimator final : public Estimator {
     int num_range_factors = 0;
     int num_range_rejected = 0;  ///< by the gate, since the start
     int num_marginalisations = 0;
+    int num_anchor_marginalisations = 0;  ///< of them, the second oldest behind an anchor
     int solver_iterations = 0;
     double final_cost = 0.0;
     bool standstill = false;  ///< detected at the newest frame
