@@ -613,6 +613,7 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
   r.camera_frames = sink.frames();
   r.update_ms = stack.updateMs();
   r.frontend_ms = stack.frontendMs();
+  r.gyro_prior_frames = stack.gyroPriorFrames();
   r.backend_stage_ms = stack.backendStageMs();
   r.mean_features = sink.meanFeatures();
   r.nonfinite_withheld = sink.nonfiniteWithheld();

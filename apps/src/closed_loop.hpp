@@ -122,6 +122,7 @@ struct ClosedLoopResult {
   /// The sliding window's own stage timing per update (EstimatorStack::backendStageMs).
   std::map<std::string, std::vector<double>> backend_stage_ms;
   int camera_frames = 0;
+  int gyro_prior_frames = 0;   ///< stereo frames tracked from the gyro's rotation (images mode)
   double mean_features = 0.0;  ///< per frame (features mode)
   bool crashed = false;
   double crashed_at_s = -1.0;

@@ -83,6 +83,7 @@ void writeRunOutputs(const std::string& dir, const ClosedLoopResult& r) {
   j["wall_s"] = r.wall_s;
   j["realtime_factor"] = r.wall_s > 0 ? r.sim_s / r.wall_s : 0.0;
   j["camera_frames"] = r.camera_frames;
+  j["frontend_gyro_prior_frames"] = r.gyro_prior_frames;
   j["mean_features"] = r.mean_features;
   j["crashed"] = r.crashed;
   j["nonfinite_withheld"] = r.nonfinite_withheld;

@@ -9,6 +9,7 @@
 #include "quadvio/backend/road/road_estimator.hpp"
 #include "quadvio/backend/sliding_window.hpp"
 #include "quadvio/core/error.hpp"
+#include "quadvio/core/imu_rotation.hpp"
 
 namespace quadvio::apps {
 
@@ -150,6 +151,17 @@ void EstimatorStack::release() {
 void EstimatorStack::addImu(const ImuSample& s) {
   // A point sample at t (sim/sensors.hpp) arrives after everything stamped at or before t.
   horizon_ns_ = std::max(horizon_ns_, s.t_ns + 1);
+  if (stereo_imu_.empty() || s.t_ns > stereo_imu_.back().t_ns) {
+    stereo_imu_.push_back(s);
+    // Keep the samples since the last stereo frame (and a second more), trimmed in batches.
+    Timestamp keep_ns = s.t_ns - fromSeconds(1.0);
+    if (last_stereo_ns_) keep_ns = std::min(keep_ns, *last_stereo_ns_ - fromSeconds(0.1));
+    if (stereo_imu_.size() > 64 && stereo_imu_[32].t_ns < keep_ns) {
+      const auto first_kept = std::find_if(stereo_imu_.begin(), stereo_imu_.end(),
+                                           [&](const ImuSample& x) { return x.t_ns >= keep_ns; });
+      stereo_imu_.erase(stereo_imu_.begin(), first_kept);
+    }
+  }
   push(s.t_ns, s);
 }
 void EstimatorStack::addAttitude(const AttitudeSample& s) {
@@ -233,8 +245,17 @@ FrameEstimate EstimatorStack::onImages(const StereoFrame& frame, const StateEsti
   if (!frontend_) {
     frontend_ = std::make_unique<frontend::StereoFrontend>(rig_, frontend_options_, T_W_B0_);
   }
+  // The gyro's rotation since the previous frame starts the temporal tracking (as in `quadvio
+  // run`). The simulated gyro's bias (config/sensors/*.yaml: mrad/s) is not removed: it turns a
+  // feature by well under a pixel per frame, and a bias taken as the mean rate before the first
+  // frame would be wrong for a replay that starts in motion.
+  StereoFrame f = frame;
+  if (last_stereo_ns_ && !f.q_Bprev_B)
+    f.q_Bprev_B = gyroRotationBetween(stereo_imu_, *last_stereo_ns_, f.t_ns, Vec3::Zero());
+  last_stereo_ns_ = f.t_ns;
+  if (f.q_Bprev_B) ++gyro_prior_frames_;
   const auto t0 = std::chrono::steady_clock::now();
-  const frontend::FrontendOutput out = frontend_->process(frame);
+  const frontend::FrontendOutput out = frontend_->process(f);
   const double total = msSince(t0);
   const double vo_ms = out.timing.vo_ms;
   frontend_ms_.push_back(total - vo_ms);

@@ -102,6 +102,8 @@ class EstimatorStack {
   /// excluded), milliseconds.
   const std::vector<double>& updateMs() const { return update_ms_; }
   const std::vector<double>& frontendMs() const { return frontend_ms_; }
+  /// Stereo frames given to the frontend with the gyro's rotation since the previous one.
+  int gyroPriorFrames() const { return gyro_prior_frames_; }
   /// The sliding window's own timing of each of its updates (thread CPU time, ms: "build",
   /// "solve", "covariance", "marginalisation", "update"); empty for the other estimators.
   const std::map<std::string, std::vector<double>>& backendStageMs() const {
@@ -144,6 +146,12 @@ class EstimatorStack {
   std::vector<ImuSample> down_imu_;  // gyro since the previous downward frame
   std::vector<ImuSample> down_att_;  // road: attitude-sensor rates since then (as gyro samples)
   std::optional<Timestamp> last_down_ns_;
+  // The gyro as it arrives (images mode): the stereo tracker's rotation prior between frames
+  // (StereoFrame::q_Bprev_B), as `quadvio run` gives it. Recorded on arrival, not in time order:
+  // a frame is released once a later sample has arrived, so the samples then cover its time.
+  std::vector<ImuSample> stereo_imu_;
+  std::optional<Timestamp> last_stereo_ns_;
+  int gyro_prior_frames_ = 0;
   calib::StereoRig rig_;
   SE3 T_W_B0_;
   frontend::FrontendOptions frontend_options_;

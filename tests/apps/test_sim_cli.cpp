@@ -82,6 +82,29 @@ TEST(SimCli, HoverWithTruthFeedbackHolds1p5m) {
   EXPECT_EQ(stats["camera_frames"].get<int>(), 521);  // 13 Hz for 40 s, t = 0 included
 }
 
+// Images mode tracks each stereo frame from the gyro's rotation since the previous one (the
+// tracker's prior, as quadvio run gives it): every frame but the first gets it (and the last
+// may still wait for a later IMU sample when the flight ends).
+TEST(SimCli, ImagesModeGivesTheTrackerTheGyroRotation) {
+  const fs::path d = scratchDir("gyro_prior");
+  ASSERT_EQ(runQuadvio("sim --scenario square --duration 2 --mode images --estimator kalman -q "
+                       "--out " +
+                       (d / "out").string()),
+            0);
+  const auto stats = nlohmann::json::parse(readFile(d / "out/stats.json"));
+  const int frames = stats["camera_frames"].get<int>();
+  EXPECT_GT(frames, 20);
+  EXPECT_GE(stats["frontend_gyro_prior_frames"].get<int>(), frames - 2);
+  EXPECT_LT(stats["frontend_gyro_prior_frames"].get<int>(), frames);
+  // Features mode has no images to track.
+  ASSERT_EQ(runQuadvio("sim --scenario square --duration 2 --estimator kalman -q --out " +
+                       (d / "feat").string()),
+            0);
+  EXPECT_EQ(nlohmann::json::parse(readFile(d / "feat/stats.json"))["frontend_gyro_prior_frames"]
+                .get<int>(),
+            0);
+}
+
 TEST(SimCli, SameSeedGivesByteIdenticalDatasetsAndGroundTruth) {
   const fs::path a = scratchDir("a"), b = scratchDir("b"), c = scratchDir("c");
   for (const fs::path& d : {a, b}) {
