@@ -78,15 +78,15 @@ TEST(SlidingWindowGauge, FirstEstimatesKeepTheNullSpaceOverAHundredMarginalisati
 
 // With an anchor keyframe (window.anchor_min_shared_tracks) the keyframe behind it leaves and its
 // neighbours are joined through the prior: the same null spaces. Nearly hovering (a tenth of the
-// motion), so that a good part of the marginalisations are behind the anchor (23 of 100).
+// motion), so that most marginalisations are behind the anchor (93 of 100).
 TEST(SlidingWindowGauge, AnAnchorKeepsTheNullSpaceToo) {
   const GaugeRun vi = runGauge(true, false, 20, 0.1);
   ASSERT_EQ(vi.marginalisations, 100);
-  EXPECT_GT(vi.anchor_marginalisations, 10);
+  EXPECT_GT(vi.anchor_marginalisations, 50);
   EXPECT_EQ(vi.null_dims, 4);
   const GaugeRun range = runGauge(true, true, 20, 0.1);
   ASSERT_EQ(range.marginalisations, 100);
-  EXPECT_GT(range.anchor_marginalisations, 10);
+  EXPECT_GT(range.anchor_marginalisations, 50);
   EXPECT_EQ(range.null_dims, 3);
 }
 
