@@ -30,6 +30,7 @@ add_executable(quadvio
   src/closed_loop_outputs.cpp
   src/fault_figures.cpp
   src/estimator_stack.cpp
+  src/stack_runner.cpp
   src/evaluation.cpp
   src/config_paths.cpp)
 target_include_directories(quadvio PRIVATE src ${CMAKE_CURRENT_BINARY_DIR}/generated)

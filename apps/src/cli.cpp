@@ -26,6 +26,12 @@ void addFlightOptions(CLI::App& sub, FlightCliOptions& o) {
                  "figures, about twice the rendering speed on two free cores)")
       ->check(CLI::Range(1, 2))
       ->capture_default_str();
+  sub.add_option("--threads", o.threads,
+                 "2: the frontend and the estimator on their own thread beside the simulator and "
+                 "the renderer, waited for only when an estimate is due (the same flight and "
+                 "figures as 1)")
+      ->check(CLI::Range(1, 2))
+      ->capture_default_str();
   sub.add_option("--faults", o.faults_file,
                  "Sensor faults file (config/faults/*.yaml) added to the scenario's `faults:` "
                  "(docs/reliability.md)")

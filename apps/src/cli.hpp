@@ -26,11 +26,13 @@ struct FlightCliOptions {
   std::string mode = "features";             ///< camera simulation (parseCameraMode)
   std::string frontend_config;               ///< empty: the camera mode's file in config/frontend/
   int render_threads = 1;                    ///< images mode: same images with 1 or 2
+  int threads = 1;                           ///< 2: the estimator stack on its own thread
   std::string faults_file;                   ///< appended to the scenario's faults
   const CLI::Option* mode_option = nullptr;  ///< --mode, to tell whether it was given
 };
 
-/// --controller, --latency-ms, --mode, --frontend-config, --render-threads and --faults.
+/// --controller, --latency-ms, --mode, --frontend-config, --render-threads, --threads and
+/// --faults.
 void addFlightOptions(CLI::App& sub, FlightCliOptions& o);
 
 }  // namespace quadvio::apps

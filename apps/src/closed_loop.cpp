@@ -17,6 +17,7 @@
 #include "quadvio/sim/feature_camera.hpp"
 #include "quadvio/sim/renderer.hpp"
 #include "quadvio/sim/replay.hpp"
+#include "stack_runner.hpp"
 
 namespace quadvio::apps {
 
@@ -38,7 +39,7 @@ StateEstimate truthAt(const sim::TrueState& s) {
 class LoopSink : public sim::SensorSink {
  public:
   LoopSink(const ClosedLoopOptions& o, AslWriter* writer, sim::FeatureCamera* features,
-           const sim::StereoRenderer* renderer, EstimatorStack* stack,
+           const sim::StereoRenderer* renderer, StackRunner* stack,
            std::vector<EstimatePair>* pairs, const sim::Renderer* down, const SE3& T_B_down)
       : o_(o),
         writer_(writer),
@@ -52,7 +53,7 @@ class LoopSink : public sim::SensorSink {
   void onImu(const ImuSample& s) override {
     if (writer_) writer_->writeImu(s);
     stack_->addImu(s);
-    collect();
+    collect(kNothingDue);
     // Frozen attitude sensor: the attitude loop flies on the last sound reading carried on by
     // the gyro (issue 18).
     if (attitude_frozen_ && s.t_ns > last_gyro_ns_ && s.gyro_rad_s.allFinite()) {
@@ -65,7 +66,7 @@ class LoopSink : public sim::SensorSink {
   }
   void onAttitude(const AttitudeSample& s) override {
     stack_->addAttitude(s);
-    collect();
+    collect(kNothingDue);
     // A reading identical to the one before, bit for bit, is a frozen sensor: its noise makes
     // real readings differ.
     const bool frozen = have_attitude_ && s.q_W_B.coeffs() == last_attitude_.q_W_B.coeffs() &&
@@ -88,11 +89,11 @@ class LoopSink : public sim::SensorSink {
     if (writer_) writer_->writeRange(r);
     if (r.valid) ranges_.push_back(r);
     stack_->addRange(r);
-    collect();
+    collect(kNothingDue);
   }
   void onCameraTrigger(const sim::TrueState& s) override {
     ++frames_;
-    if (stack_->usesDownward()) {
+    if (stack_->stack().usesDownward()) {
       // The estimator flies on the downward camera: the stereo pair is only recorded.
       if (writer_ && renderer_) writer_->writeStereo(renderer_->render(s.t_ns, s.T_W_B));
       return;
@@ -103,11 +104,11 @@ class LoopSink : public sim::SensorSink {
       if (faults_) tracks = faults_->tracks(tracks);
       feature_sum_ += static_cast<double>(tracks.features.size());
       stack_->addTracks(tracks, truth);
-    } else if (renderer_ && (writer_ || stack_->kind() != EstimatorKind::kTruth)) {
+    } else if (renderer_ && (writer_ || stack_->stack().kind() != EstimatorKind::kTruth)) {
       StereoFrame f = renderer_->render(s.t_ns, s.T_W_B);
       if (faults_) f = faults_->images(f);
       if (writer_) writer_->writeStereo(f);
-      if (stack_->kind() != EstimatorKind::kTruth) {
+      if (stack_->stack().kind() != EstimatorKind::kTruth) {
         stack_->addImages(f, truth);
       } else {
         stack_->addTracks(FrameTracks{s.t_ns, {}}, truth);
@@ -116,25 +117,30 @@ class LoopSink : public sim::SensorSink {
       // No camera data needed (truth, nothing saved): the images would be rendered for nobody.
       stack_->addTracks(FrameTracks{s.t_ns, {}}, truth);
     }
-    collect();
+    collect(kNothingDue);
   }
   // The downward camera (§5.4), a colour camera (§6.3.3.1 segments the road by colour): its
   // colour image recorded as it is, and colour and gray given to the estimators that use it
   // (chapter 6).
   void onDownCameraTrigger(const sim::TrueState& s) override {
-    if (!down_ || (!writer_ && !stack_->usesDownward())) return;
+    if (!down_ || (!writer_ && !stack_->stack().usesDownward())) return;
     DownwardFrame f;
     f.t_ns = s.t_ns;
     f.rgb = down_->renderRgb(s.T_W_B * T_B_down_, &f.gray);
     if (writer_) writer_->writeCamera("cam2", s.t_ns, f.rgb);
-    if (!stack_->usesDownward()) return;
+    if (!stack_->stack().usesDownward()) return;
     stack_->addDownward(f, truthAt(s));
-    collect();
+    collect(kNothingDue);
   }
 
-  // Estimates the stack has finished reach the controller `latency` after their frame.
-  void collect() {
-    for (FrameEstimate& f : stack_->takeReady()) {
+  // Estimates the stack has finished reach the controller `latency` after their frame; with the
+  // stack on its own thread, those due by `due_ns` are waited for (StackRunner).
+  static constexpr Timestamp kNothingDue = std::numeric_limits<Timestamp>::min();
+  void collect(Timestamp due_ns) { take(stack_->takeReady(due_ns)); }
+  /// After the flight: the estimates the stack has still finished.
+  void finish() { take(stack_->finish()); }
+  void take(std::vector<FrameEstimate> ready) {
+    for (FrameEstimate& f : ready) {
       if (f.road) pending_road_.push_back({f.truth.t_ns + o_.estimate_latency_ns, *f.road});
       if (f.road && f.road_observation && road_) logRoad(f);
       pending_.push_back({f.truth.t_ns + o_.estimate_latency_ns, f.estimate});
@@ -171,6 +177,7 @@ class LoopSink : public sim::SensorSink {
   /// The newest estimate whose delivery time has come. No NaN or Inf passes: such an estimate
   /// is replaced by the last finite one, marked lost (issue 18).
   const StateEstimate& estimateAt(Timestamp t_ns, std::vector<StampedPose>* log) {
+    collect(t_ns);
     while (!pending_.empty() && pending_.front().first <= t_ns) {
       if (allFinite(pending_.front().second)) {
         current_ = pending_.front().second;
@@ -231,7 +238,7 @@ class LoopSink : public sim::SensorSink {
   AslWriter* writer_;
   sim::FeatureCamera* features_;
   const sim::StereoRenderer* renderer_;
-  EstimatorStack* stack_;
+  StackRunner* stack_;
   std::vector<EstimatePair>* pairs_;
   const sim::Renderer* down_;
   SE3 T_B_down_;
@@ -569,7 +576,8 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
                            frontendConfigPath(o.config_dir, o.frontend_config, o.camera_mode)),
                        down_setup);
   ClosedLoopResult r;
-  LoopSink sink(o, writer.get(), features.get(), renderer.get(), &stack, &r.estimate_vs_truth,
+  StackRunner runner(&stack, o.threads, o.estimate_latency_ns);
+  LoopSink sink(o, writer.get(), features.get(), renderer.get(), &runner, &r.estimate_vs_truth,
                 down.get(), sc.sensors.down_camera.T_B_C);
   std::unique_ptr<sim::FaultInjector> faults;
   std::unique_ptr<sim::FaultSink> fault_sink;
@@ -609,6 +617,7 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
                                sc.sensors.down_camera, r);
     }
   }
+  sink.finish();  // the stack's thread has stopped: its figures may be read
   if (writer) writer->close();
   r.camera_frames = sink.frames();
   r.update_ms = stack.updateMs();

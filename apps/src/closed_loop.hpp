@@ -41,6 +41,9 @@ struct ClosedLoopOptions {
   CameraMode camera_mode = CameraMode::kFeatures;
   /// Images mode: 2 renders the right image on a second thread (same bytes as 1).
   int render_threads = 1;
+  /// 2: the estimator stack (frontend and estimator) on its own thread beside the simulator and
+  /// the renderer, waited for only when an estimate is due (StackRunner): the same flight as 1.
+  int threads = 1;
   Duration estimate_latency_ns = 0;  ///< estimate reaches the controller this much later
   Duration log_period_ns = fromMilliseconds(10);
   std::string save_dataset_dir;                                   ///< empty: none

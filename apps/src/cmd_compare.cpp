@@ -132,6 +132,7 @@ struct Setup {
   CameraMode camera_mode = CameraMode::kFeatures;
   std::string frontend_config;
   int render_threads = 1;  // not part of the set-up's identity: the images do not depend on it
+  int threads = 1;         // nor is this: the flight does not depend on it
   Provenance provenance;
 };
 
@@ -159,6 +160,7 @@ Setup makeSetup(const std::string& scenario, const std::string& mode, const Opti
   s.camera_mode = parseCameraMode(mode);
   s.frontend_config = o.flight.frontend_config;
   s.render_threads = o.flight.render_threads;
+  s.threads = o.flight.threads;
   s.provenance =
       makeProvenance(s.scenario, controller_file,
                      frontendConfigPath(configDir(), o.flight.frontend_config, s.camera_mode),
@@ -202,6 +204,7 @@ Json runCell(const Setup& s, const std::string& estimator, std::uint64_t seed) {
   lo.config_dir = configDir();
   lo.camera_mode = s.camera_mode;
   lo.render_threads = s.render_threads;
+  lo.threads = s.threads;
   lo.frontend_config = s.frontend_config;
   // Default latency: one period of the estimator's own camera (pad: the downward camera's).
   lo.estimate_latency_ns =

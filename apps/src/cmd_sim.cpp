@@ -44,6 +44,7 @@ int run(const SimOptions& o) {
   lo.camera_mode = parseCameraMode(o.flight.mode);
   lo.frontend_config = o.flight.frontend_config;
   lo.render_threads = o.flight.render_threads;
+  lo.threads = o.flight.threads;
   if (o.down_camera) lo.scenario.sensors.down_camera.enabled = true;
   if (!o.flight.faults_file.empty()) {
     for (const sim::Fault& f : sim::loadFaultFile(o.flight.faults_file))

@@ -163,6 +163,11 @@ std::shared_ptr<std::vector<std::uint8_t>> PngGrayReader::buffer(size_t size) {
   // last other owner may have let it go on another thread (quadvio run --threads): the acquire
   // fence after reading the count its release decrement wrote orders its reads of the pixels
   // before our writes ([atomics.fences]).
+#if defined(__SANITIZE_THREAD__)
+  // ThreadSanitizer does not model fences (gcc: -Wtsan), so it would take the reuse for a race:
+  // under TSan every image gets a fresh buffer (the same pixels; only the pool is not checked).
+  return std::make_shared<std::vector<std::uint8_t>>(size);
+#else
   for (auto& b : pool_) {
     if (b.use_count() == 1 && b->size() == size) {
       std::atomic_thread_fence(std::memory_order_acquire);
@@ -175,6 +180,7 @@ std::shared_ptr<std::vector<std::uint8_t>> PngGrayReader::buffer(size_t size) {
   }
   if (pool_.size() < kPoolSize) pool_.push_back(fresh);
   return fresh;
+#endif
 }
 
 std::optional<GrayImage> PngGrayReader::readFast(const std::string& path) {

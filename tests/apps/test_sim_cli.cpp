@@ -105,6 +105,46 @@ TEST(SimCli, ImagesModeGivesTheTrackerTheGyroRotation) {
             0);
 }
 
+// --threads 2 runs the frontend and the estimator on their own thread, waited for only when an
+// estimate is due (StackRunner): the flight is the one-thread run's, bit for bit, in features and
+// images mode, with the downward camera's estimators and through a compare cell.
+TEST(SimCli, ThreadsGiveTheSameFlight) {
+  const fs::path d = scratchDir("threads");
+  const auto flown = [&](const std::string& name, const std::string& args) {
+    for (const char* t : {"1", "2"}) {
+      ASSERT_EQ(
+          runQuadvio("sim " + args + " -q --threads " + t + " --out " + (d / (name + t)).string()),
+          0)
+          << args;
+    }
+    for (const char* f : {"estimate.tum", "frames.csv", "groundtruth.tum"}) {
+      EXPECT_EQ(readFile(d / (name + "1") / f), readFile(d / (name + "2") / f)) << name << " " << f;
+    }
+    auto a = nlohmann::json::parse(readFile(d / (name + "1") / "stats.json"));
+    auto b = nlohmann::json::parse(readFile(d / (name + "2") / "stats.json"));
+    for (const char* timing : {"wall_s", "realtime_factor", "update_ms", "backend_stage_ms"}) {
+      a.erase(timing);
+      b.erase(timing);
+    }
+    EXPECT_EQ(a, b) << name;
+    EXPECT_GT(a["camera_frames"].get<int>(), 20) << name;
+  };
+  flown("features", "--scenario hover --duration 6 --estimator sliding_window");
+  flown("images", "--scenario square --duration 4 --mode images --estimator sliding_window");
+  flown("pad", "--scenario pad_hover --duration 4 --estimator pad");
+  // A compare cell: the same figures and time series.
+  for (const char* t : {"1", "2"}) {
+    ASSERT_EQ(runQuadvio(std::string("compare --cell replay_v1_02:1:kalman --open-loop --settle 0 "
+                                     "--threads ") +
+                         t + " --json " + (d / (std::string("cell") + t + ".json")).string()),
+              0);
+  }
+  const auto c1 = nlohmann::json::parse(readFile(d / "cell1.json"));
+  const auto c2 = nlohmann::json::parse(readFile(d / "cell2.json"));
+  EXPECT_EQ(c1["figures"], c2["figures"]);
+  EXPECT_EQ(c1["series"], c2["series"]);
+}
+
 TEST(SimCli, SameSeedGivesByteIdenticalDatasetsAndGroundTruth) {
   const fs::path a = scratchDir("a"), b = scratchDir("b"), c = scratchDir("c");
   for (const fs::path& d : {a, b}) {
