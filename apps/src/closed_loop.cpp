@@ -370,6 +370,9 @@ void runLoop(const ClosedLoopOptions& o, Plant& plant, LoopSink& sink, AslWriter
     }
   }
   r->sim_s = toSeconds(plant.now());
+  // The estimates the stack finished after the last due one (the stack's thread stops here):
+  // before anything reads the pairs, the road log or the stack's figures.
+  sink.finish();
 }
 
 }  // namespace
@@ -617,7 +620,6 @@ ClosedLoopResult runClosedLoop(const ClosedLoopOptions& o) {
                                sc.sensors.down_camera, r);
     }
   }
-  sink.finish();  // the stack's thread has stopped: its figures may be read
   if (writer) writer->close();
   r.camera_frames = sink.frames();
   r.update_ms = stack.updateMs();

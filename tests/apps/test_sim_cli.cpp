@@ -120,6 +120,9 @@ TEST(SimCli, ThreadsGiveTheSameFlight) {
     for (const char* f : {"estimate.tum", "frames.csv", "groundtruth.tum"}) {
       EXPECT_EQ(readFile(d / (name + "1") / f), readFile(d / (name + "2") / f)) << name << " " << f;
     }
+    if (fs::exists(d / (name + "1") / "road.csv")) {
+      EXPECT_EQ(readFile(d / (name + "1") / "road.csv"), readFile(d / (name + "2") / "road.csv"));
+    }
     auto a = nlohmann::json::parse(readFile(d / (name + "1") / "stats.json"));
     auto b = nlohmann::json::parse(readFile(d / (name + "2") / "stats.json"));
     for (const char* timing : {"wall_s", "realtime_factor", "update_ms", "backend_stage_ms"}) {
@@ -132,6 +135,9 @@ TEST(SimCli, ThreadsGiveTheSameFlight) {
   flown("features", "--scenario hover --duration 6 --estimator sliding_window");
   flown("images", "--scenario square --duration 4 --mode images --estimator sliding_window");
   flown("pad", "--scenario pad_hover --duration 4 --estimator pad");
+  // The road's statistics count the road log to the end of the flight (after engage_s + settle_s
+  // = 13 s): the estimates finished after the last due one are in it too.
+  flown("road", "--scenario road_hover --duration 15 --estimator road");
   // A compare cell: the same figures and time series.
   for (const char* t : {"1", "2"}) {
     ASSERT_EQ(runQuadvio(std::string("compare --cell replay_v1_02:1:kalman --open-loop --settle 0 "
