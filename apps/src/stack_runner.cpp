@@ -11,6 +11,11 @@ StackRunner::StackRunner(EstimatorStack* stack, int threads, Duration latency_ns
 }
 
 StackRunner::~StackRunner() {
+  stopWorker();
+}
+
+// The worker handles what is queued (unless it failed), then returns.
+void StackRunner::stopWorker() {
   if (!worker_.joinable()) return;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -92,10 +97,8 @@ std::vector<FrameEstimate> StackRunner::finish() {
   {
     std::unique_lock<std::mutex> lock(mutex_);
     wake_loop_.wait(lock, [&] { return error_ || handled_ >= submitted_; });
-    stop_ = true;
   }
-  wake_worker_.notify_all();
-  worker_.join();
+  stopWorker();
   rethrow();
   std::vector<FrameEstimate> out;
   out.swap(done_);
@@ -109,14 +112,7 @@ void StackRunner::rethrow() {
     e = error_;
   }
   if (!e) return;
-  if (worker_.joinable()) {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      stop_ = true;
-    }
-    wake_worker_.notify_all();
-    worker_.join();
-  }
+  stopWorker();
   std::rethrow_exception(e);
 }
 

@@ -52,6 +52,7 @@ class StackRunner {
   void submit(Job job);
   void frameSubmitted(Timestamp t_ns);
   void work();
+  void stopWorker();
   void rethrow();
 
   EstimatorStack* stack_;

@@ -177,7 +177,7 @@ struct SlidingWindowEstimator::Impl {
 
   // --- marginalisation and covariance (sliding_window_marginalisation.cpp) ---------------------
   /// Which keyframe leaves a full window: the oldest, or the second oldest while the oldest
-  /// shares window.anchor_min_shared_tracks tracks with the newest state (the anchor).
+  /// shares window.anchor_min_shared_tracks landmarks with the newest state (the anchor).
   size_t keyframeToMarginalise() const;
   void marginaliseKeyframe(Built* b, size_t index);
   void updateCovariance(Built* b);

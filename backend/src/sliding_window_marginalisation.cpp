@@ -32,9 +32,8 @@ size_t SlidingWindowEstimator::Impl::keyframeToMarginalise() const {
   // Landmarks the oldest keyframe and the newest state both still observe (a track whose
   // landmark left with an earlier marginalisation and was re-triangulated does not count).
   int shared = 0;
-  for (const auto& [id, px] : newest.left_px) {
-    (void)px;
-    const auto it = landmarks.find(id);
+  for (const auto& track : newest.left_px) {
+    const auto it = landmarks.find(track.first);
     if (it == landmarks.end()) continue;
     shared += it->second.obs.count(x0.uid) > 0 && it->second.obs.count(newest.uid) > 0 ? 1 : 0;
   }
@@ -57,34 +56,34 @@ size_t SlidingWindowEstimator::Impl::keyframeToMarginalise() const {
 // position, yaw) gain no information from mixing linearisation points. The new prior is
 // r = r0 + J* (x [-] x_lin) with r0 shifted from the current estimate to x_lin.
 void SlidingWindowEstimator::Impl::marginaliseKeyframe(Built* b, size_t index) {
-  State& x0 = *states.at(index);
+  State& xm = *states.at(index);
   const std::uint64_t anchor_uid = states.front()->uid;
   const std::uint64_t newest_uid = states.back()->uid;
   std::set<std::uint64_t> marg_landmarks;
   for (auto lid : b->landmark_ids) {
     const auto& obs = landmarks.at(lid).obs;
-    if (!obs.count(x0.uid)) continue;
+    if (!obs.count(xm.uid)) continue;
     if (index == 0 || !(obs.count(anchor_uid) || obs.count(newest_uid))) marg_landmarks.insert(lid);
   }
   std::vector<ceres::ResidualBlockId> F;
   std::set<std::uint64_t> keep_uids;
   for (const auto& r : b->records) {
     if (r.removed) continue;
-    const bool touches_x0 =
-        std::find(r.state_uids.begin(), r.state_uids.end(), x0.uid) != r.state_uids.end();
+    const bool touches_xm =
+        std::find(r.state_uids.begin(), r.state_uids.end(), xm.uid) != r.state_uids.end();
     const bool touches_lm = r.landmark && marg_landmarks.count(*r.landmark);
-    if (r.landmark && !touches_lm) continue;  // a kept landmark: x0's observation is dropped
-    if (!(touches_x0 || touches_lm || r.is_prior)) continue;
+    if (r.landmark && !touches_lm) continue;  // a kept landmark: xm's observation is dropped
+    if (!(touches_xm || touches_lm || r.is_prior)) continue;
     F.push_back(r.id);
     for (auto uid : r.state_uids) {
-      if (uid != x0.uid) keep_uids.insert(uid);
+      if (uid != xm.uid) keep_uids.insert(uid);
     }
   }
   std::vector<State*> keep;
   for (const auto& s : states) {
     if (keep_uids.count(s->uid)) keep.push_back(s.get());
   }
-  std::vector<State*> dense_states = {&x0};
+  std::vector<State*> dense_states = {&xm};
   dense_states.insert(dense_states.end(), keep.begin(), keep.end());
   std::vector<double*> params;
   for (State* s : dense_states) {
@@ -153,10 +152,10 @@ void SlidingWindowEstimator::Impl::marginaliseKeyframe(Built* b, size_t index) {
   prior = p;
   prior_factor.reset();
   for (auto lid : marg_landmarks) landmarks.erase(lid);
-  removeStateObservations(x0.uid);
-  if (static_gravity && static_gravity->first == x0.uid)
+  removeStateObservations(xm.uid);
+  if (static_gravity && static_gravity->first == xm.uid)
     static_gravity.reset();                           // in the prior now
-  if (index > 0) states[index - 1]->to_next.reset();  // its IMU factor to x0 is in the prior
+  if (index > 0) states[index - 1]->to_next.reset();  // its IMU factor to xm is in the prior
   states.erase(states.begin() + static_cast<std::ptrdiff_t>(index));
   ++stats.num_marginalisations;
   if (index > 0) ++stats.num_anchor_marginalisations;

@@ -257,7 +257,7 @@ std::string SlidingWindowOptions::describe() const {
          : window.anchor_min_shared_tracks > 0
              ? "oldest keyframe marginalised unless it shares >= " +
                    std::to_string(window.anchor_min_shared_tracks) +
-                   " tracks with the newest (then the second oldest)"
+                   " landmarks with the newest (then the second oldest)"
              : std::string("oldest keyframe marginalised"))
      << (window.first_estimate_jacobians ? ", first-estimate Jacobians" : "") << "\n"
      << "  imu: gyro " << imu.noise.gyro_noise_density << " rad/s/sqrt(Hz), rw "
