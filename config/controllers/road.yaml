@@ -15,9 +15,13 @@ road_controller:
     k1_rad_s_px: 7.4e-4       # k1 f/z = 0.196 rad s/m (pd.yaml's k_vx)
     ki_rad_px: 5.5e-4         # ours (not in (6.136)): ki f/z = 0.146 rad/m on the flow-integrated
                               # distance (pd.yaml's k_px): no steady speed error, no hover drift
+    kii_rad_px_s: 1.4e-4      # ours: kii f/z = 0.037 rad/(m s) on the integral of that distance,
+                              # a quarter of ki (corner 0.25 rad/s): takes up a standing force
     pitch: {kp_1_s2: 144.0, kv_1_s: 16.8}
   lateral:                    # (6.143)-(6.145): phi_ref = -k2 varsigma' - k1 varsigma
     k1_rad_px: 5.5e-4         # k1 f/z = 0.146 rad/m (pd.yaml's k_py 0.147)
     k2_rad_s_px: 7.4e-4       # k2 f/z = 0.196 rad s/m (pd.yaml's k_vy)
+    ki_rad_px_s: 1.4e-4       # ours: ki f/z = 0.037 rad/(m s) on int varsigma dt, a quarter of k1
     roll: {kp_1_s2: 144.0, kv_1_s: 16.8}
   max_tilt_deg: 10.0
+  max_integral_tilt_deg: 3.0  # each integral's tilt clipped (anti-windup)

@@ -10,8 +10,8 @@
 namespace quadvio::control {
 
 RoadLawParams RoadLawParams::fromConfig(const ConfigNode& node) {
-  node.requireOnlyKeys(
-      {"attitude_hz", "altitude", "yaw", "longitudinal", "lateral", "max_tilt_deg"});
+  node.requireOnlyKeys({"attitude_hz", "altitude", "yaw", "longitudinal", "lateral", "max_tilt_deg",
+                        "max_integral_tilt_deg"});
   RoadLawParams p;
   p.attitude_rate_hz = node.getDouble("attitude_hz", 50.0, 10000.0);
   const ConfigNode a = node.child("altitude");
@@ -24,16 +24,19 @@ RoadLawParams RoadLawParams::fromConfig(const ConfigNode& node) {
   p.yaw_k1_1_s2 = y.getDouble("k1_1_s2", 1e-6, 1e4);
   p.yaw_k2_1_s = y.getDouble("k2_1_s", 1e-6, 1e4);
   const ConfigNode lo = node.child("longitudinal");
-  lo.requireOnlyKeys({"k1_rad_s_px", "ki_rad_px", "pitch"});
+  lo.requireOnlyKeys({"k1_rad_s_px", "ki_rad_px", "kii_rad_px_s", "pitch"});
   p.longitudinal_k1_rad_s_px = lo.getDouble("k1_rad_s_px", 1e-9, 1.0);
   p.longitudinal_ki_rad_px = lo.getDouble("ki_rad_px", 0.0, 1.0);
+  p.longitudinal_kii_rad_px_s = lo.getDouble("kii_rad_px_s", 0.0, 1.0);
   p.pitch = AnglePdGains::fromConfig(lo.child("pitch"));
   const ConfigNode la = node.child("lateral");
-  la.requireOnlyKeys({"k1_rad_px", "k2_rad_s_px", "roll"});
+  la.requireOnlyKeys({"k1_rad_px", "k2_rad_s_px", "ki_rad_px_s", "roll"});
   p.lateral_k1_rad_px = la.getDouble("k1_rad_px", 1e-9, 1.0);
   p.lateral_k2_rad_s_px = la.getDouble("k2_rad_s_px", 1e-9, 1.0);
+  p.lateral_ki_rad_px_s = la.getDouble("ki_rad_px_s", 0.0, 1.0);
   p.roll = AnglePdGains::fromConfig(la.child("roll"));
   p.max_tilt_rad = node.getDouble("max_tilt_deg", 0.5, 45.0) * M_PI / 180.0;
+  p.max_integral_tilt_rad = node.getDouble("max_integral_tilt_deg", 0.0, 45.0) * M_PI / 180.0;
   return p;
 }
 
@@ -65,9 +68,10 @@ double roadForwardTiltReference(const RoadLawParams& p, double forward_flow_px_s
 }
 
 double roadLateralTiltReference(const RoadLawParams& p, double varsigma_px,
-                                double varsigma_rate_px_s, double varsigma_ref_px) {
+                                double varsigma_rate_px_s, double varsigma_ref_px,
+                                double integral_rad) {
   return -p.lateral_k2_rad_s_px * varsigma_rate_px_s -
-         p.lateral_k1_rad_px * (varsigma_px - varsigma_ref_px);  // (6.143)
+         p.lateral_k1_rad_px * (varsigma_px - varsigma_ref_px) + integral_rad;  // (6.143)
 }
 
 Eigen::Vector2d roadTiltToBody(const RoadLawParams& p, double forward_ref_rad,
@@ -101,6 +105,9 @@ void RoadFlightController::reset() {
   latched_t_ns_.reset();
   valid_ = false;
   forward_integral_rad_ = 0.0;
+  forward_distance_px_ = 0.0;
+  forward_distance_integral_rad_ = 0.0;
+  lateral_integral_rad_ = 0.0;
   altitude_hold_m_.reset();
   last_ = FlightCommand{};
 }
@@ -134,12 +141,28 @@ FlightCommand RoadFlightController::update(Timestamp t_ns, const RoadState& stat
     }
     if (!valid_) {
       forward_integral_rad_ = 0.0;
-    } else if (had_previous && state.flow_valid && state.t_ns > previous) {
-      forward_integral_rad_ =
-          std::clamp(forward_integral_rad_ - p_.longitudinal_ki_rad_px *
-                                                 (state.forward_flow_px_s - sp.forward_flow_px_s) *
-                                                 toSeconds(state.t_ns - previous),
-                     -p_.max_tilt_rad, p_.max_tilt_rad);
+      forward_distance_px_ = 0.0;
+      forward_distance_integral_rad_ = 0.0;
+      lateral_integral_rad_ = 0.0;
+    } else if (had_previous && state.t_ns > previous) {
+      const double dt_s = toSeconds(state.t_ns - previous);
+      const double imax = p_.max_integral_tilt_rad;
+      if (state.flow_valid) {
+        const double dv = state.forward_flow_px_s - sp.forward_flow_px_s;
+        forward_integral_rad_ =
+            std::clamp(forward_integral_rad_ - p_.longitudinal_ki_rad_px * dv * dt_s,
+                       -p_.max_tilt_rad, p_.max_tilt_rad);
+        forward_distance_px_ += dv * dt_s;
+      }
+      // Rectangle rule on the distance and varsigma at this latch (the loop's 15 Hz).
+      forward_distance_integral_rad_ =
+          std::clamp(forward_distance_integral_rad_ -
+                         p_.longitudinal_kii_rad_px_s * forward_distance_px_ * dt_s,
+                     -imax, imax);
+      lateral_integral_rad_ =
+          std::clamp(lateral_integral_rad_ -
+                         p_.lateral_ki_rad_px_s * (state.varsigma_px - sp.varsigma_px) * dt_s,
+                     -imax, imax);
     }
   }
   if (!detail::due(&next_attitude_ns_, t_ns, attitude_period_ns_)) {
@@ -173,13 +196,14 @@ FlightCommand RoadFlightController::update(Timestamp t_ns, const RoadState& stat
     const double psi = wrapAngle(latched_.road_angle_rad + wrapAngle(rpy.z() - yaw_at_latch_rad_));
     yaw_acc = -p_.yaw_k2_1_s * eta_d.z() - p_.yaw_k1_1_s2 * wrapAngle(psi - sp.road_angle_rad);
     // (6.132)
+    const double fwd_integrals = forward_integral_rad_ + forward_distance_integral_rad_;
     const double fwd = latched_.flow_valid
                            ? roadForwardTiltReference(p_, latched_.forward_flow_px_s,
-                                                      sp.forward_flow_px_s, forward_integral_rad_)
-                           : forward_integral_rad_;
+                                                      sp.forward_flow_px_s, fwd_integrals)
+                           : fwd_integrals;
     const double lat = roadLateralTiltReference(
         p_, latched_.varsigma_px, latched_.flow_valid ? latched_.varsigma_rate_px_s : 0.0,
-        sp.varsigma_px);
+        sp.varsigma_px, lateral_integral_rad_);
     ref = roadTiltToBody(p_, fwd, lat, psi);
     out.saturation.tilt_law =
         std::abs(ref.x()) >= p_.max_tilt_rad || std::abs(ref.y()) >= p_.max_tilt_rad;

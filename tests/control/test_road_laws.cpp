@@ -65,6 +65,9 @@ TEST(RoadLaws, ShippedFileEqualsTheDefaults) {
   EXPECT_EQ(a.yaw_k2_1_s, b.yaw_k2_1_s);
   EXPECT_EQ(a.longitudinal_k1_rad_s_px, b.longitudinal_k1_rad_s_px);
   EXPECT_EQ(a.longitudinal_ki_rad_px, b.longitudinal_ki_rad_px);
+  EXPECT_EQ(a.longitudinal_kii_rad_px_s, b.longitudinal_kii_rad_px_s);
+  EXPECT_EQ(a.lateral_ki_rad_px_s, b.lateral_ki_rad_px_s);
+  EXPECT_NEAR(a.max_integral_tilt_rad, b.max_integral_tilt_rad, 1e-15);
   EXPECT_EQ(a.pitch.kp_1_s2, b.pitch.kp_1_s2);
   EXPECT_EQ(a.pitch.kv_1_s, b.pitch.kv_1_s);
   EXPECT_EQ(a.lateral_k1_rad_px, b.lateral_k1_rad_px);
@@ -122,15 +125,36 @@ TEST(RoadLaws, ShippedGainsMeetTheBooksConditionsAndAreHurwitz) {
                                     p.pitch.kp_1_s2 * ki_y};
     EXPECT_TRUE(test::routhHurwitz(lon_i)) << z;
     EXPECT_LT(test::maxRealPart(test::polyRoots(lon_i)), 0.0) << z;
+    // And with the distance's integral (kii): s^5 + kd s^4 + kp s^3 + kp kp_y s^2 + kp ki_y s +
+    // kp kii_y.
+    const double kii_y = kG * p.longitudinal_kii_rad_px_s * c;
+    const std::vector<double> lon_ii{1.0,
+                                     p.pitch.kv_1_s,
+                                     p.pitch.kp_1_s2,
+                                     p.pitch.kp_1_s2 * kp_y,
+                                     p.pitch.kp_1_s2 * ki_y,
+                                     p.pitch.kp_1_s2 * kii_y};
+    EXPECT_GT(kii_y, 0.0);
+    EXPECT_TRUE(test::routhHurwitz(lon_ii)) << z;
+    EXPECT_LT(test::maxRealPart(test::polyRoots(lon_ii)), 0.0) << z;
     const double kp_x = p.lateral_k1_rad_px * c, kd_x = p.lateral_k2_rad_s_px * c;
     const auto lat = lateralPoly(p.roll.kp_1_s2, p.roll.kv_1_s, kp_x, kd_x);
     EXPECT_TRUE(bookLateralCondition(p.roll.kp_1_s2, p.roll.kv_1_s, kp_x, kd_x)) << z;
     EXPECT_TRUE(test::routhHurwitz(lat)) << z;
     EXPECT_LT(test::maxRealPart(test::polyRoots(lat)), 0.0) << z;
+    // With our integral of varsigma: s^5 + kd s^4 + kp s^3 + kp g kd_x s^2 + kp g kp_x s +
+    // kp g ki_x.
+    const double ki_x = p.lateral_ki_rad_px_s * c;
+    std::vector<double> lat_i = lat;              // the chain times s ...
+    lat_i.push_back(p.roll.kp_1_s2 * kG * ki_x);  // ... plus the integral's constant
+    EXPECT_GT(ki_x, 0.0);
+    EXPECT_TRUE(test::routhHurwitz(lat_i)) << z;
+    EXPECT_LT(test::maxRealPart(test::polyRoots(lat_i)), 0.0) << z;
     std::printf(
-        "[ figures  ] road laws at z = %.2f m: slowest poles longitudinal %.3f, lateral "
-        "%.3f 1/s\n",
-        z, test::maxRealPart(test::polyRoots(lon)), test::maxRealPart(test::polyRoots(lat)));
+        "[ figures  ] road laws at z = %.2f m: slowest poles longitudinal %.3f (with the "
+        "integrals %.3f), lateral %.3f (%.3f) 1/s\n",
+        z, test::maxRealPart(test::polyRoots(lon)), test::maxRealPart(test::polyRoots(lon_ii)),
+        test::maxRealPart(test::polyRoots(lat)), test::maxRealPart(test::polyRoots(lat_i)));
   }
 }
 
@@ -171,6 +195,9 @@ TEST(RoadLaws, LawsLineariseToTheStatedPolynomials) {
       (roadLateralTiltReference(p, 0, h, 0) - roadLateralTiltReference(p, 0, -h, 0)) / (2 * h);
   EXPECT_NEAR(dphi_s, -p.lateral_k1_rad_px, 1e-12);
   EXPECT_NEAR(dphi_r, -p.lateral_k2_rad_s_px, 1e-12);
+  // The integrals' contributions add unchanged.
+  EXPECT_NEAR(roadLateralTiltReference(p, 0, 0, 0, 0.01), 0.01, 1e-15);
+  EXPECT_NEAR(roadForwardTiltReference(p, 0, 0, -0.02), -0.02, 1e-15);
   // Body mapping: aligned, pitch is the forward reference and roll the lateral one; turned by a,
   // the wanted acceleration keeps its direction on the ground.
   const Eigen::Vector2d aligned = roadTiltToBody(p, 0.05, -0.03, 0.0);
@@ -206,22 +233,28 @@ RoadState exactState(Timestamp t, const test::QuadState& x) {
 }
 
 struct RoadRun {
-  double lateral_m, z_m, yaw_rad, v_forward_m_s, max_tilt_deg;
+  double lateral_m, along_m, z_m, yaw_rad, v_forward_m_s, max_tilt_deg;
   bool finite;
 };
 
 /// `lost`: the state says lost; `with_range`: it carries the altimeter's exact height and rate;
 /// `controller_mass_scale`: the controller believes the vehicle this much heavier (a thrust
 /// mismatch the open-loop hover thrust cannot hold).
+/// `attitude_bias_rad`: the attitude sensor's roll and pitch read this much high (a standing
+/// error the position-like terms must take up); `params`: the laws (default the shipped ones).
 RoadRun flyRoad(test::QuadState x, const RoadSetpoint& sp, double duration_s, bool lost,
-                bool with_range = false, double controller_mass_scale = 1.0) {
+                bool with_range = false, double controller_mass_scale = 1.0,
+                const Eigen::Vector2d& attitude_bias_rad = Eigen::Vector2d::Zero(),
+                const RoadLawParams& params = shipped()) {
   const VehicleParams v = xFlyer();
   VehicleParams believed = v;
   believed.mass_kg *= controller_mass_scale;
-  RoadFlightController fc(shipped(), believed);
+  RoadFlightController fc(params, believed);
+  const Quat q_bias = Quat(Eigen::AngleAxisd(attitude_bias_rad.y(), Vec3::UnitY())) *
+                      Quat(Eigen::AngleAxisd(attitude_bias_rad.x(), Vec3::UnitX()));
   test::QuadModel model(v, kG);
   RoadState state;
-  RoadRun r{0, 0, 0, 0, 0, true};
+  RoadRun r{0, 0, 0, 0, 0, 0, true};
   const Duration dt = fromMilliseconds(1);
   const Duration vision = static_cast<Duration>(1e9 / 15.0);
   Timestamp next_vision = 0;
@@ -236,7 +269,7 @@ RoadRun flyRoad(test::QuadState x, const RoadSetpoint& sp, double duration_s, bo
     }
     AttitudeState att;
     att.t_ns = t;
-    att.q_W_B = x.q_W_B;
+    att.q_W_B = x.q_W_B * q_bias;
     att.omega_B_rad_s = x.omega_B;
     const FlightCommand c = fc.update(t, state, att, sp);
     model.step(&x, c.rotor_speed_rad_s, 1e-3);
@@ -246,6 +279,7 @@ RoadRun flyRoad(test::QuadState x, const RoadSetpoint& sp, double duration_s, bo
     r.finite = r.finite && x.p_W.allFinite() && std::isfinite(c.thrust_cmd_N);
   }
   r.lateral_m = x.p_W.x();
+  r.along_m = x.p_W.y();
   r.z_m = x.p_W.z();
   r.yaw_rad = rollPitchYawFromRotation(x.q_W_B.toRotationMatrix()).z();
   r.v_forward_m_s = x.v_W.y();
@@ -283,6 +317,39 @@ TEST(RoadLaws, CascadeConvergesOnAnExactImageState) {
   EXPECT_NEAR(r.yaw_rad, M_PI / 2, 0.01);
   EXPECT_NEAR(r.v_forward_m_s, 120.0 * z_ref / kF, 0.02 * 120.0 * z_ref / kF);
   EXPECT_LT(r.max_tilt_deg, 11.0);
+}
+
+// An attitude sensor reading 0.5 deg high in roll and pitch: the vehicle must tilt that much
+// the other way to hold the PD's zero, so the book's PD (6.143) stands off the barrier by
+// b / (k1 f/z) and our distance PD (ki) off its start by b / (ki f/z); the integrals (ours, not
+// the book's) take the bias up and bring both back.
+TEST(RoadLaws, IntegralsTakeUpAStandingAttitudeBias) {
+  const double z = 2.3;
+  RoadSetpoint sp;
+  sp.inv_omega_1_px = kKim * z;
+  const Eigen::Vector2d bias(0.5 * M_PI / 180, 0.5 * M_PI / 180);
+  const test::QuadState start = hoverAt(Vec3(0.0, 0.0, z), M_PI / 2);
+  RoadLawParams pd = shipped();
+  pd.lateral_ki_rad_px_s = 0.0;
+  pd.longitudinal_kii_rad_px_s = 0.0;
+  const RoadRun without = flyRoad(start, sp, 40.0, false, false, 1.0, bias, pd);
+  const RoadRun with = flyRoad(start, sp, 40.0, false, false, 1.0, bias);
+  const RoadLawParams p = shipped();
+  const double c = kF / z;
+  const double lateral_pred = std::tan(bias.x()) / (p.lateral_k1_rad_px * c);
+  const double along_pred = std::tan(bias.y()) / (p.longitudinal_ki_rad_px * c);
+  std::printf(
+      "[ figures  ] attitude bias 0.5 deg, 40 s: lateral %.4f m, along %.4f m without the "
+      "integrals (predicted %.4f, %.4f m); %.4f, %.4f m with them\n",
+      without.lateral_m, without.along_m, lateral_pred, along_pred, with.lateral_m, with.along_m);
+  EXPECT_TRUE(without.finite && with.finite);
+  // Without: the standing offsets, of the predicted size (signs depend on the bias' sense).
+  EXPECT_NEAR(std::abs(without.lateral_m), lateral_pred, 0.15 * lateral_pred);
+  EXPECT_NEAR(std::abs(without.along_m), along_pred, 0.15 * along_pred);
+  // With: under a tenth of them, and the altitude as before.
+  EXPECT_LT(std::abs(with.lateral_m), 0.1 * lateral_pred);
+  EXPECT_LT(std::abs(with.along_m), 0.1 * along_pred);
+  EXPECT_NEAR(with.z_m, z, 0.01);
 }
 
 // A lost state: level attitude and hover thrust, the yaw rate damped; no NaN.

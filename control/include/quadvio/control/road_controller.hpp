@@ -38,12 +38,24 @@ struct RoadLawParams {
   /// the distance flown in flow pixels, so this is a PD on the flow-integrated position. Its
   /// contribution is clipped to max_tilt_rad and reset when the state is lost. 0: the book's law.
   double longitudinal_ki_rad_px = 5.5e-4;
+  /// Ours: integral action on that flow-integrated distance d = int (V - V_ref) dt, theta_ref -=
+  /// kii int d dt [rad/(px s)]: the PD on d holds a constant force (drag, the air's slow part, an
+  /// attitude bias) only with a standing offset; the integral takes it up, as the velocity
+  /// integral of PX4's position controller does. Clipped to max_integral_tilt_rad, reset when the
+  /// state is lost. 0: no integral.
+  double longitudinal_kii_rad_px_s = 1.4e-4;
   AnglePdGains pitch{144.0, 16.8};  ///< (6.138)
   /// (6.143): phi_ref = -k2 varsigma' - k1 varsigma [rad/px, rad s/px].
   double lateral_k1_rad_px = 5.5e-4;
   double lateral_k2_rad_s_px = 7.4e-4;
+  /// Ours: phi_ref -= ki int (varsigma - varsigma_ref) dt [rad/(px s)], for the same reason as
+  /// longitudinal_kii_rad_px_s (the PD (6.143) stands off the barrier by k1^-1 times the tilt a
+  /// constant force needs). Clipped to max_integral_tilt_rad, reset when lost. 0: the book's law.
+  double lateral_ki_rad_px_s = 1.4e-4;
   AnglePdGains roll{144.0, 16.8};  ///< (6.145)
   double max_tilt_rad = 10.0 * M_PI / 180.0;
+  /// The clip of each integral's tilt (anti-windup): a force up to m g tan of it is taken up.
+  double max_integral_tilt_rad = 3.0 * M_PI / 180.0;
   double max_climb_acc_m_s2 = 3.0;  ///< |k1 (.) + k2 (.)| of (6.128) clipped to this
 
   static RoadLawParams fromConfig(const ConfigNode& node);
@@ -70,9 +82,11 @@ double roadAltitudeThrust(const RoadLawParams& p, double mass_kg, double gravity
 double roadForwardTiltReference(const RoadLawParams& p, double forward_flow_px_s,
                                 double forward_flow_ref_px_s, double integral_rad = 0.0);
 /// (6.143): phi_ref of the road's lateral axis [rad] (positive: accelerate towards the right
-/// border, i.e. increasing varsigma).
+/// border, i.e. increasing varsigma), plus the integral term's contribution `integral_rad`
+/// (-ki int (varsigma - varsigma_ref) dt, already clipped).
 double roadLateralTiltReference(const RoadLawParams& p, double varsigma_px,
-                                double varsigma_rate_px_s, double varsigma_ref_px);
+                                double varsigma_rate_px_s, double varsigma_ref_px,
+                                double integral_rad = 0.0);
 /// The two road-axis references as the body's (roll, pitch) references when the body is turned by
 /// road_angle_rad from the road: the wanted horizontal acceleration g (theta_ref along the road,
 /// phi_ref across it) expressed in the heading frame; each clipped to max_tilt_rad.
@@ -107,7 +121,10 @@ class RoadFlightController {
   RoadState latched_;
   bool valid_ = false;
   double yaw_at_latch_rad_ = 0.0;
-  double forward_integral_rad_ = 0.0;  ///< -ki int (V - V_ref) dt, clipped
+  double forward_integral_rad_ = 0.0;           ///< -ki int (V - V_ref) dt, clipped
+  double forward_distance_px_ = 0.0;            ///< int (V - V_ref) dt
+  double forward_distance_integral_rad_ = 0.0;  ///< -kii int int (V - V_ref) dt dt, clipped
+  double lateral_integral_rad_ = 0.0;           ///< -ki int (varsigma - varsigma_ref) dt, clipped
   bool need_yaw_at_latch_ = false;
   /// While the road is lost: the altimeter's height to hold (its first reading after the loss).
   std::optional<double> altitude_hold_m_;
