@@ -34,3 +34,4 @@ pad:
     initial_velocity_std_m_s: 0.5
     initial_bias_std_m_s2: 0.2
     gate_sigma: 5.0
+    dead_reckoning_max_std_m: 0.1

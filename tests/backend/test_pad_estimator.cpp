@@ -2,7 +2,9 @@
 // sensors of config/sensors/book.yaml and noisy pad / flow results as the frontend delivers them.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <random>
 
@@ -67,7 +69,8 @@ struct Errors {
 // in [gap_from, gap_to). Errors are taken at each pad frame after t = 5 s.
 Errors fly(PadEstimator& est, const PadGeometry& g, double t_end, const Noise& n,
            double gap_from = 1e9, double gap_to = 1e9, int seed = 1,
-           std::vector<std::pair<double, StateEstimate::Status>>* statuses = nullptr) {
+           std::vector<std::pair<double, StateEstimate::Status>>* statuses = nullptr,
+           std::vector<std::array<double, 3>>* xy_error_and_std = nullptr) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> N(0.0, 1.0);
   Errors e;
@@ -118,6 +121,12 @@ Errors fly(PadEstimator& est, const PadGeometry& g, double t_end, const Noise& n
       e.all_finite = e.all_finite && s.T_W_B.translation().allFinite() && s.v_W_m_s.allFinite();
       e.last_status = s.status;
       if (statuses) statuses->push_back({ts, s.status});
+      if (xy_error_and_std) {
+        const auto Px = est.axisCovariance(0), Py = est.axisCovariance(1);
+        const double var = Px && Py ? std::max((*Px)(0, 0), (*Py)(0, 0)) : 0.0;
+        xy_error_and_std->push_back(
+            {ts, (s.T_W_B.translation() - x.p).head<2>().norm(), std::sqrt(var)});
+      }
       if (ts > 5.0 && s.status != StateEstimate::Status::kNotInitialised) {
         const Vec3 dp = s.T_W_B.translation() - x.p, dv = s.v_W_m_s - x.v;
         e.p_rmse_xy += dp.head<2>().squaredNorm();
@@ -274,10 +283,15 @@ TEST(PadEstimator, KalmanModeIsConsistentAndBeatsTheDirectFeedback) {
             << ek.z_rmse << " m, NEES " << ek.nees << "\n";
 }
 
+// Without dead reckoning (direct mode; kalman with dead_reckoning_max_std_m 0, PX4's rule): a pad
+// gap of 5 s degrades, then loses at lost_after_s, and the returning pad resets x and y.
 TEST(PadEstimator, PadOutOfViewDegradesThenLosesThenRecovers) {
   const PadGeometry g = bookGeometry();
-  for (const char* file : {"pad.yaml", "pad_kf.yaml"}) {
-    PadEstimator est(shipped(file), g);
+  PadEstimatorOptions kf_timeout = shipped("pad_kf.yaml");
+  kf_timeout.kalman.dead_reckoning_max_std_m = 0.0;
+  for (const PadEstimatorOptions& o : {shipped("pad.yaml"), kf_timeout}) {
+    const std::string file = o.mode;
+    PadEstimator est(o, g);
     std::vector<std::pair<double, StateEstimate::Status>> st;
     const Errors e = fly(est, g, 20.0, Noise{}, 8.0, 13.0, 2, &st);
     EXPECT_TRUE(e.all_finite) << file;
@@ -297,10 +311,69 @@ TEST(PadEstimator, PadOutOfViewDegradesThenLosesThenRecovers) {
     EXPECT_EQ(statusAt(12.9), S::kLost) << file;
     EXPECT_EQ(statusAt(13.2), S::kTracking) << file;  // the pad is back
     EXPECT_EQ(e.last_status, S::kTracking) << file;
+    if (o.mode == "kalman") {
+      EXPECT_EQ(est.diagnostics().pad_resets, 2);  // x and y restarted on the returning pad
+    }
   }
-  PadEstimator kf(shipped("pad_kf.yaml"), g);
-  fly(kf, g, 20.0, Noise{}, 8.0, 13.0, 2);
-  EXPECT_EQ(kf.diagnostics().pad_resets, 2);  // x and y restarted on the returning pad
+}
+
+// The shipped Kalman mode dead-reckons on the IMU and the flow past lost_after_s: degraded, its
+// error within its std, while the x/y std is under dead_reckoning_max_std_m; then lost. A pad
+// returning within that is an update (no reset); after it, a reset.
+TEST(PadEstimator, KalmanModeDeadReckonsWhileItsStdAllowsThenLoses) {
+  const PadGeometry g = bookGeometry();
+  const PadEstimatorOptions o = shipped("pad_kf.yaml");
+  ASSERT_GT(o.kalman.dead_reckoning_max_std_m, 0.0);
+  using S = StateEstimate::Status;
+  {  // 5 s gap, as above
+    PadEstimator est(o, g);
+    std::vector<std::pair<double, S>> st;
+    std::vector<std::array<double, 3>> err;
+    const Errors e = fly(est, g, 20.0, Noise{}, 8.0, 13.0, 2, &st, &err);
+    EXPECT_TRUE(e.all_finite);
+    double max_err = 0.0, end_std = 0.0;
+    for (size_t i = 0; i < st.size(); ++i) {
+      const double t = st[i].first;
+      if (t > 9.0 && t < 12.9) {
+        EXPECT_EQ(st[i].second, S::kDegraded) << t;
+        max_err = std::max(max_err, err[i][1]);
+        end_std = err[i][2];
+      }
+      if (t > 13.2) {
+        EXPECT_EQ(st[i].second, S::kTracking) << t;
+      }
+    }
+    std::printf("[ figures  ] pad_kf, 5 s without the pad: max x/y error %.4f m, std %.4f m\n",
+                max_err, end_std);
+    EXPECT_LT(max_err, 0.05);
+    EXPECT_EQ(est.diagnostics().pad_resets, 0);
+  }
+  {  // 52 s gap: the std outgrows the bound, then lost until the pad returns
+    PadEstimator est(o, g);
+    std::vector<std::pair<double, S>> st;
+    std::vector<std::array<double, 3>> err;
+    const Errors e = fly(est, g, 65.0, Noise{}, 8.0, 60.0, 2, &st, &err);
+    EXPECT_TRUE(e.all_finite);
+    double lost_at = -1.0;
+    for (size_t i = 0; i < st.size(); ++i) {
+      const double t = st[i].first;
+      if (t > 10.1 && t < 60.0 && st[i].second == S::kLost && lost_at < 0) {
+        lost_at = t;
+        EXPECT_GT(err[i][2], o.kalman.dead_reckoning_max_std_m);
+        EXPECT_LT(err[i][2], 1.05 * o.kalman.dead_reckoning_max_std_m);
+      }
+      if (lost_at > 0 && t < 60.0) {
+        EXPECT_EQ(st[i].second, S::kLost) << t;
+      }
+      if (t > 60.3) {
+        EXPECT_EQ(st[i].second, S::kTracking) << t;
+      }
+    }
+    std::printf("[ figures  ] pad_kf without the pad from 8 s: lost at %.2f s (std %.3f m)\n",
+                lost_at, o.kalman.dead_reckoning_max_std_m);
+    EXPECT_GT(lost_at, 10.1);
+    EXPECT_EQ(est.diagnostics().pad_resets, 2);
+  }
 }
 
 TEST(PadEstimator, StartsFromTheTakeOffPoseUntilThePadIsSeen) {
@@ -318,7 +391,10 @@ TEST(PadEstimator, StartsFromTheTakeOffPoseUntilThePadIsSeen) {
       if (t < 1.9) {
         EXPECT_EQ(s, S::kDegraded) << file << " t " << t;
       } else if (t > 2.1 && t < 3.9) {
-        EXPECT_EQ(s, S::kLost) << file << " t " << t;
+        // Past lost_after_s: direct mode is lost; the Kalman mode dead-reckons from the take-off
+        // prior (0.05 m) on the IMU and the flow, so it stays degraded.
+        EXPECT_EQ(s, std::string(file) == "pad.yaml" ? S::kLost : S::kDegraded)
+            << file << " t " << t;
       } else if (t > 4.1) {
         EXPECT_EQ(s, S::kTracking) << file << " t " << t;
       }

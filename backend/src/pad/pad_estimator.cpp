@@ -222,7 +222,8 @@ void PadEstimator::addPad(const PadObservation& pad) {
   const Vec3 p_W_B = bodyPositionFromPad(pad, geometry_, *q);
   const Mat3 R_W_P = geometry_.T_W_P.rotationMatrix();
   const Mat3 cov_W = R_W_P * pad.p_P_C_cov_m2 * R_W_P.transpose();
-  const bool after_loss = !pad_t_ns_ || toSeconds(pad.t_ns - *pad_t_ns_) > options_.lost_after_s;
+  const bool after_loss = !pad_t_ns_ || (toSeconds(pad.t_ns - *pad_t_ns_) > options_.lost_after_s &&
+                                         !deadReckoning(pad.t_ns));
   const int axes = options_.altitude_source == "pad" ? 3 : 2;
   if (options_.mode == "kalman") {
     const double floor = options_.kalman.pad_position_min_std_m;
@@ -304,6 +305,17 @@ bool PadEstimator::initialised() const {
   return pad_t_ns_.has_value() && z_t_ns_.has_value();
 }
 
+bool PadEstimator::deadReckoning(Timestamp t_ns) const {
+  const double max_std = options_.kalman.dead_reckoning_max_std_m;
+  if (options_.mode != "kalman" || !(max_std > 0.0) || !axes_[0].initialised ||
+      !axes_[1].initialised) {
+    return false;
+  }
+  const bool flow_fresh = flow_t_ns_ && toSeconds(t_ns - *flow_t_ns_) <= options_.flow_max_age_s;
+  const double var = std::max(axes_[0].P(0, 0), axes_[1].P(0, 0));
+  return flow_fresh && std::isfinite(var) && var <= max_std * max_std;
+}
+
 std::optional<Eigen::Matrix2d> PadEstimator::axisCovariance(int axis) const {
   if (options_.mode != "kalman" || axis < 0 || axis > 2 || !axes_[axis].initialised) {
     return std::nullopt;
@@ -337,7 +349,8 @@ StateEstimate PadEstimator::estimate() const {
   e.v_W_m_s = v;
   const double since_pad_s = toSeconds(e.t_ns - *pad_t_ns_);
   if (since_pad_s > options_.lost_after_s) {
-    e.status = StateEstimate::Status::kLost;
+    e.status =
+        deadReckoning(e.t_ns) ? StateEstimate::Status::kDegraded : StateEstimate::Status::kLost;
   } else if (since_pad_s > options_.degraded_after_s || pad_weak_ || !flow_fresh) {
     e.status = StateEstimate::Status::kDegraded;
   } else {

@@ -37,7 +37,8 @@ PadEstimatorOptions PadEstimatorOptions::fromConfig(const ConfigNode& node) {
   const ConfigNode k = node.childOrEmpty("kalman");
   k.requireOnlyKeys({"accel_noise_m_s2", "accel_bias_walk_m_s3", "pad_position_min_std_m",
                      "flow_velocity_min_std_m_s", "ultrasonic_std_m", "initial_position_std_m",
-                     "initial_velocity_std_m_s", "initial_bias_std_m_s2", "gate_sigma"});
+                     "initial_velocity_std_m_s", "initial_bias_std_m_s2", "gate_sigma",
+                     "dead_reckoning_max_std_m"});
   PadKalmanOptions& kf = o.kalman;
   kf.accel_noise_m_s2 = k.getDoubleOr("accel_noise_m_s2", d.kalman.accel_noise_m_s2, 1e-4, 100.0);
   kf.accel_bias_walk_m_s3 =
@@ -54,6 +55,8 @@ PadEstimatorOptions PadEstimatorOptions::fromConfig(const ConfigNode& node) {
   kf.initial_bias_std_m_s2 =
       k.getDoubleOr("initial_bias_std_m_s2", d.kalman.initial_bias_std_m_s2, 0.0, 100.0);
   kf.gate_sigma = k.getDoubleOr("gate_sigma", d.kalman.gate_sigma, 0.0, 1000.0);
+  kf.dead_reckoning_max_std_m =
+      k.getDoubleOr("dead_reckoning_max_std_m", d.kalman.dead_reckoning_max_std_m, 0.0, 100.0);
   return o;
 }
 
@@ -78,7 +81,8 @@ std::string PadEstimatorOptions::describe() const {
        << ", flow_velocity_min_std_m_s " << k.flow_velocity_min_std_m_s << ", ultrasonic_std_m "
        << k.ultrasonic_std_m << ", initial_position_std_m " << k.initial_position_std_m
        << ", initial_velocity_std_m_s " << k.initial_velocity_std_m_s << ", initial_bias_std_m_s2 "
-       << k.initial_bias_std_m_s2 << ", gate_sigma " << k.gate_sigma << "\n";
+       << k.initial_bias_std_m_s2 << ", gate_sigma " << k.gate_sigma
+       << ", dead_reckoning_max_std_m " << k.dead_reckoning_max_std_m << "\n";
   }
   return os.str();
 }

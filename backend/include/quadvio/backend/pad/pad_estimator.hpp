@@ -11,8 +11,9 @@
 //   predicted at the IMU rate with a = R_W_B f_B + g (attitude from the attitude sensor) and
 //   corrected by the pad position, the flow velocity and the ultrasonic height. While the pad is
 //   out of view it keeps predicting on the IMU and the flow; after lost_after_s without a pad
-//   position the estimate says lost, and the next pad position resets the horizontal position
-//   (PX4 resets the filter after its timeout).
+//   position it dead-reckons on them while its horizontal std stays within
+//   kalman.dead_reckoning_max_std_m and the flow is fresh (degraded), then says lost, and the next
+//   pad position resets the horizontal position (PX4 resets the filter after its timeout).
 // Status (both modes): not initialised until a pad position and an altitude arrived; lost when
 // the last usable pad position is older than lost_after_s; degraded when older than
 // degraded_after_s, when the last one was predicted or degraded, or when the flow velocity is
@@ -43,6 +44,13 @@ struct PadKalmanOptions {
   double initial_velocity_std_m_s = 0.5;
   double initial_bias_std_m_s2 = 0.2;
   double gate_sigma = 5.0;  ///< innovations beyond this many sigmas are rejected (0: no gate)
+  /// After lost_after_s without a pad position the filter dead-reckons on the IMU and the flow:
+  /// the estimate stays degraded (the laws keep flying back to where the pad is) while the flow
+  /// is fresh and the larger horizontal position std is at most this; then lost. The pad
+  /// returning within it is an ordinary (gated) update, not a reset. 0: lost at lost_after_s
+  /// (PX4's landing-target rule). The default: half the ~0.2 m the pad may move in the 640 x 480
+  /// view at 1.5 m before it leaves it (config/scenarios/pad_hover.yaml).
+  double dead_reckoning_max_std_m = 0.1;
 };
 
 struct PadEstimatorOptions {
@@ -139,6 +147,9 @@ class PadEstimator final : public Estimator {
   /// Direct mode: the altitude's backward difference over altitude_rate_baseline_s (0 if none).
   double altitudeRate() const;
   bool initialised() const;
+  /// kalman: past lost_after_s without a pad, still dead-reckoning at t_ns (see
+  /// PadKalmanOptions::dead_reckoning_max_std_m).
+  bool deadReckoning(Timestamp t_ns) const;
 
   PadEstimatorOptions options_;
   PadGeometry geometry_;
