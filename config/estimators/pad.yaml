@@ -11,7 +11,7 @@ pad:
   use_degraded: true          # use pad observations with status degraded
   degraded_after_s: 0.5       # no pad position for this long: status degraded
   lost_after_s: 2.0           # ... for this long: lost (PX4's landing-target timeout)
-  flow_max_age_s: 0.3         # direct: an older flow velocity is not used (status degraded)
+  flow_max_age_s: 0.3         # older flow: degraded; direct: not used; kalman: ends the dead reckoning
   altitude_rate_baseline_s: 0.2  # direct, no fresh flow: v_z = altitude difference over >= this
   ultrasonic:                 # as the book filters' `inputs.ultrasonic` (docs/config.md)
     enabled: true

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "attitude_stage.hpp"
 #include "quadvio/core/config.hpp"
@@ -152,13 +153,19 @@ FlightCommand RoadFlightController::update(Timestamp t_ns, const RoadState& stat
         forward_integral_rad_ =
             std::clamp(forward_integral_rad_ - p_.longitudinal_ki_rad_px * dv * dt_s,
                        -p_.max_tilt_rad, p_.max_tilt_rad);
-        forward_distance_px_ += dv * dt_s;
+        // The distance stops where the ki term is clipped (the two describe one distance).
+        const double d_max = p_.longitudinal_ki_rad_px > 0.0
+                                 ? p_.max_tilt_rad / p_.longitudinal_ki_rad_px
+                                 : std::numeric_limits<double>::infinity();
+        forward_distance_px_ = std::clamp(forward_distance_px_ + dv * dt_s, -d_max, d_max);
+        // Rectangle rule on the distance at this latch (the loop's 15 Hz); held, as the ki term
+        // is, while the flow is not valid (nothing measures the motion then).
+        forward_distance_integral_rad_ =
+            std::clamp(forward_distance_integral_rad_ -
+                           p_.longitudinal_kii_rad_px_s * forward_distance_px_ * dt_s,
+                       -imax, imax);
       }
-      // Rectangle rule on the distance and varsigma at this latch (the loop's 15 Hz).
-      forward_distance_integral_rad_ =
-          std::clamp(forward_distance_integral_rad_ -
-                         p_.longitudinal_kii_rad_px_s * forward_distance_px_ * dt_s,
-                     -imax, imax);
+      // The same rule on varsigma.
       lateral_integral_rad_ =
           std::clamp(lateral_integral_rad_ -
                          p_.lateral_ki_rad_px_s * (state.varsigma_px - sp.varsigma_px) * dt_s,

@@ -174,6 +174,7 @@ TEST(PadEstimatorConfig, ShippedFilesEqualTheDefaultsInCode) {
     EXPECT_EQ(o->kalman.initial_velocity_std_m_s, d.kalman.initial_velocity_std_m_s);
     EXPECT_EQ(o->kalman.initial_bias_std_m_s2, d.kalman.initial_bias_std_m_s2);
     EXPECT_EQ(o->kalman.gate_sigma, d.kalman.gate_sigma);
+    EXPECT_EQ(o->kalman.dead_reckoning_max_std_m, d.kalman.dead_reckoning_max_std_m);
   }
 }
 
@@ -348,24 +349,25 @@ TEST(PadEstimator, KalmanModeDeadReckonsWhileItsStdAllowsThenLoses) {
     EXPECT_LT(max_err, 0.05);
     EXPECT_EQ(est.diagnostics().pad_resets, 0);
   }
-  {  // 52 s gap: the std outgrows the bound, then lost until the pad returns
+  {  // 72 s gap: the std outgrows the bound (about 50 s in), then lost until the pad returns
     PadEstimator est(o, g);
     std::vector<std::pair<double, S>> st;
     std::vector<std::array<double, 3>> err;
-    const Errors e = fly(est, g, 65.0, Noise{}, 8.0, 60.0, 2, &st, &err);
+    const Errors e = fly(est, g, 85.0, Noise{}, 8.0, 80.0, 2, &st, &err);
     EXPECT_TRUE(e.all_finite);
     double lost_at = -1.0;
     for (size_t i = 0; i < st.size(); ++i) {
       const double t = st[i].first;
-      if (t > 10.1 && t < 60.0 && st[i].second == S::kLost && lost_at < 0) {
+      if (t > 10.1 && t < 80.0 && st[i].second == S::kLost && lost_at < 0) {
         lost_at = t;
-        EXPECT_GT(err[i][2], o.kalman.dead_reckoning_max_std_m);
-        EXPECT_LT(err[i][2], 1.05 * o.kalman.dead_reckoning_max_std_m);
+        // Ended at the sample before (a flow update then lowers the std by a hair).
+        EXPECT_NEAR(err[i][2], o.kalman.dead_reckoning_max_std_m,
+                    0.03 * o.kalman.dead_reckoning_max_std_m);
       }
-      if (lost_at > 0 && t < 60.0) {
+      if (lost_at > 0 && t < 80.0) {
         EXPECT_EQ(st[i].second, S::kLost) << t;
       }
-      if (t > 60.3) {
+      if (t > 80.3) {
         EXPECT_EQ(st[i].second, S::kTracking) << t;
       }
     }
@@ -403,6 +405,32 @@ TEST(PadEstimator, StartsFromTheTakeOffPoseUntilThePadIsSeen) {
     EXPECT_LT(e.p_rmse_xy, 0.025) << file;
     EXPECT_THROW(est.setStartPose(T_W_B0), Error) << file;
   }
+}
+
+// A take-off pose 0.5 m off (10 of its 0.05 m sigmas): the Kalman mode dead-reckons from it
+// until the pad is seen at 4 s, and that pad, outside the gate, resets x and y rather than being
+// thrown away for the rest of the dead reckoning.
+TEST(PadEstimator, APadOutsideTheGateAfterDeadReckoningResetsTheDriftedPosition) {
+  const PadGeometry g = bookGeometry();
+  PadEstimator est(shipped("pad_kf.yaml"), g);
+  est.setStartPose(SE3(truthAt(0.0).q, truthAt(0.0).p + Vec3(0.5, 0.0, 0.0)));
+  std::vector<std::pair<double, StateEstimate::Status>> st;
+  std::vector<std::array<double, 3>> err;
+  fly(est, g, 8.0, Noise{}, 0.0, 4.0, 4, &st, &err);
+  double before = 0.0, after = 0.0;
+  for (size_t i = 0; i < st.size(); ++i) {
+    if (st[i].first > 2.1 && st[i].first < 3.9) {
+      EXPECT_EQ(st[i].second, StateEstimate::Status::kDegraded) << st[i].first;
+      before = std::max(before, err[i][1]);
+    }
+    if (st[i].first > 4.2) after = std::max(after, err[i][1]);
+  }
+  std::printf(
+      "[ figures  ] take-off pose 0.5 m off: x/y error %.3f m before the pad, %.4f m after\n",
+      before, after);
+  EXPECT_GT(before, 0.45);
+  EXPECT_LT(after, 0.03);
+  EXPECT_EQ(est.diagnostics().pad_resets, 1);  // x (y was within the gate)
 }
 
 TEST(PadEstimator, DirectModeWithoutFlowTakesTheVerticalVelocityFromTheAltitude) {

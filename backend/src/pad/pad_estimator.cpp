@@ -58,6 +58,7 @@ void PadEstimator::applyStartPose(Timestamp t_ns) {
   const Vec3 p = start_pose_->translation();
   pad_t_ns_ = t_ns;
   pad_weak_ = true;
+  dead_reckoning_ended_ = false;
   pad_xy_ = p.head<2>();
   z_t_ns_ = t_ns;
   z_m_ = p.z();
@@ -76,6 +77,12 @@ void PadEstimator::checkTime(Timestamp t_ns, const char* what) {
                 " (measurements must come in time order)");
   }
   last_t_ns_ = t_ns;
+  // Dead reckoning ends once, when past lost_after_s its std or the flow first fails it; only an
+  // accepted pad position starts it again (no lost/degraded flicker on a flow gap).
+  if (pad_t_ns_ && !dead_reckoning_ended_ && toSeconds(t_ns - *pad_t_ns_) > options_.lost_after_s &&
+      !deadReckoning(t_ns)) {
+    dead_reckoning_ended_ = true;
+  }
 }
 
 std::optional<Quat> PadEstimator::attitudeAt(Timestamp t_ns) const {
@@ -222,8 +229,8 @@ void PadEstimator::addPad(const PadObservation& pad) {
   const Vec3 p_W_B = bodyPositionFromPad(pad, geometry_, *q);
   const Mat3 R_W_P = geometry_.T_W_P.rotationMatrix();
   const Mat3 cov_W = R_W_P * pad.p_P_C_cov_m2 * R_W_P.transpose();
-  const bool after_loss = !pad_t_ns_ || (toSeconds(pad.t_ns - *pad_t_ns_) > options_.lost_after_s &&
-                                         !deadReckoning(pad.t_ns));
+  const bool past_timeout = pad_t_ns_ && toSeconds(pad.t_ns - *pad_t_ns_) > options_.lost_after_s;
+  const bool after_loss = !pad_t_ns_ || (past_timeout && dead_reckoning_ended_);
   const int axes = options_.altitude_source == "pad" ? 3 : 2;
   if (options_.mode == "kalman") {
     const double floor = options_.kalman.pad_position_min_std_m;
@@ -234,8 +241,14 @@ void PadEstimator::addPad(const PadObservation& pad) {
         if (axes_[i].initialised) ++diag_.pad_resets;
         initAxis(i, p_W_B[i], var);
         any = true;
-      } else {
-        any = update(i, 0, p_W_B[i], var, false) || any;
+      } else if (update(i, 0, p_W_B[i], var, false)) {
+        any = true;
+      } else if (past_timeout && i < 2) {
+        // Back after a dead-reckoned stretch but outside the gate: the dead reckoning drifted
+        // (a flow scale error, a wrong take-off pose); the pad wins, as after a loss.
+        ++diag_.pad_resets;
+        initAxis(i, p_W_B[i], var);
+        any = true;
       }
     }
     if (!any) {
@@ -251,6 +264,7 @@ void PadEstimator::addPad(const PadObservation& pad) {
   }
   ++diag_.pad_used;
   pad_t_ns_ = pad.t_ns;
+  dead_reckoning_ended_ = false;
   pad_weak_ = pad.status != VisionStatus::kOk;
   pad_xy_ = p_W_B.head<2>();
 }
@@ -349,8 +363,8 @@ StateEstimate PadEstimator::estimate() const {
   e.v_W_m_s = v;
   const double since_pad_s = toSeconds(e.t_ns - *pad_t_ns_);
   if (since_pad_s > options_.lost_after_s) {
-    e.status =
-        deadReckoning(e.t_ns) ? StateEstimate::Status::kDegraded : StateEstimate::Status::kLost;
+    e.status = !dead_reckoning_ended_ && deadReckoning(e.t_ns) ? StateEstimate::Status::kDegraded
+                                                               : StateEstimate::Status::kLost;
   } else if (since_pad_s > options_.degraded_after_s || pad_weak_ || !flow_fresh) {
     e.status = StateEstimate::Status::kDegraded;
   } else {

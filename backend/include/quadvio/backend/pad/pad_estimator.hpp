@@ -15,7 +15,8 @@
 //   kalman.dead_reckoning_max_std_m and the flow is fresh (degraded), then says lost, and the next
 //   pad position resets the horizontal position (PX4 resets the filter after its timeout).
 // Status (both modes): not initialised until a pad position and an altitude arrived; lost when
-// the last usable pad position is older than lost_after_s; degraded when older than
+// the last usable pad position is older than lost_after_s (kalman: and its dead reckoning has
+// ended, once, until the next accepted pad position); degraded when older than
 // degraded_after_s, when the last one was predicted or degraded, or when the flow velocity is
 // older than flow_max_age_s; tracking otherwise. Non-finite inputs are dropped (counted): the
 // estimate is always finite.
@@ -46,8 +47,9 @@ struct PadKalmanOptions {
   double gate_sigma = 5.0;  ///< innovations beyond this many sigmas are rejected (0: no gate)
   /// After lost_after_s without a pad position the filter dead-reckons on the IMU and the flow:
   /// the estimate stays degraded (the laws keep flying back to where the pad is) while the flow
-  /// is fresh and the larger horizontal position std is at most this; then lost. The pad
-  /// returning within it is an ordinary (gated) update, not a reset. 0: lost at lost_after_s
+  /// is fresh (flow_max_age_s) and the larger horizontal position std is at most this; then lost
+  /// until the next pad position. The pad returning within it is an ordinary gated update or,
+  /// outside the gate, a reset of x and y. 0: lost at lost_after_s
   /// (PX4's landing-target rule). The default: half the ~0.2 m the pad may move in the 640 x 480
   /// view at 1.5 m before it leaves it (config/scenarios/pad_hover.yaml).
   double dead_reckoning_max_std_m = 0.1;
@@ -61,8 +63,10 @@ struct PadEstimatorOptions {
   bool use_predicted = true;  ///< use pad observations predicted by the flow ((6.9)-(6.10))
   bool use_degraded = true;   ///< use pad observations with status degraded
   double degraded_after_s = 0.5;
-  double lost_after_s = 2.0;    ///< PX4's landing-target timeout
-  double flow_max_age_s = 0.3;  ///< direct: an older flow velocity is not used (see below)
+  double lost_after_s = 2.0;  ///< PX4's landing-target timeout
+  /// An older flow velocity: status degraded; direct: not used (see below); kalman: it ends the
+  /// dead reckoning.
+  double flow_max_age_s = 0.3;
   /// Direct mode without a fresh flow velocity (e.g. taking off from the pad's plain centre,
   /// where the flow finds no texture): v_z is the altitude's backward difference over at least
   /// this long (the ultrasonic's 1 cm noise over 0.2 s: about 7 cm/s); v_x, v_y are 0.
@@ -158,6 +162,7 @@ class PadEstimator final : public Estimator {
   std::optional<AttitudeSample> attitude_;
   // Direct mode (and the status of both): the latest measurements.
   std::optional<Timestamp> pad_t_ns_;  // last usable pad position
+  bool dead_reckoning_ended_ = false;  // kalman: past lost_after_s, deadReckoning() failed once
   bool pad_weak_ = false;              // ... was predicted or degraded
   Eigen::Vector2d pad_xy_ = Eigen::Vector2d::Zero();
   std::optional<Timestamp> z_t_ns_;
