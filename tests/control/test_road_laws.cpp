@@ -352,6 +352,44 @@ TEST(RoadLaws, IntegralsTakeUpAStandingAttitudeBias) {
   EXPECT_NEAR(with.z_m, z, 0.01);
 }
 
+// The integrals grow under a standing error, and a lost stretch clears them: the first reference
+// after the road is back is that of a fresh controller (no wound-up tilt carried over the gap).
+TEST(RoadLaws, ALostStretchClearsTheIntegrals) {
+  const VehicleParams v = xFlyer();
+  RoadSetpoint sp;
+  sp.inv_omega_1_px = kKim * 2.3;
+  RoadState s;
+  s.status = VisionStatus::kOk;
+  s.K_im_1_px_m = kKim;
+  s.inv_omega_1_px = kKim * 2.3;
+  s.varsigma_px = 40.0;        // 15 cm right of the barrier
+  s.forward_flow_px_s = 10.0;  // creeping forward
+  s.flow_valid = true;
+  AttitudeState att;
+  att.q_W_B = Quat(Eigen::AngleAxisd(M_PI / 2, Vec3::UnitZ()));
+  const auto feed = [&](RoadFlightController& fc, Timestamp t, VisionStatus status) {
+    s.t_ns = t;
+    s.status = status;
+    att.t_ns = t;
+    return fc.update(t, s, att, sp);
+  };
+  const Duration frame = static_cast<Duration>(1e9 / 15.0);
+  RoadFlightController fc(shipped(), v);
+  Timestamp t = 0;
+  const FlightCommand first = feed(fc, t, VisionStatus::kOk);
+  FlightCommand c = first;
+  for (int k = 1; k <= 150; ++k) c = feed(fc, t += frame, VisionStatus::kOk);  // 10 s
+  // Both integrals have pushed the references beyond the PD's (towards the barrier, backwards).
+  EXPECT_GT(std::abs(c.rpy_ref_rad.x()), std::abs(first.rpy_ref_rad.x()) + 1e-3);
+  EXPECT_GT(std::abs(c.rpy_ref_rad.y()), 1e-3);
+  for (int k = 0; k < 5; ++k) feed(fc, t += frame, VisionStatus::kLost);
+  const FlightCommand back = feed(fc, t += frame, VisionStatus::kOk);
+  RoadFlightController fresh(shipped(), v);
+  const FlightCommand ref = feed(fresh, 0, VisionStatus::kOk);
+  EXPECT_NEAR(back.rpy_ref_rad.x(), ref.rpy_ref_rad.x(), 1e-12);
+  EXPECT_NEAR(back.rpy_ref_rad.y(), ref.rpy_ref_rad.y(), 1e-12);
+}
+
 // A lost state: level attitude and hover thrust, the yaw rate damped; no NaN.
 TEST(RoadLaws, LostStateHoldsLevelAndAltitude) {
   RoadSetpoint sp;
