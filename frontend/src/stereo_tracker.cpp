@@ -4,6 +4,7 @@
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
+#include <set>
 #include <sstream>
 
 #include "quadvio/core/config.hpp"
@@ -17,7 +18,7 @@ TrackerOptions TrackerOptions::fromConfig(const ConfigNode& n) {
                      "temporal_retry_below", "stereo_retry_every", "lk_max_iterations",
                      "lk_epsilon_px", "lk_min_eigen_threshold", "forward_backward_px",
                      "epipolar_threshold_px", "stereo_photometric_normalisation",
-                     "min_features_usable", "max_bridged_frames"});
+                     "min_features_usable", "max_bridged_frames", "reference_refine_max_px"});
   const TrackerOptions d;
   TrackerOptions o;
   if (n.has("detector")) o.detector = DetectorOptions::fromConfig(n.child("detector"));
@@ -48,6 +49,8 @@ TrackerOptions TrackerOptions::fromConfig(const ConfigNode& n) {
       static_cast<int>(n.getIntOr("min_features_usable", d.min_features_usable, 3, 100000));
   o.max_bridged_frames =
       static_cast<int>(n.getIntOr("max_bridged_frames", d.max_bridged_frames, 0, 1000));
+  o.reference_refine_max_px =
+      n.getDoubleOr("reference_refine_max_px", d.reference_refine_max_px, 0.0, 100.0);
   return o;
 }
 
@@ -68,7 +71,8 @@ std::ostream& operator<<(std::ostream& os, const TrackerOptions& o) {
             << "\n  stereo_photometric_normalisation: "
             << (o.stereo_photometric_normalisation ? "true" : "false")
             << "\n  min_features_usable: " << o.min_features_usable
-            << "\n  max_bridged_frames: " << o.max_bridged_frames << "\n";
+            << "\n  max_bridged_frames: " << o.max_bridged_frames
+            << "\n  reference_refine_max_px: " << o.reference_refine_max_px << "\n";
 }
 
 const char* toString(TrackerStats::Status s) {
@@ -143,6 +147,7 @@ StereoTracker::StereoTracker(const calib::StereoRig& rig, const TrackerOptions& 
 
 void StereoTracker::reset() {
   prev_tracks_.clear();
+  ref_pyramids_.clear();
   prev_pyramid_.clear();
   have_prev_ = false;
   bridged_ = 0;
@@ -277,8 +282,46 @@ void StereoTracker::detectNew(const cv::Mat& left, std::vector<Track>* tracks) {
   existing.reserve(tracks->size());
   for (const Track& t : *tracks) existing.push_back(t.left);
   for (const cv::Point2f& p : detectQuadrantCorners(left, options_.detector, existing)) {
-    tracks->push_back(Track{next_id_++, p, false, p, 0, 0});
+    tracks->push_back(Track{next_id_++, p, false, p, 0, 0, frame_index_, p});
     ++stats_.detected;
+  }
+}
+
+void StereoTracker::refineAgainstReference(std::vector<Track>* tracks) {
+  const cv::Size win(options_.lk_window_px, options_.lk_window_px);
+  const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
+                              options_.lk_max_iterations, options_.lk_epsilon_px);
+  const float max2 =
+      static_cast<float>(options_.reference_refine_max_px * options_.reference_refine_max_px);
+  std::map<std::uint64_t, std::vector<size_t>> by_ref;
+  for (size_t i = 0; i < tracks->size(); ++i) {
+    const Track& t = (*tracks)[i];
+    if (t.age > 0 && ref_pyramids_.count(t.ref_frame)) by_ref[t.ref_frame].push_back(i);
+  }
+  std::vector<cv::Point2f> from, to;
+  std::vector<uchar> st;
+  std::vector<float> err;
+  for (const auto& [frame, idx] : by_ref) {
+    from.resize(idx.size());
+    to.resize(idx.size());
+    for (size_t j = 0; j < idx.size(); ++j) {
+      from[j] = (*tracks)[idx[j]].ref_px;
+      to[j] = (*tracks)[idx[j]].left;
+    }
+    cv::calcOpticalFlowPyrLK(ref_pyramids_.at(frame), pyramid_, from, to, st, err, win, 0, crit,
+                             cv::OPTFLOW_USE_INITIAL_FLOW, options_.lk_min_eigen_threshold);
+    for (size_t j = 0; j < idx.size(); ++j) {
+      Track& t = (*tracks)[idx[j]];
+      const cv::Point2f d = to[j] - t.left;
+      if (st[j] && d.dot(d) <= max2) {
+        if (t.has_right) t.right += d;
+        t.left = to[j];
+      } else {
+        // The patch no longer matches its reference (the view changed): this frame becomes it.
+        t.ref_frame = frame_index_;
+        t.ref_px = t.left;
+      }
+    }
   }
 }
 
@@ -411,6 +454,7 @@ FrameTracks StereoTracker::process(const StereoFrame& frame) {
   have_time_ = true;
   prev_t_ns_ = frame.t_ns;
 
+  ++frame_index_;
   stats_ = TrackerStats{};
   stats_.bridged_frames = bridged_;
   timing_ = FrontendTiming{};
@@ -423,6 +467,7 @@ FrameTracks StereoTracker::process(const StereoFrame& frame) {
     const cv::Size win(options_.lk_window_px, options_.lk_window_px);
     cv::buildOpticalFlowPyramid(left, pyramid_, win, options_.lk_pyramid_levels, true);
     trackTemporal(&tracks, frame.q_Bprev_B);
+    if (options_.reference_refine_max_px > 0.0) refineAgainstReference(&tracks);
     stats_.tracked = static_cast<int>(tracks.size());
     timing_.temporal_track_ms = elapsedMs(t0);
     if (static_cast<int>(tracks.size()) < options_.min_tracked) {
@@ -430,6 +475,31 @@ FrameTracks StereoTracker::process(const StereoFrame& frame) {
       stats_.detection_ran = true;
       detectNew(left, &tracks);
       timing_.detect_ms = elapsedMs(t0);
+    }
+    if (options_.reference_refine_max_px > 0.0) {
+      // This frame's level 0 (with derivatives) is the reference of the tracks born in it; the
+      // references no track points at any more go.
+      bool born_here = false;
+      for (const Track& t : tracks) born_here = born_here || t.ref_frame == frame_index_;
+      if (born_here) {
+        std::vector<cv::Mat>& ref = ref_pyramids_[frame_index_];
+        ref.clear();
+        for (size_t k = 0; k < std::min<size_t>(2, pyramid_.size()); ++k) {
+          // A deep copy with the pyramid's border (LK reads into it and checks it is there).
+          cv::Size whole;
+          cv::Point ofs;
+          pyramid_[k].locateROI(whole, ofs);
+          cv::Mat parent = pyramid_[k];
+          parent.adjustROI(ofs.y, whole.height - pyramid_[k].rows - ofs.y, ofs.x,
+                           whole.width - pyramid_[k].cols - ofs.x);
+          ref.push_back(parent.clone()(cv::Rect(ofs.x, ofs.y, pyramid_[k].cols, pyramid_[k].rows)));
+        }
+      }
+      std::set<std::uint64_t> used;
+      for (const Track& t : tracks) used.insert(t.ref_frame);
+      for (auto it = ref_pyramids_.begin(); it != ref_pyramids_.end();) {
+        it = used.count(it->first) ? std::next(it) : ref_pyramids_.erase(it);
+      }
     }
   }
   if (static_cast<int>(tracks.size()) < options_.min_features_usable) {

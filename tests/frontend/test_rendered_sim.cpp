@@ -7,6 +7,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <set>
 
 #include "quadvio/calib/rig_io.hpp"
 #include "quadvio/control/flight_controller.hpp"
@@ -30,7 +33,13 @@ struct FlightFigures {
   std::vector<double> rel_trans_m, rel_rot_deg, epipolar_px, depth_rel_err_at_2m;
   double distance_m = 0.0, drift_m = 0.0, drift_deg = 0.0;
   int frames = 0, lost = 0;
+  // Left-image tracks against the truth: each track's point is the scene's surface on the ray
+  // of its first pixel; later pixels are compared with that point's exact projection. Errors
+  // [px] by the track's age in frames (bucket upper bounds kAgeBuckets).
+  std::vector<std::vector<double>> track_err_px;
 };
+constexpr int kAgeBuckets[] = {1, 5, 20, 50, 100, 200, 400, 1000000};
+constexpr int kNumAgeBuckets = sizeof(kAgeBuckets) / sizeof(kAgeBuckets[0]);
 
 // The options shipped for the book's 376 x 240 rig (LK window and pyramid scaled to the image).
 frontend::FrontendOptions bookRigOptions() {
@@ -68,6 +77,9 @@ FlightFigures fly(const std::string& scenario, double duration_s,
   } sink;
 
   FlightFigures f;
+  f.track_err_px.resize(kNumAgeBuckets);
+  std::map<std::uint64_t, Vec3> track_point_W;  // per track id: its surface point, or none
+  std::set<std::uint64_t> track_no_point;
   std::optional<SE3> prev_vo, prev_gt;
   Vec3 last_p = simc.initial_T_W_B.translation();
   SE3 first_gt, first_vo;
@@ -110,6 +122,28 @@ FlightFigures fly(const std::string& scenario, double duration_s,
       // Stereo matches: epipolar error; triangulated depth against the rendered depth.
       sim::DepthImage depth;
       const SE3 T_W_C0 = s.T_W_B * rig.T_B_C0;
+      for (const FeatureTrack& t : out.tracks.features) {
+        auto it = track_point_W.find(t.id);
+        if (it == track_point_W.end()) {
+          if (track_no_point.count(t.id)) continue;
+          const std::optional<Vec3> ray_C = rig.cam0.unproject(t.left_px);
+          const auto hit = ray_C ? scene.intersect(T_W_C0.translation(),
+                                                   (T_W_C0.rotationMatrix() * *ray_C).normalized())
+                                 : std::nullopt;
+          if (!hit) {
+            track_no_point.insert(t.id);
+            continue;
+          }
+          track_point_W.emplace(t.id, hit->p_W);
+          continue;  // its first frame here: no error by construction
+        }
+        const Vec3 p_C = T_W_C0.inverse() * it->second;
+        if (!(p_C.z() > 0.05)) continue;
+        const double e = (rig.cam0.project(p_C) - t.left_px).norm();
+        int b = 0;
+        while (b + 1 < kNumAgeBuckets && t.age > kAgeBuckets[b]) ++b;
+        f.track_err_px[b].push_back(e);
+      }
       if (f.frames % 10 == 0) left_depth.render(T_W_C0, &depth);
       for (const FeatureTrack& t : out.tracks.features) {
         if (!t.right_px) continue;
@@ -160,6 +194,58 @@ void report(const char* name, const FlightFigures& f) {
 // (median), drift over the square below 1 % of the distance and 0.1 deg/m, stereo matches within
 // 1 px of their epipolar lines, triangulated depth within 2 % at 2 m. Measured figures in
 // docs/frontend.md.
+// Do tracks drift? On the 60 s hover each left-image track is held against the exact projection
+// of the surface point its first pixel saw (the renderer's scene, ray cast): the error by the
+// track's age shows whether KLT's frame-to-frame chain walks away from the point, with the
+// shipped options and with tracker.reference_refine_max_px (1 px), which should stop it.
+// QUADVIO_TEST_REFERENCE_REFINE_PX replaces that 1 px (measurements: docs/results/frontend.md).
+TEST(FrontendOnRenderedSim, HoverTracksAgainstTheTruthByAge) {
+  double refine_px = 1.0;
+  if (const char* r = std::getenv("QUADVIO_TEST_REFERENCE_REFINE_PX")) refine_px = std::atof(r);
+  double old_median[2] = {0.0, 0.0};
+  for (int run = 0; run < 2; ++run) {
+    frontend::FrontendOptions o = bookRigOptions();
+    if (run == 1) o.tracker.reference_refine_max_px = refine_px;
+    const FlightFigures f = fly("hover", 60.0, o);
+    std::vector<double> young, old;  // up to 20 frames old; over 200
+    int prev = 0;
+    for (int b = 0; b < kNumAgeBuckets; ++b) {
+      std::vector<double> e = f.track_err_px[b];
+      if (e.empty()) continue;
+      double ss = 0.0;
+      for (double x : e) ss += x * x;
+      const double rms = std::sqrt(ss / static_cast<double>(e.size()));
+      std::sort(e.begin(), e.end());
+      std::printf(
+          "[ figures  ] hover tracks (reference_refine_max_px %.2f) aged %d-%d frames: %zu "
+          "samples, error rms %.3f px, median %.3f px, 95th %.3f px\n",
+          o.tracker.reference_refine_max_px, prev + 1, kAgeBuckets[b], e.size(), rms,
+          e[e.size() / 2], e[e.size() * 95 / 100]);
+      if (kAgeBuckets[b] <= 20) young.insert(young.end(), e.begin(), e.end());
+      if (prev >= 200) old.insert(old.end(), e.begin(), e.end());
+      prev = kAgeBuckets[b];
+    }
+    ASSERT_GT(young.size(), 1000u);
+    ASSERT_GT(old.size(), 1000u);
+    std::sort(young.begin(), young.end());
+    std::sort(old.begin(), old.end());
+    std::printf(
+        "[ figures  ] hover tracks (reference_refine_max_px %.2f): up to 20 frames old median "
+        "%.3f px, 95th %.3f px; over 200 frames median %.3f px\n",
+        o.tracker.reference_refine_max_px, young[young.size() / 2], young[young.size() * 95 / 100],
+        old[old.size() / 2]);
+    // Young tracks: the tracker's own error on rendered images, well under the window's 0.5 px
+    // (measured: median 0.10 px, 95th percentile 0.9-1.1 px; the tail was not analysed: a first
+    // pixel on a depth edge, where the ray cast may find the other surface, is one candidate).
+    EXPECT_LT(young[young.size() / 2], 0.2);
+    EXPECT_LT(young[young.size() * 95 / 100], 2.0);
+    old_median[run] = old[old.size() / 2];
+  }
+  // The chain drifts (old tracks' median error grows); the reference holds it near the young
+  // tracks' (measured 0.25 -> 0.11 px).
+  EXPECT_LT(old_median[1], 0.7 * old_median[0]);
+}
+
 TEST(FrontendOnRenderedSim, Hover) {
   const FlightFigures f = fly("hover", 25.0, bookRigOptions());
   report("hover", f);

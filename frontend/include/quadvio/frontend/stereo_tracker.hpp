@@ -1,4 +1,5 @@
 #pragma once
+#include <map>
 // Stereo feature tracking of the book's VO (§7.1.4.1, §5.3): Shi-Tomasi corners per quadrant,
 // pyramidal Lucas-Kanade (5.47)-(5.48) from the previous to the current left image (temporal) and
 // from the left to the right image (stereo), each checked forward-backward, stereo matches also
@@ -68,6 +69,15 @@ struct TrackerOptions {
   int min_features_usable = 20;
   /// How many consecutive unusable frames the reference survives; then tracking restarts.
   int max_bridged_frames = 5;
+  /// > 0: each temporal track is refined against its reference image, the one it was detected in
+  /// (LK at full resolution from its pixel there, started at the frame-to-frame result), and the
+  /// refined pixel is kept when it lies within this distance [px] of that result; otherwise the
+  /// current frame becomes the track's reference. The frame-to-frame chain adds each step's error
+  /// to the track (a random walk: on the rendered hover the median error of 400-frame-old tracks
+  /// is 0.25 px against 0.10 px at 20 frames); the reference does not. But a translation-only LK
+  /// against an older view is biased where the patch deforms: off by default (0), since on
+  /// replayed real flight motion it made the window worse (docs/results/frontend.md).
+  double reference_refine_max_px = 0.0;
 
   /// Reads a `tracker:` mapping (with an optional `detector:` mapping inside). Absent keys keep
   /// the defaults above; unknown keys and out-of-range values throw ConfigError.
@@ -134,8 +144,11 @@ class StereoTracker {
     bool has_right;
     cv::Point2f right;
     int age;
-    int stereo_misses;  // consecutive frames without a right match
+    int stereo_misses;            // consecutive frames without a right match
+    std::uint64_t ref_frame = 0;  // reference_refine_max_px: the frame it was detected in
+    cv::Point2f ref_px;           // ... and its pixel there
   };
+  void refineAgainstReference(std::vector<Track>* tracks);
   void trackTemporal(std::vector<Track>* tracks, const std::optional<Quat>& q_Bprev_B);
   // Where the gyro's rotation since the previous frame moves a previous left feature.
   cv::Point2f rotated(const cv::Point2f& left, const Mat3& R_Ccur_Cprev) const;
@@ -161,6 +174,8 @@ class StereoTracker {
   Timestamp prev_t_ns_ = 0;
   int bridged_ = 0;
   std::uint64_t next_id_ = 0;
+  std::uint64_t frame_index_ = 0;  // frames processed (reference_refine_max_px)
+  std::map<std::uint64_t, std::vector<cv::Mat>> ref_pyramids_;  // by frame, level 0 + derivatives
   TrackerStats stats_;
   FrontendTiming timing_;
 };
