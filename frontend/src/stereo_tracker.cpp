@@ -18,7 +18,8 @@ TrackerOptions TrackerOptions::fromConfig(const ConfigNode& n) {
                      "temporal_retry_below", "stereo_retry_every", "lk_max_iterations",
                      "lk_epsilon_px", "lk_min_eigen_threshold", "forward_backward_px",
                      "epipolar_threshold_px", "stereo_photometric_normalisation",
-                     "min_features_usable", "max_bridged_frames", "reference_refine_max_px"});
+                     "min_features_usable", "max_bridged_frames", "reference_refine_max_px",
+                     "reference_max_shift_px"});
   const TrackerOptions d;
   TrackerOptions o;
   if (n.has("detector")) o.detector = DetectorOptions::fromConfig(n.child("detector"));
@@ -51,6 +52,8 @@ TrackerOptions TrackerOptions::fromConfig(const ConfigNode& n) {
       static_cast<int>(n.getIntOr("max_bridged_frames", d.max_bridged_frames, 0, 1000));
   o.reference_refine_max_px =
       n.getDoubleOr("reference_refine_max_px", d.reference_refine_max_px, 0.0, 100.0);
+  o.reference_max_shift_px =
+      n.getDoubleOr("reference_max_shift_px", d.reference_max_shift_px, 0.0, 10000.0);
   return o;
 }
 
@@ -72,7 +75,8 @@ std::ostream& operator<<(std::ostream& os, const TrackerOptions& o) {
             << (o.stereo_photometric_normalisation ? "true" : "false")
             << "\n  min_features_usable: " << o.min_features_usable
             << "\n  max_bridged_frames: " << o.max_bridged_frames
-            << "\n  reference_refine_max_px: " << o.reference_refine_max_px << "\n";
+            << "\n  reference_refine_max_px: " << o.reference_refine_max_px
+            << "\n  reference_max_shift_px: " << o.reference_max_shift_px << "\n";
 }
 
 const char* toString(TrackerStats::Status s) {
@@ -294,8 +298,17 @@ void StereoTracker::refineAgainstReference(std::vector<Track>* tracks) {
   const float max2 =
       static_cast<float>(options_.reference_refine_max_px * options_.reference_refine_max_px);
   std::map<std::uint64_t, std::vector<size_t>> by_ref;
+  const double max_shift = options_.reference_max_shift_px;
   for (size_t i = 0; i < tracks->size(); ++i) {
-    const Track& t = (*tracks)[i];
+    Track& t = (*tracks)[i];
+    const cv::Point2f s = t.left - t.ref_px;
+    // Moved this far from its reference pixel, the view has changed enough to deform the patch
+    // (a translation-only LK against it is then biased): this frame becomes the reference.
+    if (t.age > 0 && max_shift > 0.0 && s.dot(s) > max_shift * max_shift) {
+      t.ref_frame = frame_index_;
+      t.ref_px = t.left;
+      continue;
+    }
     if (t.age > 0 && ref_pyramids_.count(t.ref_frame)) by_ref[t.ref_frame].push_back(i);
   }
   std::vector<cv::Point2f> from, to;

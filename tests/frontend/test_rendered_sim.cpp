@@ -196,16 +196,19 @@ void report(const char* name, const FlightFigures& f) {
 // docs/frontend.md.
 // Do tracks drift? On the 60 s hover each left-image track is held against the exact projection
 // of the surface point its first pixel saw (the renderer's scene, ray cast): the error by the
-// track's age shows whether KLT's frame-to-frame chain walks away from the point, with the
-// shipped options and with tracker.reference_refine_max_px (1 px), which should stop it.
-// QUADVIO_TEST_REFERENCE_REFINE_PX replaces that 1 px (measurements: docs/results/frontend.md).
+// track's age shows whether KLT's frame-to-frame chain walks away from the point: without the
+// reference refinement, and with the rig's shipped settings (tracker.reference_refine_max_px 1
+// px), which should stop it. QUADVIO_TEST_REFERENCE_REFINE_PX replaces the shipped value in the
+// second run (measurements: docs/results/frontend.md).
 TEST(FrontendOnRenderedSim, HoverTracksAgainstTheTruthByAge) {
-  double refine_px = 1.0;
-  if (const char* r = std::getenv("QUADVIO_TEST_REFERENCE_REFINE_PX")) refine_px = std::atof(r);
+  ASSERT_GT(bookRigOptions().tracker.reference_refine_max_px, 0.0);
   double old_median[2] = {0.0, 0.0};
   for (int run = 0; run < 2; ++run) {
     frontend::FrontendOptions o = bookRigOptions();
-    if (run == 1) o.tracker.reference_refine_max_px = refine_px;
+    if (run == 0) o.tracker.reference_refine_max_px = 0.0;
+    if (const char* r = std::getenv("QUADVIO_TEST_REFERENCE_REFINE_PX"); r && run == 1) {
+      o.tracker.reference_refine_max_px = std::atof(r);
+    }
     const FlightFigures f = fly("hover", 60.0, o);
     std::vector<double> young, old;  // up to 20 frames old; over 200
     int prev = 0;

@@ -74,10 +74,15 @@ struct TrackerOptions {
   /// refined pixel is kept when it lies within this distance [px] of that result; otherwise the
   /// current frame becomes the track's reference. The frame-to-frame chain adds each step's error
   /// to the track (a random walk: on the rendered hover the median error of 400-frame-old tracks
-  /// is 0.25 px against 0.10 px at 20 frames); the reference does not. But a translation-only LK
-  /// against an older view is biased where the patch deforms: off by default (0), since on
-  /// replayed real flight motion it made the window worse (docs/results/frontend.md).
+  /// is 0.25 px against 0.10 px at 20 frames); the reference does not. A translation-only LK
+  /// against a much older view is biased where the patch deforms: reference_max_shift_px bounds
+  /// that. 0: off (the default; on in config/frontend/book_376x240.yaml, the simulator's rig,
+  /// where it was measured: docs/results/frontend.md).
   double reference_refine_max_px = 0.0;
+  /// With reference_refine_max_px: a track that has moved more than this [px] from its reference
+  /// pixel takes the current frame as its reference (the view has changed enough to deform the
+  /// patch). 0: never (a reference is replaced only when the refinement disagrees).
+  double reference_max_shift_px = 10.0;
 
   /// Reads a `tracker:` mapping (with an optional `detector:` mapping inside). Absent keys keep
   /// the defaults above; unknown keys and out-of-range values throw ConfigError.
